@@ -1,0 +1,117 @@
+"""Atomic result writing and validated JSON input.
+
+Every result file is written to a temporary file in the same folder and renamed into place, so a crashed
+run never leaves a half-written table. Input readers raise :class:`InputError` naming the file and field.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from study.errors import InputError
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[str], None]) -> Path:
+    """Call ``write(tmp_path)`` and rename ``tmp_path`` onto ``path`` when it returns."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    def _w(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+
+    return atomic_write(path, _w)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        if not math.isfinite(x):
+            raise ValueError("refusing to write a non-finite number to JSON")
+        return x
+    return x
+
+
+def dumps(obj: Any) -> str:
+    """JSON text of ``obj`` (numpy arrays and scalars allowed; NaN/inf refused)."""
+    return json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n"
+
+
+def write_json(path: str | os.PathLike, obj: Any) -> Path:
+    return write_text(path, dumps(obj))
+
+
+def write_csv(path: str | os.PathLike, df: "Any", float_format: str = "%.10g") -> Path:
+    """Write a pandas DataFrame atomically (no index, fixed float format: byte-for-byte reruns)."""
+    return write_text(path, df.to_csv(index=False, float_format=float_format, lineterminator="\n"))
+
+
+def read_json(path: str | os.PathLike) -> Any:
+    """Parse a JSON file; a missing or malformed file raises :class:`InputError` naming it."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such file") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a directory, expected a JSON file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read ({exc.__class__.__name__})") from None
+    try:
+        return json.loads(text, parse_constant=lambda c: float(c))
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+
+
+def as_points(value: Any, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A finite float array of the given shape (``None`` = any length), or :class:`InputError`."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected numbers in an array of shape {_fmt(shape)}") from None
+    if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
+        raise InputError(f"{name}: expected shape {_fmt(shape)}, got {list(arr.shape)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{name}: contains a non-finite number")
+    return arr
+
+
+def _fmt(shape: tuple[int | None, ...]) -> str:
+    return "[" + ", ".join("N" if s is None else str(s) for s in shape) + "]"
+
+
+def field(obj: Any, key: str, name: str) -> Any:
+    """``obj[key]``, or :class:`InputError` saying that ``name`` lacks ``key``."""
+    if not isinstance(obj, dict):
+        raise InputError(f"{name}: expected a JSON object")
+    if key not in obj:
+        raise InputError(f"{name}: missing field '{key}'")
+    return obj[key]
