@@ -1,0 +1,38 @@
+# The paper's schematic figures (Figs. 1-5) and paper/REPORT.md (claims, figures, tables): issue 5 (report).
+# The report is built last: it depends on every result and figure the other fragments declare.
+SCHEMATIC := study/schematics.py
+SCHEMATIC_FIGS := fig1_parallels fig2_world_frame fig3_camera_frames fig4_pose_sketch fig5_configuration
+SCHEMATIC_PNG := $(SCHEMATIC_FIGS:%=results/figures/%.png)
+FIGURES += $(SCHEMATIC_PNG)
+
+results/figures/fig1_parallels.png: scripts/fig1_parallels.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/calibration_c1.toml
+	@echo "figure: fig1_parallels"
+	@$(PY) scripts/fig1_parallels.py
+
+results/figures/fig2_world_frame.png: scripts/fig2_world_frame.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py $(wildcard scenes/rig*.toml)
+	@echo "figure: fig2_world_frame"
+	@$(PY) scripts/fig2_world_frame.py
+
+results/figures/fig3_camera_frames.png: scripts/fig3_camera_frames.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py $(wildcard scenes/rig*.toml)
+	@echo "figure: fig3_camera_frames"
+	@$(PY) scripts/fig3_camera_frames.py
+
+results/figures/fig4_pose_sketch.png: scripts/fig4_pose_sketch.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py $(wildcard scenes/rig*.toml)
+	@echo "figure: fig4_pose_sketch"
+	@$(PY) scripts/fig4_pose_sketch.py
+
+results/figures/fig5_configuration.png: scripts/fig5_configuration.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py $(wildcard scenes/experiment1*.toml)
+	@echo "figure: fig5_configuration"
+	@$(PY) scripts/fig5_configuration.py
+
+REPORT_INPUTS := paper/claims.toml paper/figures.toml study/claims.py study/report.py study/values.py study/io.py \
+	scripts/report.py $(wildcard results/values/*.json) $(wildcard results/tables/*.csv) \
+	$(wildcard results/figures/*.png) $(wildcard scenes/*.toml) $(wildcard results/reference/*.json)
+
+# $$(RESULTS) $$(FIGURES): expanded after every fragment is read (fragments included after this one still count).
+.SECONDEXPANSION:
+paper/REPORT.md: $(REPORT_INPUTS) $$(RESULTS) $$(FIGURES)
+	@echo "report: paper/REPORT.md"
+	@$(PY) scripts/report.py
+
+report: paper/REPORT.md

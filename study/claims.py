@@ -1,0 +1,272 @@
+"""The paper's quantitative claims (``paper/claims.toml``) and their verdicts against reproduced values.
+
+A claim names a statement of the paper (``section``, ``location``, optional ``equation``, a short quote
+``text``), the paper's value ``paper`` (number, list, bool or string) with its ``unit``, and either a
+``source = "AREA:VALUE_ID"`` naming the reproduced value in ``results/values/AREA.json`` (see
+:mod:`study.values`) with a ``tolerance``, or ``verdict = "not reproducible in simulation"`` with ``why``.
+
+Verdict rules (:func:`judge`), never silently "reproduced":
+
+- a fixed verdict "not reproducible in simulation" stays (a related simulated value, if any, is shown);
+- no reproduced value under ``source`` (file or id absent, or ``null``) -> ``"missing"``;
+- numbers and lists: ``|reproduced - paper| <= max(abs, rel * |paper|)`` element-wise -> ``"reproduced"``;
+  with ``compare = "at_most"`` (``"at_least"``) only ``reproduced <= paper + tol`` (``>= paper - tol``)
+  is asked, for claims that are bounds ("limited to 25 mm or less");
+- bools and strings: equality (strings ignoring case and surrounding blanks);
+- anything else -> ``"differs"``, with the note taken from the claim's ``explanation`` or, failing that,
+  from the value's own ``note``.
+"""
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from study.errors import InputError
+
+REPRODUCED = "reproduced"
+DIFFERS = "differs"
+MISSING = "missing"
+NOT_REPRODUCIBLE = "not reproducible in simulation"
+VERDICTS = (REPRODUCED, DIFFERS, MISSING, NOT_REPRODUCIBLE)
+COMPARES = ("within", "at_most", "at_least")
+_ID = re.compile(r"^[a-z][A-Za-z0-9_]*$")
+_SOURCE = re.compile(r"^[a-z0-9_]+:[A-Za-z0-9_.\-]+$")
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Allowed deviation ``max(abs, rel * |paper|)`` and the reason for it."""
+
+    abs: float = 0.0
+    rel: float = 0.0
+    reason: str = ""
+
+    def allowed(self, paper: float) -> float:
+        return max(self.abs, self.rel * abs(paper))
+
+    def describe(self) -> str:
+        parts = []
+        if self.abs:
+            parts.append(f"±{self.abs:g}")
+        if self.rel:
+            parts.append(f"±{self.rel * 100:g} %")
+        return " or ".join(parts) if parts else "exact"
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One quantitative statement of the paper (one ``[[claim]]`` table of claims.toml)."""
+
+    id: str
+    section: str
+    location: str
+    text: str
+    paper: Any
+    unit: str = ""
+    equation: str = ""
+    source: str = ""
+    tolerance: Tolerance | None = None
+    compare: str = "within"
+    verdict: str = ""
+    why: str = ""
+    explanation: str = ""
+
+
+@dataclass(frozen=True)
+class Judgement:
+    """A claim with its reproduced value (``None`` when absent), verdict and note."""
+
+    claim: Claim
+    reproduced: Any
+    verdict: str
+    note: str
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _is_numeric(x: Any) -> bool:
+    """A number or a (nested) list of numbers."""
+    if _is_number(x):
+        return True
+    return isinstance(x, list) and len(x) > 0 and all(_is_numeric(v) for v in x)
+
+
+def _str(d: dict, key: str, name: str, required: bool = True) -> str:
+    v = d.get(key, "")
+    if not isinstance(v, str):
+        raise InputError(f"{name}.{key}: expected a string, got {v!r}")
+    if required and not v.strip():
+        raise InputError(f"{name}: missing '{key}'")
+    return v.strip()
+
+
+def _tolerance(v: Any, name: str) -> Tolerance:
+    if not isinstance(v, dict):
+        raise InputError(f"{name}.tolerance: expected a table {{abs = x | rel = x, reason = \"...\"}}")
+    unknown = sorted(set(v) - {"abs", "rel", "reason"})
+    if unknown:
+        raise InputError(f"{name}.tolerance: unknown key(s) {', '.join(unknown)}")
+    vals = {}
+    for k in ("abs", "rel"):
+        x = v.get(k, 0.0)
+        if not _is_number(x) or not math.isfinite(x) or x < 0:
+            raise InputError(f"{name}.tolerance.{k}: expected a finite non-negative number, got {x!r}")
+        vals[k] = float(x)
+    reason = v.get("reason", "")
+    if not isinstance(reason, str) or not reason.strip():
+        raise InputError(f"{name}.tolerance: give a 'reason' for the tolerance")
+    return Tolerance(vals["abs"], vals["rel"], reason.strip())
+
+
+def parse_claim(d: Any, index: int) -> Claim:
+    """Validate one ``[[claim]]`` table; raise :class:`InputError` naming the claim and the problem."""
+    name = f"claim[{index}]"
+    if not isinstance(d, dict):
+        raise InputError(f"{name}: expected a table")
+    cid = _str(d, "id", name)
+    if not _ID.match(cid):
+        raise InputError(f"{name}.id: {cid!r} must start with a lower-case letter and hold only letters, digits and '_'")
+    name = f"claim {cid!r}"
+    known = {"id", "section", "location", "equation", "text", "paper", "unit", "source", "tolerance",
+             "compare", "verdict", "why", "explanation"}
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise InputError(f"{name}: unknown key(s) {', '.join(unknown)}")
+    if "paper" not in d:
+        raise InputError(f"{name}: missing 'paper' (the paper's value)")
+    paper = d["paper"]
+    if not (_is_numeric(paper) or isinstance(paper, (bool, str))):
+        raise InputError(f"{name}.paper: expected a number, a list of numbers, a bool or a string")
+    if _is_numeric(paper) and not all(math.isfinite(x) for x in _flatten(paper)):
+        raise InputError(f"{name}.paper: contains a non-finite number")
+    source = _str(d, "source", name, required=False)
+    if source and not _SOURCE.match(source):
+        raise InputError(f"{name}.source: expected 'AREA:VALUE_ID', got {source!r}")
+    verdict = _str(d, "verdict", name, required=False)
+    if verdict and verdict != NOT_REPRODUCIBLE:
+        raise InputError(f"{name}.verdict: only {NOT_REPRODUCIBLE!r} may be fixed in claims.toml, got {verdict!r}")
+    why = _str(d, "why", name, required=False)
+    if verdict and not why:
+        raise InputError(f"{name}: verdict {verdict!r} needs a 'why'")
+    if not source and not verdict:
+        raise InputError(f"{name}: give a 'source' (AREA:VALUE_ID) or verdict = {NOT_REPRODUCIBLE!r}")
+    compare = _str(d, "compare", name, required=False) or "within"
+    if compare not in COMPARES:
+        raise InputError(f"{name}.compare: expected one of {', '.join(COMPARES)}, got {compare!r}")
+    tol = _tolerance(d["tolerance"], name) if "tolerance" in d else None
+    if source and not verdict and _is_numeric(paper) and tol is None:
+        raise InputError(f"{name}: a numeric claim with a source needs a 'tolerance' with a reason")
+    if compare != "within" and not _is_number(paper):
+        raise InputError(f"{name}.compare: {compare!r} needs a single number as 'paper'")
+    return Claim(id=cid, section=_str(d, "section", name), location=_str(d, "location", name),
+                 text=_str(d, "text", name), paper=paper, unit=_str(d, "unit", name, required=False),
+                 equation=_str(d, "equation", name, required=False), source=source, tolerance=tol,
+                 compare=compare, verdict=verdict, why=why,
+                 explanation=_str(d, "explanation", name, required=False))
+
+
+def parse_claims(doc: Any, name: str = "claims") -> list[Claim]:
+    """All claims of a parsed claims.toml (``[[claim]]`` tables), ids unique, in file order."""
+    if not isinstance(doc, dict) or not isinstance(doc.get("claim"), list) or not doc["claim"]:
+        raise InputError(f"{name}: expected one or more [[claim]] tables")
+    claims = [parse_claim(d, i) for i, d in enumerate(doc["claim"])]
+    seen: set[str] = set()
+    for c in claims:
+        if c.id in seen:
+            raise InputError(f"{name}: claim id {c.id!r} is used twice")
+        seen.add(c.id)
+    return claims
+
+
+def load_claims(path: str | Path) -> list[Claim]:
+    """Read and validate ``paper/claims.toml``."""
+    p = Path(path)
+    try:
+        doc = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such claims file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML ({exc})") from None
+    return parse_claims(doc, str(p))
+
+
+def _flatten(x: Any) -> list[float]:
+    if isinstance(x, list):
+        return [y for v in x for y in _flatten(v)]
+    return [x]
+
+
+def _shape(x: Any) -> tuple[int, ...]:
+    if isinstance(x, list):
+        inner = {_shape(v) for v in x}
+        return (len(x),) + (inner.pop() if len(inner) == 1 else (-1,))
+    return ()
+
+
+def _compare_numeric(c: Claim, r: Any) -> tuple[bool, str]:
+    """(within tolerance?, short account of the deviation)."""
+    if not _is_numeric(r):
+        return False, f"reproduced value {r!r} is not numeric"
+    if _shape(r) != _shape(c.paper):
+        return False, f"shape {list(_shape(r))} differs from the paper's {list(_shape(c.paper))}"
+    tol = c.tolerance or Tolerance()
+    ok, worst = True, 0.0
+    for p, x in zip(_flatten(c.paper), _flatten(r)):
+        if not math.isfinite(x):
+            return False, "reproduced value is not finite"
+        allowed = tol.allowed(p)
+        if c.compare == "at_most":
+            excess = x - p
+        elif c.compare == "at_least":
+            excess = p - x
+        else:
+            excess = abs(x - p)
+        ok &= excess <= allowed * (1 + 1e-12) + 1e-15
+        worst = max(worst, x - p if c.compare != "within" else abs(x - p))
+    return ok, f"deviation {worst:.3g}"
+
+
+def _value_entry(values: dict[str, Any], source: str) -> tuple[Any, str] | None:
+    if source not in values:
+        return None
+    entry = values[source]
+    if isinstance(entry, dict) and "value" in entry:
+        return entry["value"], str(entry.get("note", "") or "")
+    return entry, ""
+
+
+def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
+    """Verdict of one claim against ``values`` = :func:`study.values.read_values` (``{"area:id": {...}}``)."""
+    found = _value_entry(values, claim.source) if claim.source else None
+    reproduced, vnote = found if found is not None else (None, "")
+    if claim.verdict == NOT_REPRODUCIBLE:
+        note = claim.why + (f" (simulated: {vnote})" if vnote and reproduced is not None else "")
+        return Judgement(claim, reproduced, NOT_REPRODUCIBLE, note)
+    if reproduced is None:
+        why = "no value" if found is None else "value is null"
+        return Judgement(claim, None, MISSING, f"{why} for {claim.source} in results/values/"
+                         + (f" ({vnote})" if vnote else ""))
+    if isinstance(claim.paper, bool):
+        ok = isinstance(reproduced, bool) and reproduced == claim.paper
+        detail = "" if ok else f"expected {claim.paper!r}"
+    elif isinstance(claim.paper, str):
+        ok = isinstance(reproduced, str) and reproduced.strip().lower() == claim.paper.strip().lower()
+        detail = ""
+    else:
+        ok, detail = _compare_numeric(claim, reproduced)
+    if ok:
+        return Judgement(claim, reproduced, REPRODUCED, vnote)
+    note = claim.explanation or vnote or "no explanation recorded"
+    if detail and not detail.startswith("deviation"):
+        note = f"{detail}; {note}"
+    return Judgement(claim, reproduced, DIFFERS, note)
+
+
+def judge_all(claims: list[Claim], values: dict[str, Any]) -> list[Judgement]:
+    return [judge(c, values) for c in claims]
