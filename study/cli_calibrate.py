@@ -1,0 +1,103 @@
+"""``study calibrate VIEWS.json --model {1,3,4} [--principal-point U0,V0] [--refine]`` (Sec. III).
+
+Reads ``{"image_size": [W, H], "views": [{"corners": [[u1,v1],[u2,v2],[u3,v3],[u4,v4]]}, ...]}`` (corners in
+the order P1..P4 of Fig. 1) and prints one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``,
+``views_used``, ``rejected_views`` (``[{"index", "reason"}]``), ``principal_point`` (how it was obtained)
+and, with ``--refine``, the maximum-likelihood values with ``stderr``, ``rms_reprojection_px`` and the
+closed form under ``closed_form``. Bad input exits with status 2 and one line on stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("views", metavar="VIEWS.json", help="image size and rectangle corners P1..P4 per view")
+    parser.add_argument("--model", type=int, choices=(1, 3, 4), required=True,
+                        help="1: k with known principal point (19); 3: k, u0, v0 (21)+(19); 4: kx, ky, u0, v0 (16)-(17)+(15)")
+    parser.add_argument("--principal-point", metavar="U0,V0", default=None,
+                        help="model 1 only: the known principal point (default: the image centre ((W-1)/2, (H-1)/2))")
+    parser.add_argument("--refine", action="store_true",
+                        help="maximum-likelihood refinement of the closed form, with standard errors")
+
+
+def _parse_pp(text: str):
+    from study.errors import InputError
+
+    parts = text.split(",")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        vals = []
+    import math
+
+    if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"--principal-point: expected two finite numbers U0,V0, got {text!r}")
+    return vals
+
+
+def _read_views(path: str):
+    import numpy as np
+
+    from study.errors import InputError
+    from study.io import as_points, field, read_json
+
+    doc = read_json(path)
+    if not isinstance(doc, dict):
+        raise InputError(f"{path}: expected a JSON object with 'views'")
+    views = field(doc, "views", path)
+    if not isinstance(views, list) or not views:
+        raise InputError(f"{path}: 'views' must be a non-empty list")
+    corners = np.stack([as_points(field(v, "corners", f"{path}: views[{i}]"), f"{path}: views[{i}].corners", (4, 2))
+                        for i, v in enumerate(views)])
+    size = None
+    if "image_size" in doc:
+        size = as_points(doc["image_size"], f"{path}: image_size", (2,))
+        if not np.all(size > 0):
+            raise InputError(f"{path}: image_size must be two positive numbers [W, H]")
+        size = [float(size[0]), float(size[1])]
+    return corners, size
+
+
+def run(args: argparse.Namespace) -> int:
+    from study.calibration import calibrate
+    from study.errors import InputError
+    from study.io import dumps
+
+    corners, size = _read_views(args.views)
+    out: dict = {"model": args.model}
+    pp = None
+    if args.principal_point is not None:
+        if args.model != 1:
+            raise InputError(f"--principal-point: only model 1 takes a known principal point; model {args.model} estimates it")
+        pp = _parse_pp(args.principal_point)
+        pp_note = "given (--principal-point)"
+    elif args.model == 1:
+        if size is None:
+            raise InputError(f"{args.views}: model 1 needs 'image_size' (for the image centre) or --principal-point")
+        pp = [(size[0] - 1) / 2.0, (size[1] - 1) / 2.0]
+        pp_note = "image centre ((W-1)/2, (H-1)/2), assumed (no --principal-point)"
+    else:
+        pp_note = "estimated"
+    res = calibrate(corners, args.model, principal_point=pp, image_size=size)
+    closed = {"kx": res.kx, "ky": res.ky, "u0": res.u0, "v0": res.v0}
+    out.update(closed)
+    out["principal_point"] = pp_note
+    out["views_used"] = res.views_used
+    out["rejected_views"] = [{"index": i, "reason": r} for i, r in res.rejected_views]
+    out["method"] = "closed form (Sec. III)"
+    if args.refine:
+        from study.refine import refine
+
+        ref = refine(corners, res, model=args.model)
+        out.update(ref.intrinsics.as_dict())
+        out["method"] = "maximum-likelihood refinement of the closed form"
+        out["views_refined"] = ref.views_used  # also views the closed form rejected for parallel sides
+        out["stderr"] = {k: ref.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+        out["rms_reprojection_px"] = ref.rms_reprojection_px
+        out["initial_rms_reprojection_px"] = ref.initial_rms_px
+        out["aspect_ratio"] = ref.aspect
+        out["closed_form"] = closed
+    sys.stdout.write(dumps(out))
+    return 0

@@ -1,0 +1,300 @@
+"""Maximum-likelihood refinement of the closed-form intrinsics, and the Cramer-Rao bound (beyond the paper).
+
+The measurement model is the paper's (1)-(3): corner ``j`` of view ``i`` is ``proj(K, R_i X_j + t_i)`` plus
+i.i.d. Gaussian pixel noise, with ``X_j = [s_j, rho t_j, 0]``, ``(s_j, t_j)`` = (1,1), (-1,1), (-1,-1),
+(1,-1) for P1..P4 (Fig. 1 with the half-width ``a`` as the unit of length, so translations are in units of
+``a``) and one unknown aspect ratio ``rho = b / a`` shared by all views. The parameters are the
+intrinsics (model 4: kx, ky, u0, v0; model 3: k, u0, v0; model 1: k, principal point fixed), ``rho``, and
+per view a rotation vector ``w_i`` (``R_i = exp([w_i]x) R0_i`` about the start ``R0_i``) and ``t_i``.
+Minimizing the corner reprojection error is the maximum-likelihood estimate under that noise model; its
+Jacobian is analytic:
+
+    d x_c / d w = -[R X]x J_l(w),  d x_c / d t = I,  d x_c / d rho = R[:, 1] t_j,
+    d u / d x_c = [kx / z, 0, -kx x / z^2],  d v / d x_c = [0, ky / z, -ky y / z^2],
+
+with ``J_l`` the left Jacobian of SO(3). The Cramer-Rao bound of the intrinsics for a given geometry is
+the intrinsics block of ``sigma^2 (J^T J)^-1`` at the true parameters, taken through the Schur complement
+of the block-diagonal pose part.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from study.calibration import _DEGEN_QUAD, _NOT_CONVEX, CalibrationResult, _check_corners, _check_model, _raw_terms
+from study.camera import Intrinsics, _k_array
+from study.errors import DegenerateGeometryError, InputError
+
+_S = np.array([1.0, -1.0, -1.0, 1.0])
+_T = np.array([1.0, 1.0, -1.0, -1.0])
+_NAMES = {4: ("kx", "ky", "u0", "v0"), 3: ("k", "u0", "v0"), 1: ("k",)}
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    z = np.zeros_like(w[..., 0])
+    return np.stack([np.stack([z, -w[..., 2], w[..., 1]], -1), np.stack([w[..., 2], z, -w[..., 0]], -1),
+                     np.stack([-w[..., 1], w[..., 0], z], -1)], -2)
+
+
+def _exp_and_left_jacobian(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``exp([w]x)`` (Rodrigues) and the left Jacobian ``J_l(w)`` of SO(3), batched ``(..., 3)``."""
+    th2 = np.sum(w * w, -1)[..., None, None]
+    th = np.sqrt(th2)
+    small = th2 < 1e-12
+    ths = np.where(small, 1.0, th)
+    A = np.where(small, 1.0 - th2 / 6.0, np.sin(ths) / ths)
+    B = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / ths ** 2)
+    C = np.where(small, 1.0 / 6.0 - th2 / 120.0, (ths - np.sin(ths)) / ths ** 3)
+    W = _skew(w)
+    W2 = W @ W
+    eye = np.eye(3)
+    return eye + A * W + B * W2, eye + B * W + C * W2
+
+
+def _intr_from_params(p: np.ndarray, model: int, pp: np.ndarray | None) -> np.ndarray:
+    if model == 4:
+        return p[..., :4]
+    if model == 3:
+        return np.stack([p[..., 0], p[..., 0], p[..., 1], p[..., 2]], -1)
+    return np.stack([p[..., 0], p[..., 0], np.broadcast_to(pp[..., 0], p[..., 0].shape),
+                     np.broadcast_to(pp[..., 1], p[..., 0].shape)], -1)
+
+
+def _residual_parts(k4: np.ndarray, rho: np.ndarray, w: np.ndarray, t: np.ndarray, R0: np.ndarray,
+                    model: int, jac: bool = True):
+    """Projections (..., n, 4, 2) and their Jacobian blocks, batched over a leading trial shape.
+
+    ``k4`` (..., 4), ``rho`` (...,), ``w``, ``t`` (..., n, 3), ``R0`` (..., n, 3, 3). Returns ``uv`` and, with
+    ``jac``, ``Jg`` (..., n, 4, 2, q + 1) (intrinsics of the model, then rho) and ``Jp`` (..., n, 4, 2, 6)
+    (w, t of the view).
+    """
+    E, Jl = _exp_and_left_jacobian(w)
+    R = E @ R0
+    X = np.stack([np.broadcast_to(_S, rho.shape + (4,)), rho[..., None] * _T, np.zeros(rho.shape + (4,))], -1)
+    RX = np.einsum("...nij,...kj->...nki", R, X)  # (..., n, 4, 3)
+    Xc = RX + t[..., None, :]
+    x, y, z = Xc[..., 0], Xc[..., 1], Xc[..., 2]
+    if np.any(~(z > 0)):
+        return None
+    kx, ky, u0, v0 = (k4[..., i][..., None, None] for i in range(4))
+    xn, yn = x / z, y / z
+    uv = np.stack([kx * xn + u0, ky * yn + v0], -1)
+    if not jac:
+        return uv
+    zero = np.zeros_like(z)
+    du = np.stack([kx / z, zero, -kx * xn / z], -1)  # (..., n, 4, 3)
+    dv = np.stack([zero, ky / z, -ky * yn / z], -1)
+    D = np.stack([du, dv], -2)  # (..., n, 4, 2, 3)
+    dw = -_skew(RX) @ Jl[..., None, :, :]  # (..., n, 4, 3, 3)
+    Jw = D @ dw
+    Jt = D
+    dr = R[..., :, 1][..., None, :] * _T[:, None]  # (..., n, 4, 3)
+    Jr = D @ dr[..., None]
+    one = np.ones_like(z)
+    if model == 4:
+        Jk = np.stack([np.stack([xn, zero, one, zero], -1), np.stack([zero, yn, zero, one], -1)], -2)
+    elif model == 3:
+        Jk = np.stack([np.stack([xn, one, zero], -1), np.stack([yn, zero, one], -1)], -2)
+    else:
+        Jk = np.stack([xn, yn], -1)[..., None]
+    return uv, np.concatenate([Jk, Jr], -1), np.concatenate([Jw, Jt], -1)
+
+
+def _schur_cov(Jg: np.ndarray, Jp: np.ndarray) -> np.ndarray:
+    """Global block of ``(J^T J)^-1`` for J = [Jg | blockdiag(Jp_i)], batched: (..., g, g).
+
+    ``Jg`` (..., n, m, g), ``Jp`` (..., n, m, 6) with ``m`` residuals per view. Raises when singular.
+    """
+    A = np.einsum("...nmi,...nmj->...ij", Jg, Jg)
+    B = np.einsum("...nmi,...nmj->...nij", Jg, Jp)
+    D = np.einsum("...nmi,...nmj->...nij", Jp, Jp)
+    try:
+        DinvBt = np.linalg.solve(D, np.swapaxes(B, -1, -2))
+        S = A - np.einsum("...nij,...njk->...ik", B, DinvBt)
+        return np.linalg.inv(S)
+    except np.linalg.LinAlgError:
+        raise DegenerateGeometryError("geometry: the Fisher information is singular (intrinsics not observable "
+                                      "from these views)") from None
+
+
+@dataclass
+class RefinementResult:
+    """Maximum-likelihood intrinsics with standard errors (from ``s^2 (J^T J)^-1``, ``s^2`` the residual
+    variance), RMS corner reprojection error before (closed form + per-view poses) and after, the per-view
+    poses (``R`` (n, 3, 3), ``t`` (n, 3) in units of the rectangle's half-width ``a``) and ``aspect = b / a``."""
+
+    intrinsics: Intrinsics
+    stderr: dict[str, float]
+    rms_reprojection_px: float
+    initial_rms_px: float
+    R: np.ndarray
+    t: np.ndarray
+    aspect: float
+    model: int
+    views_used: list[int]
+    nfev: int
+
+
+def _initial_poses(H: np.ndarray, k4: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-view ``R0 (n,3,3)``, ``t0 (n,3)`` (units of a) and aspect ``b/a`` from ``H' ~ K [r1, rho r2, t]``."""
+    Kinv = np.linalg.inv(np.array([[k4[0], 0, k4[2]], [0, k4[1], k4[3]], [0, 0, 1.0]]))
+    G = Kinv @ H
+    g1, g2, g3 = G[..., 0], G[..., 1], G[..., 2]
+    n1 = np.linalg.norm(g1, axis=-1)
+    n2 = np.linalg.norm(g2, axis=-1)
+    M = np.stack([g1 / n1[:, None], g2 / n2[:, None], np.cross(g1 / n1[:, None], g2 / n2[:, None])], -1)
+    U, _, Vt = np.linalg.svd(M)
+    dU = np.linalg.det(U @ Vt)
+    U[..., -1] *= dU[:, None]
+    R0 = U @ Vt
+    return R0, g3 / n1[:, None], n2 / n1
+
+
+def _as_k4(initial: object) -> np.ndarray:
+    if isinstance(initial, CalibrationResult):
+        return initial.intrinsics.array
+    if isinstance(initial, Intrinsics):
+        return initial.array
+    k = _k_array(initial)
+    if k.shape != (4,) or not np.all(np.isfinite(k)) or np.any(k[:2] <= 0):
+        raise InputError(f"initial: expected [kx, ky, u0, v0] with kx, ky > 0, got {initial!r}")
+    return k
+
+
+def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.ndarray, model: int = 4,
+           max_nfev: int = 200) -> RefinementResult:
+    """Maximum-likelihood intrinsics from rectangle corners ``(n, 4, 2)`` (P1..P4 of Fig. 1 per view).
+
+    Starts from ``initial`` (a closed-form :class:`~study.calibration.CalibrationResult` or an
+    :class:`Intrinsics`) and uses every view with a valid quadrilateral (also those the closed form
+    rejected for parallel sides: the likelihood needs no vanishing point), with per-view poses and the aspect
+    ratio from each view's homography ``H' ~ K [r1, rho r2, t]`` (eq. (3) divided by m34), and minimizes the
+    corner reprojection error of (1)-(3) with ``scipy.optimize.least_squares`` (Levenberg-Marquardt,
+    analytic Jacobian, see the module docstring). Model 1 keeps the initial principal point fixed.
+    """
+    model = _check_model(model)
+    c = _check_corners(corners)
+    if c.ndim != 3:
+        raise InputError(f"corners: expected shape (n, 4, 2), got {list(c.shape)}")
+    k4 = _as_k4(initial)
+    raw = _raw_terms(c, 1e-12)
+    # every view whose homography exists: unlike (15), the likelihood needs no vanishing point, so views
+    # the closed form rejected for parallel sides still carry information here
+    used = [int(i) for i in np.flatnonzero((raw.code != _DEGEN_QUAD) & (raw.code != _NOT_CONVEX))]
+    n = len(used)
+    q = {4: 4, 3: 3, 1: 1}[model]
+    if 8 * n <= q + 1 + 6 * n:
+        raise DegenerateGeometryError(f"corners: {n} usable views leave no redundancy for the model-{model} "
+                                      "refinement (needs 8 n > 6 n + parameters)")
+    cu = c[used]
+    H = np.stack([np.stack([raw.m["m11p"], raw.m["m12p"], raw.m["m14p"]], -1),
+                  np.stack([raw.m["m21p"], raw.m["m22p"], raw.m["m24p"]], -1),
+                  np.stack([raw.m["m31p"], raw.m["m32p"], np.ones_like(raw.m["m31p"])], -1)], -2)[used]
+    R0, t0, rhos = _initial_poses(H, k4)
+    pp = k4[2:] if model == 1 else None
+    rho0 = float(np.median(rhos))
+    p0 = np.concatenate([k4 if model == 4 else (np.array([0.5 * (k4[0] + k4[1]), k4[2], k4[3]]) if model == 3
+                                                 else np.array([0.5 * (k4[0] + k4[1])])),
+                         [rho0], np.concatenate([np.zeros((n, 3)), t0], -1).ravel()])
+    g = q + 1
+    rows = np.arange(n)
+
+    def unpack(p):
+        loc = p[g:].reshape(n, 6)
+        return _intr_from_params(p[:q], model, pp), np.asarray(p[q]), loc[:, :3], loc[:, 3:]
+
+    def fun(p):
+        kk, rho, w, t = unpack(p)
+        uv = _residual_parts(kk, rho, w, t, R0, model, jac=False)
+        if uv is None:  # a trial step put a corner behind the camera: a large, finite residual
+            return np.full(8 * n, 1e6)
+        return (uv - cu).ravel()
+
+    def jac(p):
+        kk, rho, w, t = unpack(p)
+        out = _residual_parts(kk, rho, w, t, R0, model)
+        J = np.zeros((n, 8, g + 6 * n))
+        if out is None:
+            return J.reshape(8 * n, -1)
+        _, Jg, Jp = out
+        J[:, :, :g] = Jg.reshape(n, 8, g)
+        J4 = J[:, :, g:].reshape(n, 8, n, 6)
+        J4[rows, :, rows, :] = Jp.reshape(n, 8, 6)
+        J[:, :, g:] = J4.reshape(n, 8, 6 * n)
+        return J.reshape(8 * n, -1)
+
+    from scipy.optimize import least_squares
+
+    r0 = fun(p0)
+    sol = least_squares(fun, p0, jac=jac, method="lm", x_scale="jac", max_nfev=max_nfev)
+    kk, rho, w, t = unpack(sol.x)
+    out = _residual_parts(kk, rho, w, t, R0, model)
+    if out is None or not np.all(np.isfinite(sol.x)) or rho <= 0 or kk[0] <= 0 or kk[1] <= 0:
+        raise DegenerateGeometryError("corners: the maximum-likelihood refinement did not converge to a valid camera")
+    uv, Jg, Jp = out
+    res = (uv - cu).ravel()
+    dof = 8 * n - (g + 6 * n)
+    s2 = float(res @ res) / dof
+    cov = _schur_cov(Jg.reshape(n, 8, g), Jp.reshape(n, 8, 6)) * s2
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    names = _NAMES[model]
+    stderr = {nm: float(sd[i]) for i, nm in enumerate(names)}
+    if model in (1, 3):
+        stderr = {"kx": stderr["k"], "ky": stderr["k"], **{k: v for k, v in stderr.items() if k != "k"}}
+    if model == 1:
+        stderr.update(u0=0.0, v0=0.0)
+    stderr["aspect"] = float(sd[q])
+    Rf = _exp_and_left_jacobian(w)[0] @ R0
+    return RefinementResult(intrinsics=Intrinsics(*(float(x) for x in kk)), stderr=stderr,
+                            rms_reprojection_px=float(np.sqrt(np.mean(res.reshape(-1, 2) ** 2 @ [1, 1]))),
+                            initial_rms_px=float(np.sqrt(np.mean(r0.reshape(-1, 2) ** 2 @ [1, 1]))),
+                            R=Rf, t=t, aspect=float(rho), model=model, views_used=used, nfev=int(sol.nfev))
+
+
+def cramer_rao_bound(K: Intrinsics | np.ndarray, R: np.ndarray, t: np.ndarray, a: float, b: float,
+                     sigma_px: float, model: int = 4) -> dict[str, np.ndarray | float]:
+    """First-order Cramer-Rao bound ``sigma^2 (J^T J)^-1`` on the intrinsics (standard deviations).
+
+    ``K``: the true camera; ``R`` (..., n, 3, 3), ``t`` (..., n, 3): true poses ``x_c = R x_w + t`` (2) of the
+    rectangle with half-sides ``a, b`` (mm); ``sigma_px``: i.i.d. Gaussian corner noise per coordinate.
+    The unknowns are those of :func:`refine` (intrinsics of ``model``, aspect ratio, per-view poses;
+    the rectangle's size is not known), so the bound is the limit any unbiased estimator from the same
+    corners can reach. Batched over leading dimensions of ``R``, ``t``; returns ``{"kx", "ky", "u0", "v0",
+    "aspect"}`` (standard deviations; 0 for the principal point of model 1) and ``"cov"`` (..., g, g).
+    """
+    model = _check_model(model)
+    k4 = _as_k4(K)
+    R = np.asarray(R, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if R.shape[-2:] != (3, 3) or t.shape != R.shape[:-1] or R.ndim < 3:
+        raise InputError(f"R, t: expected shapes (..., n, 3, 3) and (..., n, 3), got {list(R.shape)}, {list(t.shape)}")
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(t))):
+        raise InputError("R, t: contain a non-finite number")
+    if not (np.isfinite(a) and np.isfinite(b) and a > 0 and b > 0):
+        raise InputError(f"a, b: expected positive half-sides, got {a!r}, {b!r}")
+    if not (np.isfinite(sigma_px) and sigma_px >= 0):
+        raise InputError(f"sigma_px: expected a non-negative number, got {sigma_px!r}")
+    n = R.shape[-3]
+    if n < {4: 4, 3: 3, 1: 1}[model]:
+        raise DegenerateGeometryError(f"R: {n} views cannot determine model {model}")
+    lead = R.shape[:-3]
+    rho = np.full(lead, b / a)
+    out = _residual_parts(np.broadcast_to(k4, lead + (4,)), rho, np.zeros(t.shape), t / a, R, model)
+    if out is None:
+        raise InputError("R, t: a rectangle corner lies behind the camera")
+    _, Jg, Jp = out
+    g = Jg.shape[-1]
+    cov = _schur_cov(Jg.reshape(lead + (n, 8, g)), Jp.reshape(lead + (n, 8, 6))) * sigma_px ** 2
+    d = np.sqrt(np.clip(np.diagonal(cov, axis1=-2, axis2=-1), 0.0, None))
+    if model == 4:
+        res = {"kx": d[..., 0], "ky": d[..., 1], "u0": d[..., 2], "v0": d[..., 3], "aspect": d[..., 4]}
+    elif model == 3:
+        res = {"kx": d[..., 0], "ky": d[..., 0], "u0": d[..., 1], "v0": d[..., 2], "aspect": d[..., 3]}
+    else:
+        z = np.zeros(lead)
+        res = {"kx": d[..., 0], "ky": d[..., 0], "u0": z, "v0": z, "aspect": d[..., 1]}
+    if not all(np.all(np.isfinite(v)) for v in res.values()):
+        raise DegenerateGeometryError("geometry: the Cramer-Rao bound is not finite (intrinsics not observable)")
+    res["cov"] = cov
+    return res
