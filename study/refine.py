@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from study.calibration import _DEGEN_QUAD, _NOT_CONVEX, CalibrationResult, _check_corners, _check_model, _raw_terms
-from study.camera import Intrinsics, _k_array
+from study.camera import Intrinsics
 from study.errors import DegenerateGeometryError, InputError
 
 _S = np.array([1.0, -1.0, -1.0, 1.0])
@@ -156,7 +156,10 @@ def _as_k4(initial: object) -> np.ndarray:
         return initial.intrinsics.array
     if isinstance(initial, Intrinsics):
         return initial.array
-    k = _k_array(initial)
+    try:
+        k = np.asarray(initial, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"initial: expected [kx, ky, u0, v0], got {initial!r}") from None
     if k.shape != (4,) or not np.all(np.isfinite(k)) or np.any(k[:2] <= 0):
         raise InputError(f"initial: expected [kx, ky, u0, v0] with kx, ky > 0, got {initial!r}")
     return k
