@@ -74,7 +74,7 @@ def vanishing_points(corners_uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------------------ drawing
-def _set_equal_3d(ax, points: np.ndarray, pad: float = 0.05) -> None:
+def _set_equal_3d(ax, points: np.ndarray, pad: float = 0.05, zoom: float = 1.0) -> None:
     p = np.asarray(points, float).reshape(-1, 3)
     lo, hi = p.min(0), p.max(0)
     span = np.maximum(hi - lo, 1e-9)
@@ -82,14 +82,17 @@ def _set_equal_3d(ax, points: np.ndarray, pad: float = 0.05) -> None:
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect(tuple(hi - lo))
+    ax.set_box_aspect(tuple(hi - lo), zoom=zoom)
 
 
-def _style_3d(ax, elev: float, azim: float) -> None:
+RIG_LABELS = ("x_c1 (mm)", "z_c1 (mm, depth)", "-y_c1 (mm, up)")
+
+
+def _style_3d(ax, elev: float, azim: float, labels: tuple[str, str, str] = ("x (mm)", "y (mm)", "z (mm)")) -> None:
     ax.view_init(elev=elev, azim=azim)
-    ax.set_xlabel("x (mm)", labelpad=-2)
-    ax.set_ylabel("y (mm)", labelpad=-2)
-    ax.set_zlabel("z (mm)", labelpad=-2)
+    ax.set_xlabel(labels[0], labelpad=-2, fontsize=7)
+    ax.set_ylabel(labels[1], labelpad=-2, fontsize=7)
+    ax.set_zlabel(labels[2], labelpad=-2, fontsize=7)
     ax.tick_params(labelsize=6, pad=0)
 
 
@@ -258,7 +261,8 @@ def fig2_world_frame(corners_w: np.ndarray, title: str = "") -> "plt.Figure":
 
 
 # -------------------------------------------------------------------------------------------- Fig. 3
-def fig3_camera_frames(cams: list[Camera], corners_w: np.ndarray, title: str = "") -> "plt.Figure":
+def fig3_camera_frames(cams: list[Camera], corners_w: np.ndarray, title: str = "",
+                       labels: tuple[str, str, str] = RIG_LABELS) -> "plt.Figure":
     """Fig. 3: the frames C1 and C2 (origin at the optical centre, z along the optical axis, x right, y
     down), their frusta, the translation 1T2 (O_c1 -> O_c2, written in C1) and the angle of 1R2."""
     if len(cams) < 2:
@@ -273,15 +277,15 @@ def fig3_camera_frames(cams: list[Camera], corners_w: np.ndarray, title: str = "
     dist = max(np.linalg.norm(c.center - centre) for c in (c1, c2))
     pts = [corners_w]
     for cam in (c1, c2):
-        pts.append(draw_camera(ax, cam, 0.18 * dist, axes_len=0.12 * dist))
+        pts.append(draw_camera(ax, cam, 0.25 * dist, axes_len=0.08 * dist))
         pts.append(cam.center[None])
     d = c2.center - c1.center
     ax.quiver(*c1.center, *d, color="k", lw=1.2, arrow_length_ratio=0.06)
     R12 = c1.R @ c2.R.T  # 1R2 = 1Rw (2Rw)^-1, Sec. IV-A
     T12 = c1.R @ d      # O_c1 -> O_c2 written in C1
     ax.text(*(c1.center + 0.5 * d), " 1T2, 1R2", fontsize=8)
-    _set_equal_3d(ax, np.vstack(pts))
-    _style_3d(ax, elev=22, azim=-50)
+    _set_equal_3d(ax, np.vstack(pts), zoom=1.25)
+    _style_3d(ax, elev=28, azim=-58, labels=labels)
     ang = float(rotation_angle_deg(np.eye(3), R12))
     ax.set_title((title + "\n" if title else "") +
                  f"|1T2| = {np.linalg.norm(T12):.0f} mm, 1T2 (in C1) = [{T12[0]:.0f}, {T12[1]:.0f}, {T12[2]:.0f}] mm, "
@@ -291,7 +295,7 @@ def fig3_camera_frames(cams: list[Camera], corners_w: np.ndarray, title: str = "
 
 # -------------------------------------------------------------------------------------------- Fig. 4
 def fig4_pose_sketch(cams: list[Camera], p0: np.ndarray, p1: np.ndarray, fractions1=(0.1, 0.55),
-                     fractions2=(0.35, 0.9), title: str = "") -> "plt.Figure":
+                     fractions2=(0.35, 0.9), title: str = "", labels: tuple[str, str, str] = RIG_LABELS) -> "plt.Figure":
     """Fig. 4: a line L_k (through p0, p1), points P11, P12 seen by C1 and *different* points P21, P22 seen
     by C2, the rays 1P_c1i / 1P_c2i and the two interpretation planes; their intersection is 1L_p12."""
     if len(cams) < 2:
@@ -303,8 +307,8 @@ def fig4_pose_sketch(cams: list[Camera], p0: np.ndarray, p1: np.ndarray, fractio
     P2 = np.array([p0 + f * L for f in fractions2])
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    fig = plt.figure(figsize=(11.0, 4.4))
-    ax = fig.add_axes([0.0, 0.0, 0.5, 1.0], projection="3d")
+    fig = plt.figure(figsize=(12.0, 4.6))
+    ax = fig.add_axes([-0.04, -0.05, 0.6, 1.05], projection="3d")
     ext = np.stack([p0 - 0.15 * L, p1 + 0.15 * L])
     ax.plot(*ext.T, color="k", lw=2.0)
     ax.text(*(p1 + 0.17 * L), "L_k", fontsize=9)
@@ -320,14 +324,15 @@ def fig4_pose_sketch(cams: list[Camera], p0: np.ndarray, p1: np.ndarray, fractio
             ax.text(*p, f" P{tag}{j + 1}", color=col, fontsize=8)
     ax.quiver(*P1[0], *(P1[1] - P1[0]), color="tab:green", lw=2.2, arrow_length_ratio=0.15)
     ax.text(*(0.5 * (P1[0] + P1[1])), "  1L_p12", color="tab:green", fontsize=8)
-    _set_equal_3d(ax, np.vstack(pts))
-    _style_3d(ax, elev=18, azim=-70)
+    _set_equal_3d(ax, np.vstack(pts), zoom=1.4)
+    _style_3d(ax, elev=24, azim=-62, labels=labels)
     ang = float(angle_between_deg(np.cross(P1[0] - c1.center, P1[1] - c1.center),
                                   np.cross(P2[0] - c2.center, P2[1] - c2.center)))
     ang = min(ang, 180.0 - ang)
-    ax.set_title(f"interpretation planes of C1 (blue) and C2 (red), {ang:.1f}° apart", fontsize=8)
+    fig.text(0.02, 0.9, f"interpretation planes of C1 (blue) and C2 (red), {ang:.1f}° apart;\n"
+             "their intersection is the direction 1L_p12 of L_k", fontsize=8)
     for k, (cam, P, col, tag) in enumerate(((c1, P1, "tab:blue", "1"), (c2, P2, "tab:red", "2"))):
-        axi = fig.add_axes([0.53 + 0.24 * k, 0.18, 0.21, 0.64])
+        axi = fig.add_axes([0.57 + 0.22 * k, 0.2, 0.2, 0.6])
         W, H = cam.image_size
         axi.add_patch(plt.Rectangle((0, 0), W - 1, H - 1, fill=False, color="k"))
         seg = cam.project(ext)
@@ -374,7 +379,136 @@ def fig5_configuration(cams: list[Camera], object_w: np.ndarray, tool_w: np.ndar
         d = np.linalg.norm(cam.center - obj_c)
         pts.append(draw_camera(ax, cam, 0.12 * d, axes_len=0.08 * d))
         pts.append(cam.center[None])
-    _set_equal_3d(ax, np.vstack(pts))
-    _style_3d(ax, elev=20, azim=-40)
+    _set_equal_3d(ax, np.vstack(pts), zoom=1.15)
+    _style_3d(ax, elev=20, azim=-40, labels=("x_r (mm)", "y_r (mm)", "z_r (mm)"))
     ax.set_title(title or "configuration of the pose-based visual control (Experiment 1)", fontsize=9)
     return fig
+
+
+# ------------------------------------------------------------------- scene specs read for the figures
+# study/scenes.py has no loader for these kinds yet, so the figures read the TOML directly, with the
+# conventions of the studies that use them (study/pose_study.py, study/control.py), stated here.
+DISPLAY_FROM_RIG = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+"""Rig frame (camera 1's: x right, y down, z forward) -> display frame (x right, y forward, z up)."""
+
+
+def _aim(eye: np.ndarray, target: np.ndarray, down: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(R, t)`` of a camera at ``eye`` looking at ``target`` with image y (down) as close to ``down``."""
+    z = np.asarray(target, float) - np.asarray(eye, float)
+    z /= np.linalg.norm(z)
+    x = np.cross(down, z)
+    if np.linalg.norm(x) < 1e-9:
+        raise DegenerateGeometryError("camera: viewing direction parallel to the image 'down' direction")
+    x /= np.linalg.norm(x)
+    R = np.stack([x, np.cross(z, x), z])
+    return R, -R @ np.asarray(eye, float)
+
+
+def _toml(path) -> dict:
+    import tomllib
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such scene spec") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML ({exc})") from None
+
+
+def _vec(d: dict, key: str, name: str, n: int = 3) -> np.ndarray:
+    try:
+        v = np.asarray(d[key], float)
+    except KeyError:
+        raise InputError(f"{name}: missing '{key}'") from None
+    except (TypeError, ValueError):
+        raise InputError(f"{name}.{key}: expected {n} numbers") from None
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise InputError(f"{name}.{key}: expected {n} finite numbers")
+    return v
+
+
+def rig_from_toml(path) -> tuple[list[Camera], np.ndarray, dict]:
+    """Cameras and a representative rectangle of a ``pose_two_cameras`` spec, in the display frame.
+
+    Cameras: ``eye``/``target`` in the rig frame (camera 1's frame), image y (down) as close to the rig's
+    +y as possible (as study/pose_study.py aims them). Rectangle: the ``[parallels]`` half-extents a, b,
+    centred at camera 1's target, its normal tilted from camera 1's optical axis by the middle of
+    ``tilt_deg`` toward azimuth 45 deg (the studies draw many such planes; this is one typical one).
+    """
+    from study.scenes import camera_from_spec
+
+    d = _toml(path)
+    name = getattr(path, "stem", str(path))
+    if d.get("kind") != "pose_two_cameras":
+        raise InputError(f"{path}: expected kind = 'pose_two_cameras', got {d.get('kind')!r}")
+    size = tuple(int(x) for x in d.get("image_size", IMAGE_SIZE))
+    cams = []
+    for i, key in enumerate(("camera1", "camera2")):
+        c = d.get(key)
+        if not isinstance(c, dict):
+            raise InputError(f"{path}: missing [{key}]")
+        R, t = _aim(_vec(c, "eye", f"{name}.{key}"), _vec(c, "target", f"{name}.{key}"), np.array([0.0, 1.0, 0.0]))
+        K = camera_from_spec(c.get("intrinsics", f"C{i + 1}"), f"{name}.{key}.intrinsics")
+        cams.append(Camera(f"C{i + 1}", K, R @ DISPLAY_FROM_RIG.T, t, size))
+    target = _vec(d["camera1"], "target", f"{name}.camera1")
+    p = d.get("parallels", {})
+    a, b = float(p.get("a_mm", 150.0)), float(p.get("b_mm", 100.0))
+    tilt = np.radians(np.mean(p.get("tilt_deg", [20.0, 50.0])))
+    az = np.radians(45.0)
+    nrm = np.array([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)])  # away from camera 1
+    ref = np.cross(nrm, [0.0, 1.0, 0.0])
+    ref /= np.linalg.norm(ref)
+    Rw = np.stack([ref, np.cross(nrm, ref), nrm], axis=1)
+    from study.camera import rectangle_corners
+
+    corners_rig = rectangle_corners(a, b) @ Rw.T + target
+    info = {"seed": d.get("seed"), "a": a, "b": b, "tilt_deg": float(np.degrees(tilt)), "name": d.get("name", name)}
+    return cams, corners_rig @ DISPLAY_FROM_RIG.T, info
+
+
+def experiment_from_toml(path) -> dict:
+    """Fig. 5's geometry from an ``experiment1`` spec (robot frame W_r, mm), as study/control.py uses it.
+
+    C1: axes parallel to W_r (``x_c = x_r, y_c = -z_r, z_c = y_r``); C2 aimed at ``target_mm`` with image y
+    as close to -z_r as possible; the object rectangle from centre, normal and x hint; the tool rectangle
+    in the end effector's x-y plane at the start pose ``Rot(axis, angle) 1R_ed`` with the desired pose
+    ``R_o diag(1, -1, -1)`` (the end effector's z axis against the object's normal).
+    """
+    from study.camera import rectangle_corners
+    from study.scenes import camera_from_spec, rotation_about
+
+    d = _toml(path)
+    name = getattr(path, "stem", str(path))
+    size = tuple(int(x) for x in d.get("image_size", IMAGE_SIZE))
+    cams = []
+    for key, c in sorted(d.get("cameras", {}).items()):
+        eye = _vec(c, "eye_mm", f"{name}.cameras.{key}")
+        if c.get("aligned_with_robot"):
+            R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+            t = -R @ eye
+        else:
+            R, t = _aim(eye, _vec(c, "target_mm", f"{name}.cameras.{key}"), np.array([0.0, 0.0, -1.0]))
+        cams.append(Camera(key, camera_from_spec(c.get("intrinsics", key), f"{name}.cameras.{key}"), R, t, size))
+    if len(cams) < 2:
+        raise InputError(f"{path}: expected [cameras.C1] and [cameras.C2]")
+    o = d.get("object", {})
+    c = _vec(o, "center_mm", f"{name}.object")
+    n = _vec(o, "normal", f"{name}.object")
+    n /= np.linalg.norm(n)
+    x = _vec(o, "x_hint", f"{name}.object")
+    x = x - (x @ n) * n
+    x /= np.linalg.norm(x)
+    R_o = np.stack([x, np.cross(n, x), n], axis=1)
+    a, b = _vec(o, "half_sides_mm", f"{name}.object", 2)
+    obj = rectangle_corners(a, b) @ R_o.T + c
+    s = d.get("start", {})
+    R_ed = R_o @ np.diag([1.0, -1.0, -1.0])
+    axis = _vec(s, "rotation_axis", f"{name}.start")
+    R_e = rotation_about(axis / np.linalg.norm(axis), np.radians(float(s.get("rotation_deg", 0.0)))) @ R_ed
+    tcp = _vec(s, "tcp_mm", f"{name}.start")
+    ta, tb = _vec(d.get("tool", {}), "half_sides_mm", f"{name}.tool", 2)
+    tool = rectangle_corners(ta, tb) @ R_e.T + tcp
+    return {"cameras": cams, "object": obj, "tool": tool, "ee_position": tcp, "ee_R": R_e,
+            "seed": d.get("seed"), "name": d.get("name", name)}
