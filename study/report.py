@@ -9,6 +9,7 @@ contents: no timestamp, no host name, files in sorted order, numbers in a fixed 
 from __future__ import annotations
 
 import csv
+import html
 import json
 import math
 import os
@@ -232,16 +233,17 @@ def figures_markdown(inp: ReportInputs, figures: list[PaperFigure]) -> tuple[str
         stems = figure_stems(fig_dir, f.number)
         used.update(stems)
         out.append(f"### Fig. {f.number}. {f.caption}\n")
-        quote = f"**Paper, Fig. {f.number}:** “{f.caption}”<br><br>**{f.location}:** “{f.description}”"
+        quote = (f"<b>Paper, Fig. {f.number}:</b> “{html.escape(f.caption)}”<br><br>"
+                 f"<b>{html.escape(f.location)}:</b> “{html.escape(f.description)}”")
         if f.ours:
-            quote += f"<br><br>**Ours:** {f.ours}"
+            quote += f"<br><br><b>Ours:</b> {html.escape(f.ours)}"
         if stems:
             imgs = "<br>".join(
                 f'<img src="{_rel(Path(inp.figures) / (s + ".png"), inp)}" width="440" alt="{s}"><br>'
                 f'<sub><code>{inp.figures}/{s}.png</code> (<a href="{_rel(Path(inp.figures) / (s + ".pdf"), inp)}">pdf</a>)</sub>'
                 for s in stems)
         else:
-            imgs = f"**missing**: no `{inp.figures}/fig{f.number}*.png` was produced"
+            imgs = f"<b>missing</b>: no <code>{inp.figures}/fig{f.number}*.png</code> was produced"
         out.append("<table><tr>")
         out.append(f'<td width="50%">{imgs}</td>')
         out.append(f'<td width="50%">{quote}</td>')

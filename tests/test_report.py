@@ -186,7 +186,7 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
     assert "`calibration:extra`" in text  # a value no claim uses is listed
     assert "| `scenes/s.toml` | `seed` | 7 |" in text and "views.noise_seed" in text
-    assert "### Fig. 9." in text and "no `results/figures/fig9*.png`" in text
+    assert "### Fig. 9." in text and "no <code>results/figures/fig9*.png</code>" in text
     assert "0.022371" in text  # table cells rounded to 5 significant digits
 
 
