@@ -1,0 +1,34 @@
+# Pose detection (Sec. IV) and sensitivity analysis (Sec. VI): issue 3. Whole fragment: ~15 s.
+POSE_CORE := $(CORE) study/pose.py study/scenes.py
+POSE_STUDY := $(POSE_CORE) study/sensitivity.py study/pose_study.py scenes/pose_two_cameras.toml
+
+POSE_TABLES := results/tables/pose_line_direction_noise.csv results/tables/pose_relative_rotation.csv \
+	results/tables/sensitivity_line_example.csv results/tables/sensitivity_linearization_line.csv
+RESULTS += $(POSE_TABLES)
+FIGURES += results/figures/pose_line_direction.png results/figures/pose_relative_rotation.png \
+	results/figures/sensitivity_linearization.png
+BENCH += results/bench/pose.csv
+
+results/tables/pose_line_direction_noise.csv results/figures/pose_line_direction.png &: scripts/pose_line_direction.py $(POSE_STUDY) $(FIG)
+	@echo "study: pose line direction"
+	@nice $(PY) scripts/pose_line_direction.py
+
+results/tables/pose_relative_rotation.csv results/figures/pose_relative_rotation.png &: scripts/pose_relative_rotation.py $(POSE_STUDY) $(FIG)
+	@echo "study: pose relative rotation"
+	@nice $(PY) scripts/pose_relative_rotation.py
+
+results/tables/sensitivity_line_example.csv: scripts/sensitivity_examples.py $(POSE_CORE) study/sensitivity.py
+	@echo "study: sensitivity worked examples"
+	@$(PY) scripts/sensitivity_examples.py
+
+results/tables/sensitivity_linearization_line.csv results/figures/sensitivity_linearization.png &: scripts/sensitivity_linearization.py $(POSE_STUDY) $(FIG)
+	@echo "study: sensitivity linearization check"
+	@nice $(PY) scripts/sensitivity_linearization.py
+
+results/reference/pose.json: scripts/reference_pose.py $(POSE_STUDY)
+	@echo "reference: pose"
+	@$(PY) scripts/reference_pose.py
+
+results/bench/pose.csv: scripts/bench_pose.py $(POSE_CORE) study/sensitivity.py
+	@echo "bench: pose"
+	@nice $(PY) scripts/bench_pose.py

@@ -1,0 +1,79 @@
+#!/usr/bin/env python
+"""Check the first-order models of Sec. VI against Monte Carlo: line pose (51)+(57) and cross ratio (67)/(69).
+
+Writes results/tables/sensitivity_linearization_line.csv, results/tables/sensitivity_linearization_cross_ratio.csv,
+results/figures/sensitivity_linearization.{png,pdf} and sensitivity values.
+"""
+import argparse
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--spec", default="scenes/pose_two_cameras.toml")
+    ap.add_argument("--trials", type=int, default=60, help="noise draws per line")
+    ap.add_argument("--cr-trials", type=int, default=2000, help="noise draws per cross-ratio geometry")
+    args = ap.parse_args()
+
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from study.figures import save_figure
+    from study.io import write_csv
+    from study.pose_study import cross_ratio_study, line_direction_study, load_rig
+    from study.values import write_values
+
+    rig = load_rig(args.spec)
+    _, line = line_direction_study(rig, [0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0], args.trials)
+    line.insert(0, "seed", rig.seed)
+    write_csv("results/tables/sensitivity_linearization_line.csv", line)
+    cr = []
+    for step in (10.0, 25.0):
+        c = cross_ratio_study(rig, [0.05, 0.1, 0.2, 0.5, 1.0, 2.0], [30.0, 50.0, 100.0, 150.0, 200.0], step, args.cr_trials)
+        c.insert(0, "step_mm", step)
+        cr.append(c)
+    import pandas as pd
+    cr = pd.concat(cr, ignore_index=True)
+    cr.insert(0, "seed", rig.seed)
+    write_csv("results/tables/sensitivity_linearization_cross_ratio.csv", cr)
+
+    # where does the first-order model hold (MC RMS within 10 % of the prediction)?
+    def limit(x, ratio):
+        ok = np.abs(ratio - 1) <= 0.1
+        bad = ~ok & np.isfinite(ratio)
+        return float(np.min(x[bad])) if bad.any() else float(np.max(x))
+
+    lin_line = limit(line.predicted_rms_deg.to_numpy(), line.mc_over_predicted.to_numpy())
+    crv = cr[cr.failed == 0]
+    lin_cr = limit(crv.pred67_rms_rel.to_numpy(), crv.mc_over_pred67.to_numpy())
+    small = cr[cr.pred67_rms_rel < 0.05]
+    write_values("sensitivity", {
+        "line_linear_limit_deg": {"value": lin_line, "note": "smallest first-order RMS direction error (deg) at "
+                                  "which the Monte-Carlo RMS departs from (51)+(57) by more than 10 %"},
+        "cr_linear_limit_rel": {"value": lin_cr, "note": "smallest first-order relative distance error at which "
+                                "the Monte-Carlo RMS departs from (67) by more than 10 %"},
+        "cr_eq69_ratio_median": {"value": float(np.median(small.mc_over_pred69)), "note": "median MC / (69) RMS "
+                                 "where (67) predicts < 5 %: (69) underestimates when r is not << r_de"},
+    })
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    sc = ax[0].scatter(line.predicted_rms_deg, line.mc_over_predicted, c=np.log10(line.sigma_px), s=14, cmap="viridis")
+    ax[0].set_xscale("log")
+    ax[0].axhspan(0.9, 1.1, color="grey", alpha=0.2)
+    ax[0].set_xlabel("first-order RMS line-direction error (deg), per plane-angle bin")
+    ax[0].set_ylabel("Monte-Carlo RMS / first-order RMS")
+    ax[0].set_title("line pose (51)+(57)")
+    fig.colorbar(sc, ax=ax[0], label="log10 sigma (px)")
+    ax[1].scatter(crv.pred67_rms_rel, crv.mc_over_pred67, s=10, label="MC / (67)")
+    ax[1].scatter(crv.pred67_rms_rel, crv.mc_over_pred69, s=10, marker="x", label="MC / (69)")
+    ax[1].set_xscale("log")
+    ax[1].set_yscale("log")
+    ax[1].axhspan(0.9, 1.1, color="grey", alpha=0.2)
+    ax[1].set_xlabel("first-order RMS relative distance error (67)")
+    ax[1].set_ylabel("Monte-Carlo RMS / model RMS")
+    ax[1].set_title("cross-ratio distance (trials without failure)")
+    ax[1].legend(fontsize=7)
+    save_figure(fig, "results/figures/sensitivity_linearization")
+
+
+if __name__ == "__main__":
+    main()
