@@ -1,0 +1,338 @@
+"""The pose-based visual-control law of Sec. V (eqs. (36)-(47), (71)-(72)) and the position-based baseline.
+
+Pure numpy functions of measured quantities: no rendering, no files, no state. Frames as in the paper:
+W_r the robot frame, C_1 camera 1 (its axes parallel to W_r's, so ``1R_r`` is known by construction),
+E the end effector (origin = the tool's end point, z axis ``a`` = the tool's pointing direction), W_o the
+object. ``aRb`` maps vectors written in b into a. Lengths in mm, angles in radians unless named ``_deg``.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from study.errors import DegenerateGeometryError, InputError
+
+#: Desired end-effector orientation relative to the object for Experiment 1 (``oR_ed``): the tool's z axis
+#: along the opposite of the object's normal ("approaches ... along the opposite direction of the surface
+#: normal"), its x axis along the object's x axis (P2 -> P1), so its y axis is the object's -y.
+R_OE_DESIRED = np.diag([1.0, -1.0, -1.0])
+
+
+def _unit(v: np.ndarray, name: str) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"{name}: contains a non-finite number")
+    if np.any(n < 1e-12):
+        raise DegenerateGeometryError(f"{name}: zero-length vector has no direction")
+    return v / n
+
+
+def _rot(R: np.ndarray, name: str) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    if R.shape[-2:] != (3, 3) or not np.all(np.isfinite(R)):
+        raise InputError(f"{name}: expected finite rotation matrices (..., 3, 3), got shape {R.shape}")
+    return R
+
+
+# --------------------------------------------------------------------------------------------- rotations
+def pose_error(R_1r: np.ndarray, R_1ed: np.ndarray, R_rem: np.ndarray) -> np.ndarray:
+    """Pose error ``rR_ea = (1R_r)^-1 1R_ed (rR_em)^-1`` of eq. (37), from (36) ``(1R_r)^-1 1R_ed = rR_ea rR_em``.
+
+    ``R_1r`` is W_r's pose in C_1, ``R_1ed`` the desired end-effector pose in C_1, ``R_rem`` the measured
+    end-effector pose in W_r. Batched over leading dimensions.
+    """
+    R_1r, R_1ed, R_rem = _rot(R_1r, "1R_r"), _rot(R_1ed, "1R_ed"), _rot(R_rem, "rR_em")
+    return np.swapaxes(R_1r, -1, -2) @ R_1ed @ np.swapaxes(R_rem, -1, -2)
+
+
+def axis_angle(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(f, theta)`` with ``R = Rot(f, theta)``, eq. (38): unit axis ``(..., 3)``, angle in [0, pi] ``(...)``.
+
+    For ``theta = 0`` the axis is undefined and ``[0, 0, 1]`` is returned (any axis gives the identity).
+    """
+    R = _rot(R, "R")
+    lead = R.shape[:-2]
+    rv = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(lead + (3,))
+    theta = np.linalg.norm(rv, axis=-1)
+    safe = np.where(theta > 1e-15, theta, 1.0)[..., None]
+    f = np.where(theta[..., None] > 1e-15, rv / safe, np.array([0.0, 0.0, 1.0]))
+    return f, theta
+
+
+def rot(f: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``Rot(f, theta)``: rotation by ``theta`` (rad) about the unit axis ``f`` (Rodrigues), batched, eq. (38)."""
+    f = _unit(f, "rotation axis f")
+    theta = np.asarray(theta, dtype=float)
+    rv = f * theta[..., None]
+    lead = rv.shape[:-1]
+    return Rotation.from_rotvec(rv.reshape(-1, 3)).as_matrix().reshape(lead + (3, 3))
+
+
+def step_rotation(R_rea: np.ndarray, k_theta: float) -> np.ndarray:
+    """One control step's pose adjustment ``rR_ec = Rot(rf, k_theta rtheta)``, eq. (39), ``0 < k_theta <= 1``."""
+    if not (0.0 < k_theta <= 1.0):
+        raise InputError(f"k_theta: expected 0 < k_theta <= 1, got {k_theta!r}")
+    f, theta = axis_angle(R_rea)
+    return rot(f, k_theta * theta)
+
+
+def desired_pose(R_1o: np.ndarray, R_oed: np.ndarray = R_OE_DESIRED) -> np.ndarray:
+    """Desired end-effector pose in C_1 "determined from 1R_o" (Sec. V-B): ``1R_ed = 1R_o oR_ed``."""
+    return _rot(R_1o, "1R_o") @ _rot(R_oed, "oR_ed")
+
+
+def rotation_from_edges(dirs_x: np.ndarray, dirs_y: np.ndarray) -> np.ndarray:
+    """Object pose ``1R_o = [n o a]`` from measured side-line directions (Sec. IV-B2 and V-B).
+
+    ``dirs_x (k, 3)`` are unit directions of the sides parallel to the object's x axis (P2 -> P1, P3 -> P4),
+    ``dirs_y (k, 3)`` those parallel to its y axis (P4 -> P1, P3 -> P2). The means give ``n`` and ``o``, the
+    normal is their vector product ``a = n x o`` (the text's "vector product of the two neighbor sidelines"),
+    and the nearest rotation to ``[n o a]`` (polar decomposition) absorbs the measured non-orthogonality.
+    """
+    n = _unit(np.mean(_unit(dirs_x, "dirs_x").reshape(-1, 3), axis=0), "mean x direction")
+    o = _unit(np.mean(_unit(dirs_y, "dirs_y").reshape(-1, 3), axis=0), "mean y direction")
+    if abs(float(n @ o)) > np.cos(np.radians(30.0)):
+        raise DegenerateGeometryError("object sides: the two side directions are nearly parallel")
+    a = _unit(np.cross(n, o), "object normal")
+    M = np.stack([n, o, a], axis=1)
+    U, _, Vt = np.linalg.svd(M)
+    return U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+
+
+def direction_alignment(a_em: np.ndarray, a_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Axis and angle turning the tool direction ``a_em`` onto the desired direction ``a_r``, eq. (71).
+
+    ``f = a_em x a_r / |a_em x a_r|``, ``theta = arccos(a_em . a_r)`` (computed with atan2, exact near 0).
+    Parallel directions give ``theta = 0`` (axis ``[0, 0, 1]``); antiparallel ones have no defined axis and
+    raise :class:`DegenerateGeometryError`.
+    """
+    a_em, a_r = _unit(a_em, "a_em"), _unit(a_r, "a_r")
+    c = np.cross(a_em, a_r)
+    s = np.linalg.norm(c, axis=-1)
+    theta = np.arctan2(s, np.einsum("...i,...i->...", a_em, a_r))
+    if np.any((s < 1e-9) & (theta > 1.0)):
+        raise DegenerateGeometryError("tool direction: opposite to the desired direction, no rotation axis")
+    f = np.where(s[..., None] > 1e-15, c / np.where(s > 1e-15, s, 1.0)[..., None], np.array([0.0, 0.0, 1.0]))
+    return f, theta
+
+
+def alignment_pose_error(R_1r: np.ndarray, a_em_1: np.ndarray, a_r_1: np.ndarray) -> np.ndarray:
+    """Experiment 2's pose error in W_r: (72) ``1R_ed = Rot(1f, 1theta)`` applied to (37).
+
+    Derivation: (72) is the rotation, in C_1, that turns the measured tool direction onto the desired one,
+    so the desired pose is ``Rot(1f, 1theta) 1R_em`` with ``1R_em = 1R_r rR_em``. Substituting in (37),
+    ``rR_ea = (1R_r)^-1 Rot(1f, 1theta) 1R_r rR_em (rR_em)^-1 = (1R_r)^-1 Rot(1f, 1theta) 1R_r``, i.e. the
+    same rotation written in W_r: ``Rot((1R_r)^-1 1f, 1theta)``. The measured pose ``rR_em`` cancels.
+    """
+    R_1r = _rot(R_1r, "1R_r")
+    f, theta = direction_alignment(a_em_1, a_r_1)
+    return np.swapaxes(R_1r, -1, -2) @ rot(f, theta) @ R_1r
+
+
+# --------------------------------------------------------------------------------------------- translation
+def offset_compensation(R_rec: np.ndarray, T_rem: np.ndarray) -> np.ndarray:
+    """Translation ``rT_e1`` that keeps the end effector's position fixed under the rotation ``rR_ec``, eq. (41).
+
+    The command (47) acts in W_r by left multiplication (:class:`study.robot.SimulatedRobot`): the new
+    position is ``rR_ec rT_em + rT_e1 + rT_e2``. "The position of the end effector is assumed to be fixed
+    during the pose adjustment", so with ``rT_e2 = 0`` it must equal ``rT_em``, which gives
+    ``rT_e1 = rT_em - rR_ec rT_em``. The printed (41), ``-rR_ec rT_em``, is this expression without the
+    ``rT_em`` term (the paper's increment is relative to the current position); the test checks the
+    position stays fixed.
+    """
+    R_rec = _rot(R_rec, "rR_ec")
+    T = np.asarray(T_rem, dtype=float)
+    return T - np.einsum("...ij,...j->...i", R_rec, T)
+
+
+def constant_step(R_1r: np.ndarray, P_oe_1: np.ndarray, k_s: float) -> np.ndarray:
+    """First steps' translation ``rT_e2 = k_s (1R_r)^-1 1P'_oe``, eq. (42).
+
+    ``P_oe_1`` is the direction (normalised here to the unit ``1P'_oe``) from the end effector to the
+    object in C_1. As in Sec. VII-A (``k_s = 25 mm``), ``k_s`` is a constant step length in mm, not the
+    printed ``0 < k_s < 1`` factor (see READING-NOTES).
+    """
+    if not (np.isfinite(k_s) and k_s > 0):
+        raise InputError(f"k_s: expected a positive step length (mm), got {k_s!r}")
+    u = _unit(P_oe_1, "1P'_oe")
+    return k_s * np.einsum("...ji,...j->...i", _rot(R_1r, "1R_r"), u)
+
+
+def image_distances(uv_e_prev2: np.ndarray, uv_e_prev: np.ndarray, uv_e: np.ndarray,
+                    uv_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(r_e^{i-1}, r_e^i, r_de^i)`` of eq. (44) for one camera: image distances moved by the tool point
+    between samples i-2 -> i-1 and i-1 -> i, and from the tool point to the target point at sample i."""
+    pts = [np.asarray(p, dtype=float) for p in (uv_e_prev2, uv_e_prev, uv_e, uv_d)]
+    for p, nm in zip(pts, ("uv_e^{i-2}", "uv_e^{i-1}", "uv_e^i", "uv_d")):
+        if p.shape[-1:] != (2,) or not np.all(np.isfinite(p)):
+            raise InputError(f"{nm}: expected finite image points (..., 2)")
+    a, b, c, d = pts
+    return (np.linalg.norm(b - a, axis=-1), np.linalg.norm(c - b, axis=-1), np.linalg.norm(d - c, axis=-1))
+
+
+def cross_ratio_solve(d_em_prev: np.ndarray, d_em: np.ndarray, r_e_prev: np.ndarray, r_e: np.ndarray,
+                      r_de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve eq. (43) (READING-NOTES: second row's numerator is ``r_e2^{i-1} + r_e2^i``) for ``d_ed``.
+
+    Four collinear points, the tool at samples i-2, i-1, i and the target, have the cross ratio
+    ``(AC/BC) / (AD/BD)`` with ``AC = d^{i-1} + d^i``, ``BC = d^i``, ``AD = d^{i-1} + d^i + d_ed``,
+    ``BD = d^i + d_ed``; it equals the image cross ratio ``Cr`` built from ``r`` the same way. With
+    ``A = (d^{i-1} + d^i) / d^i``, ``A (d^i + d_ed) = Cr (d^{i-1} + d^i + d_ed)`` gives the closed form
+    ``d_ed = (d^{i-1} + d^i) (Cr - 1) / (A - Cr)``, where ``Cr - 1 = r^{i-1} r_de / (r^i (r^{i-1} + r^i + r_de))``.
+    Returns ``(d_ed, valid)``; an estimate is invalid (and set to 0) when a moved distance is zero (the text's
+    "cannot be estimated") or ``A <= Cr`` (the image puts the target at or beyond the vanishing point).
+    """
+    d1, d2, r1, r2, rd = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (d_em_prev, d_em, r_e_prev, r_e, r_de)))
+    if not all(np.all(np.isfinite(x)) for x in (d1, d2, r1, r2, rd)):
+        raise InputError("cross ratio: distances contain a non-finite number")
+    if np.any((d1 < 0) | (d2 < 0) | (r1 < 0) | (r2 < 0) | (rd < 0)):
+        raise InputError("cross ratio: distances must be non-negative")
+    ok = (d1 > 0) & (d2 > 0) & (r1 > 0) & (r2 > 0)
+    r2s = np.where(ok, r2, 1.0)
+    d2s = np.where(ok, d2, 1.0)
+    cr_minus_1 = r1 * rd / (r2s * (r1 + r2s + rd))
+    A_minus_cr = (d1 + d2s) / d2s - 1.0 - cr_minus_1
+    ok &= A_minus_cr > 1e-12 * (d1 + d2s) / d2s
+    d = np.where(ok, (d1 + d2s) * cr_minus_1 / np.where(ok, A_minus_cr, 1.0), 0.0)
+    return d, ok
+
+
+def cross_ratio_distance(d_em_prev: float, d_em: float, r_e_prev: float, r_e: float, r_de: float) -> np.ndarray:
+    """Tool-to-target distance ``d_ed`` from eq. (43) (see :func:`cross_ratio_solve`); raises
+    :class:`DegenerateGeometryError` where it cannot be estimated."""
+    d, ok = cross_ratio_solve(d_em_prev, d_em, r_e_prev, r_e, r_de)
+    if not np.all(ok):
+        raise DegenerateGeometryError("cross ratio: a moved distance is zero or the target lies at the "
+                                      "vanishing point; the distance cannot be estimated")
+    return d
+
+
+def fuse_distances(d1: float, ok1: bool, d2: float, ok2: bool, reached: bool) -> float | None:
+    """The fall-backs of Sec. V-B after (44): the mean of both cameras' estimates, the only valid one when one
+    camera's moved image distance is zero, and 0 ("the end effector has reached the target") when both are.
+
+    Deviation, documented: with both moved image distances zero the text's rule makes a loop that pauses
+    once stop forever, so 0 is returned only when ``reached`` (the tool-to-target image distances ``r_de``
+    are also near zero); otherwise ``None`` tells the caller to keep its previous (filtered) estimate.
+    """
+    if ok1 and ok2:
+        return 0.5 * (float(d1) + float(d2))
+    if ok1:
+        return float(d1)
+    if ok2:
+        return float(d2)
+    return 0.0 if reached else None
+
+
+def low_pass(previous: float | None, value: float, alpha: float) -> float:
+    """First-order low-pass filter ``y_i = alpha y_{i-1} + (1 - alpha) x_i`` (Sec. VII-A filters the distance;
+    the filter is not specified: this is the simplest one). The first sample passes unchanged."""
+    if not (0.0 <= alpha < 1.0):
+        raise InputError(f"low_pass alpha: expected 0 <= alpha < 1, got {alpha!r}")
+    return float(value) if previous is None else alpha * float(previous) + (1.0 - alpha) * float(value)
+
+
+def position_error(d_ed: float, R_1r: np.ndarray, P_oe_1: np.ndarray) -> np.ndarray:
+    """Tool-to-target error in W_r, eq. (45): ``e_ed = d_ed (1R_r)^-1 1P'_oe`` (unit direction E -> W_o)."""
+    return float(d_ed) * np.einsum("ji,j->i", _rot(R_1r, "1R_r"), _unit(P_oe_1, "1P'_oe"))
+
+
+def _gain(K: np.ndarray, name: str) -> np.ndarray:
+    K = np.asarray(K, dtype=float)
+    if K.shape == (3,):
+        K = np.diag(K)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+        raise InputError(f"{name}: expected a 3x3 gain matrix or its diagonal (3,)")
+    return K
+
+
+def pid_step(errors: np.ndarray, Kp: np.ndarray, Ki: np.ndarray | None = None, Kd: np.ndarray | None = None) -> np.ndarray:
+    """Approach step ``rT_e2 = Kp e^i + Ki sum_j e^j + Kd (e^i - e^{i-1})``, eq. (46).
+
+    ``errors (n, 3)`` holds ``e_ed^1 .. e_ed^i`` (45) in W_r, the last row the current one. READING-NOTES:
+    the printed derivative term's second row ``e_yed^i - e_zed^{i-1}`` is ``e_yed^i - e_yed^{i-1}``.
+    With one sample the derivative term is zero.
+    """
+    e = np.asarray(errors, dtype=float)
+    if e.ndim != 2 or e.shape[1] != 3 or e.shape[0] < 1 or not np.all(np.isfinite(e)):
+        raise InputError(f"errors: expected a finite (n >= 1, 3) history, got shape {e.shape}")
+    out = _gain(Kp, "Kp") @ e[-1]
+    if Ki is not None:
+        out = out + _gain(Ki, "Ki") @ e.sum(axis=0)
+    if Kd is not None and e.shape[0] > 1:
+        out = out + _gain(Kd, "Kd") @ (e[-1] - e[-2])
+    return out
+
+
+def limit_step(T: np.ndarray, max_norm: float) -> np.ndarray:
+    """Scale the translation so that its length is at most ``max_norm`` (Sec. VII: "limited to 25 mm")."""
+    if not (np.isfinite(max_norm) and max_norm > 0):
+        raise InputError(f"step limit: expected a positive length, got {max_norm!r}")
+    T = np.asarray(T, dtype=float)
+    n = np.linalg.norm(T, axis=-1, keepdims=True)
+    return T * np.minimum(1.0, max_norm / np.where(n > 0, n, 1.0))
+
+
+def command(R_rec: np.ndarray, T_e1: np.ndarray, T_e2: np.ndarray) -> np.ndarray:
+    """One step's adjustment ``rH_ec = [[rR_ec, rT_e1 + rT_e2], [0, 1]]``, eq. (47)."""
+    H = np.eye(4)
+    H[:3, :3] = _rot(R_rec, "rR_ec")
+    H[:3, 3] = np.asarray(T_e1, dtype=float) + np.asarray(T_e2, dtype=float)
+    if not np.all(np.isfinite(H)):
+        raise InputError("command: non-finite translation")
+    return H
+
+
+# --------------------------------------------------------------------------------------------- baseline
+def triangulate(uv1: np.ndarray, uv2: np.ndarray, K1: np.ndarray, K2: np.ndarray, R1: np.ndarray, t1: np.ndarray,
+                R2: np.ndarray, t2: np.ndarray, min_angle_deg: float = 0.5) -> np.ndarray:
+    """Stereo point reconstruction for the position-based baseline [2]: the midpoint of the two rays.
+
+    Cameras map ``x_c = R x + t`` (2) with intrinsics ``K = [kx, ky, u0, v0]`` (1); the ray of camera j is
+    ``X = c_j + s d_j`` with ``c_j = -R_j^T t_j`` and ``d_j = R_j^T M_in^-1 [u, v, 1]``. The point minimising
+    the squared distances to both rays solves ``sum_j (I - d_j d_j^T) X = sum_j (I - d_j d_j^T) c_j``.
+    Points ``(..., 2)`` in each image give ``(..., 3)`` in the common frame; rays closer than
+    ``min_angle_deg`` to parallel raise :class:`DegenerateGeometryError`.
+    """
+    from study.camera import back_project
+
+    out = []
+    sys_A = 0.0
+    sys_b = 0.0
+    dirs = []
+    for uv, K, R, t in ((uv1, K1, R1, t1), (uv2, K2, R2, t2)):
+        R = _rot(R, "camera R")
+        c = -R.T @ np.asarray(t, dtype=float)
+        d = _unit(back_project(uv, K) @ R, "ray")  # rows: R^T ray
+        P = np.eye(3) - d[..., :, None] * d[..., None, :]
+        sys_A = sys_A + P
+        sys_b = sys_b + P @ c
+        dirs.append(d)
+        out.append(c)
+    ang = np.degrees(np.arccos(np.clip(np.abs(np.einsum("...i,...i->...", dirs[0], dirs[1])), 0.0, 1.0)))
+    if np.any(ang < min_angle_deg):
+        raise DegenerateGeometryError(f"triangulation: rays within {min_angle_deg} deg of parallel")
+    return np.linalg.solve(sys_A, sys_b[..., None])[..., 0]
+
+
+def position_based_step(tip_r: np.ndarray, base_r: np.ndarray, target_r: np.ndarray, normal_r: np.ndarray,
+                        T_rem: np.ndarray, k_theta: float, Kp: np.ndarray, step_limit_mm: float) -> tuple[np.ndarray, dict]:
+    """One step of the position-based baseline [2] for Experiment 2, all in W_r from stereo reconstruction.
+
+    The tool direction ``a_em = (tip - base)/|.|`` is turned toward ``a_r = -normal`` (pointing into the
+    object) by ``k_theta`` of the angle of (71) about the tool's end point ((39), (41) with the controller's
+    ``rT_em``); the translation is ``Kp (target - tip)`` limited to ``step_limit_mm``. Returns ``rH_ec`` (47)
+    and the quantities logged.
+    """
+    tip_r, base_r, target_r = (np.asarray(x, dtype=float) for x in (tip_r, base_r, target_r))
+    a_em = _unit(tip_r - base_r, "tool direction")
+    a_r = -_unit(normal_r, "object normal")
+    f, theta = direction_alignment(a_em, a_r)
+    if not (0.0 < k_theta <= 1.0):
+        raise InputError(f"k_theta: expected 0 < k_theta <= 1, got {k_theta!r}")
+    R_ec = rot(f, k_theta * theta)
+    e = target_r - tip_r
+    T_e2 = limit_step(_gain(Kp, "Kp") @ e, step_limit_mm)
+    H = command(R_ec, offset_compensation(R_ec, T_rem), T_e2)
+    return H, {"theta": float(theta), "e": e, "distance": float(np.linalg.norm(e)), "a_em": a_em}
