@@ -45,8 +45,38 @@ def main() -> None:
     except DegenerateGeometryError:
         detected = bool(flat.any())
 
+    # Sec. IV-B2 counts: a plane from three points (two independent vectors), a cuboid from three edges
+    from study.errors import StudyError
+    from study.pose import cuboid_rotation, plane_normal_from_points
+    from study.scenes import rotation_about
+    Rp = rotation_about(np.array([1.0, 0.0, 0.0]), np.radians(35.0)) @ rotation_about(np.array([0.0, 1.0, 0.0]), np.radians(-25.0))
+    P = np.array([[0, 0, 0], [150, 0, 0], [20, 110, 0]], float) @ Rp.T + rig.target
+    q1, _ = rig.view(P, 1)
+    q2, _ = rig.view(P, 2)
+    try:
+        plane_normal_from_points(q1[:2], q2[:2], rig.K1, rig.K2, rig.R_12)
+        min_pts = 2
+    except StudyError:
+        n_true = Rp[:, 2] * np.sign(Rp[:, 2] @ np.cross(P[1] - P[0], P[2] - P[0]))
+        n_est = plane_normal_from_points(q1, q2, rig.K1, rig.K2, rig.R_12) @ rig.R1   # camera 1 -> rig
+        min_pts = 3 if angle_between_deg(n_est, n_true) < 1e-6 else -1
+    seg = [(0, 1), (0, 2), (1, 2)]
+    D = line_direction(np.stack([q1[list(ij)] for ij in seg]), np.stack([q2[list(ij)] for ij in seg]),
+                       rig.K1, rig.K2, rig.R_12)
+    sv = np.linalg.svd(D, compute_uv=False)
+    n_indep = int((sv > 1e-9 * sv[0]).sum())
+    E = cuboid_rotation(*(Rp @ rig.R1.T).T)
+    cub = 3 if np.allclose(E, Rp @ rig.R1.T, atol=1e-12) else -1
+
     r05 = by_noise.set_index("sigma_px").loc[0.5]
     write_values("pose", {
+        "plane_min_points": {"value": min_pts, "note": "plane_normal_from_points rejects two points and gives the "
+                             "exact normal from three (noise-free, unmatched line points, C1/C2 rig)"},
+        "plane_independent_vectors": {"value": n_indep, "note": "numerical rank of the three measured directions "
+                                      "P0P1, P0P2, P1P2 of three plane points"},
+        "cuboid_edges": {"value": cub, "note": "cuboid_rotation uses three edge directions and returns R exactly "
+                         "from noise-free ones (two perpendicular edges would fix R too, d3 = d1 x d2; the third is "
+                         "redundancy for the orthogonalization)"},
         "line_direction_noise_free_error_deg": {"value": exact, "note": f"max over {int(ok.sum())} random lines "
                                                 "seen by C1 and C2 from unmatched points (plane angle > "
                                                 f"{MIN_PLANE_ANGLE_DEG} deg)"},

@@ -16,7 +16,7 @@ def main() -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-        from study.errors import StudyError
+    from study.errors import StudyError
     from study.figures import save_figure
     from study.io import write_csv
     from study.pose import rotation_from_parallels

@@ -109,6 +109,17 @@ def main() -> None:
     vals["vib_gain_exact_cur"] = {"value": gc, "note": "first-order (67) gain on Delta r/r"}
     vals["eq59_general_dLx"] = {"value": float(gen[0]), "note": "general (51), separate kx, ky, case-2 pattern 0.1 px"}
     vals["eq59_general_dLy"] = {"value": float(gen[1]), "note": "general (51), separate kx, ky, case-2 pattern 0.1 px"}
+    # Case 2 as the maximum: under the linear model the largest |dLx| for |errors| <= e is reached by the
+    # sign pattern of the coefficients; check the example and random lines of the rig (general Jacobian)
+    from study.pose_study import load_rig, sample_lines
+    rig = load_rig("scenes/pose_two_cameras.toml")
+    ls = sample_lines(rig, 500)
+    Jr = s.line_pose_jacobian(ls.points1, ls.points2, rig.K1, rig.K2, rig.R_12)
+    match = np.all(np.sign(Jr[:, 0]) == s.CASE2_PATTERN, -1) | np.all(np.sign(Jr[:, 0]) == -s.CASE2_PATTERN, -1)
+    vals["case2_is_maximum"] = {"value": worst, "note": "in the VI-A example the case-2 signs equal the signs of "
+                                "every coefficient of dLx (and opposite for dLy), so (59) is the linearized maximum; "
+                                f"over 500 random lines of our two-camera rig (cameras ~18 deg apart, 1R2 != I) it holds "
+                                f"for {match.mean():.0%} of lines: Case 2 is the maximum only for some geometries"}
     vals["eq59_k"] = {"value": float(ex["k"]), "note": "the k in (59) that reproduces the printed dLx, dLy: kx1"}
     write_values("sensitivity", vals)
 

@@ -7,6 +7,7 @@ All sweeps are vectorized over trials and geometries.
 """
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,11 +17,32 @@ import pandas as pd
 from study.camera import Intrinsics, angle_between_deg, project, rotation_angle_deg
 from study.errors import InputError
 from study.pose import interpretation_plane_angle_deg, line_direction, relative_rotation, rotation_from_parallels
-from study.scenes import _load_toml, _range, camera_from_spec
+from study.scenes import camera_from_spec
 from study import sensitivity as sens
 
 SEED_OFFSETS = {"lines": 1, "line_noise": 2, "parallels": 3, "parallels_noise": 4, "cross_ratio": 5}
 PLANE_BINS = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 12.0, 20.0)
+
+
+def _load_toml(path: str | Path) -> dict:
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such scene spec") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML ({exc})") from None
+
+
+def _range(d: dict, key: str, default: tuple[float, float], name: str) -> tuple[float, float]:
+    v = d.get(key, default)
+    try:
+        lo, hi = (float(x) for x in v)
+    except (TypeError, ValueError):
+        raise InputError(f"{name}.{key}: expected [low, high]") from None
+    if not (np.isfinite(lo) and np.isfinite(hi)) or lo > hi:
+        raise InputError(f"{name}.{key}: expected finite [low, high] with low <= high, got {v!r}")
+    return lo, hi
 
 
 def aim(eye: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
