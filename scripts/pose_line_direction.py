@@ -21,7 +21,8 @@ def main() -> None:
     from study.camera import angle_between_deg
     from study.figures import save_figure
     from study.io import write_csv
-    from study.pose import MIN_PLANE_ANGLE_DEG, DegenerateGeometryError, line_direction
+    from study.errors import DegenerateGeometryError
+    from study.pose import MIN_PLANE_ANGLE_DEG, line_direction
     from study.pose_study import line_direction_study, load_rig, sample_lines
     from study.values import write_values
 
