@@ -17,7 +17,7 @@ results/tables/pose_relative_rotation.csv results/figures/pose_relative_rotation
 	@echo "study: pose relative rotation"
 	@nice $(PY) scripts/pose_relative_rotation.py
 
-results/tables/sensitivity_line_example.csv: scripts/sensitivity_examples.py $(POSE_CORE) study/sensitivity.py
+results/tables/sensitivity_line_example.csv: scripts/sensitivity_examples.py $(POSE_STUDY)
 	@echo "study: sensitivity worked examples"
 	@$(PY) scripts/sensitivity_examples.py
 

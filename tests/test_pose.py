@@ -266,3 +266,12 @@ def test_cli_errors_are_one_line_exit_2(tmp_path, capsys, cmd, edit, msg):
 def test_cli_missing_file(tmp_path, capsys):
     assert cli_main(["line-pose", str(tmp_path / "nope.json")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_batched_intrinsics_per_view():
+    rng = np.random.default_rng(12)
+    R, t = random_views(rng, 4, K=C1)
+    Ks = np.array([C1.array, C2.array, C1.array * [1.1, 0.9, 1, 1], C2.array])
+    c = np.stack([project_world(rectangle_corners(200.0, 120.0), R[i], t[i], Ks[i]) for i in range(4)])
+    for method in ("svd", "paper"):
+        assert np.allclose(rotation_from_rectangle(c, Ks, method), R, atol=1e-9)
