@@ -147,7 +147,7 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) 
     if not nz > 0:
         raise InputError("look_at: eye and target coincide")
     z = z / nz
-    x = np.cross(z, -np.asarray(up, dtype=float))
+    x = np.cross(z, np.asarray(up, dtype=float))  # image right; then y = z x x points along -up (image down)
     nx = np.linalg.norm(x)
     if nx < 1e-9:
         raise InputError("look_at: up is parallel to the viewing direction")

@@ -37,6 +37,14 @@ def test_look_at_points_optical_axis_at_target():
     assert uv.shape == (4, 2)
 
 
+def test_look_at_image_down_is_minus_up():
+    # a camera on the -y side looking along +y with z up: image right = world +x, image down = world -z
+    R, t = look_at([0.0, -2000.0, 0.0], [0.0, 0.0, 0.0], up=(0.0, 0.0, 1.0))
+    assert np.allclose(R, [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)
+    above = project_world([[0.0, 0.0, 100.0], [100.0, 0.0, 0.0]], R, t, C1)
+    assert above[0, 1] < C1.v0 and above[1, 0] > C1.u0  # a point above the target is imaged higher (smaller v)
+
+
 def test_angles():
     Rz = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]])
     assert rotation_angle_deg(np.eye(3), Rz) == pytest.approx(90.0)
