@@ -62,7 +62,7 @@ def main() -> None:
                 "value": round(kerr, 4),
                 "note": f"camera {cam}, model {model}: largest |kx|,|ky| relative error (%) from rendered views"}
             values[f"calib_{cam}_m{model}_k_err_pct_noise_rms"] = {
-                "value": round(float(max(rows[-3]["kx_err_pct"], rows[-3]["ky_err_pct"])), 4),
+                "value": round(float(max(rows[-4]["kx_err_pct"], rows[-4]["ky_err_pct"])), 4),
                 "note": f"camera {cam}, model {model}: RMS of kx/ky error (%) with analytic corners + matching noise"}
             if model != 1:
                 values[f"calib_{cam}_m{model}_pp_err_px"] = {

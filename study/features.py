@@ -114,32 +114,34 @@ def _hough_lines(pts: np.ndarray, n_lines: int, name: str) -> list[tuple[float, 
     thetas = np.deg2rad(np.arange(0.0, 180.0, 1.0))
     cs, sn = np.cos(thetas), np.sin(thetas)
     lines = []
-    if len(pts) > 1600:  # the coarse lines do not need every boundary pixel
-        pts = pts[:: int(np.ceil(len(pts) / 1600))]
-    left = pts
+    if len(pts) > 1000:  # the coarse lines do not need every boundary pixel; a fixed random subset
+        # (a regular stride would alias with the row-major order and drop whole sides)
+        pts = pts[np.sort(np.random.default_rng(0).choice(len(pts), 1000, replace=False))]
+    rho_all = pts[:, :1] * cs + pts[:, 1:] * sn  # (N, T), computed once
+    off = np.floor(rho_all.min()) - 1
+    ri_all = np.rint(rho_all - off).astype(np.int64)
+    nr = int(ri_all.max()) + 1
+    flat_all = ri_all + nr * np.arange(len(thetas))
+    left = np.ones(len(pts), bool)
     for _ in range(n_lines):
-        if len(left) < 10:
+        if left.sum() < 10:
             raise FeatureError(f"{name}: the region is not a quadrilateral (found {len(lines)} sides)")
-        rho = left[:, :1] * cs + left[:, 1:] * sn  # (N, T)
-        off = np.floor(rho.min()) - 1
-        ri = np.rint(rho - off).astype(np.int64)
-        nr = int(ri.max()) + 1
-        acc = np.bincount((ri + nr * np.arange(len(thetas))).ravel(), minlength=nr * len(thetas))
+        acc = np.bincount(flat_all[left].ravel(), minlength=nr * len(thetas))
         j = int(np.argmax(acc))
         ti, rj = divmod(j, nr)
         th, r = thetas[ti], rj + off
         # refine (theta, rho) on the supporting points by total least squares
-        d = left[:, 0] * np.cos(th) + left[:, 1] * np.sin(th) - r
-        sup = np.abs(d) < 1.5
+        d = pts[:, 0] * np.cos(th) + pts[:, 1] * np.sin(th) - r
+        sup = left & (np.abs(d) < 1.5)
         if sup.sum() >= 5:
-            q = left[sup]
+            q = pts[sup]
             c = q.mean(axis=0)
             _, _, vt = np.linalg.svd(q - c, full_matrices=False)
             nrm = vt[1]
             th, r = float(np.arctan2(nrm[1], nrm[0])), float(nrm @ c)
         lines.append((th, r))
-        d = left[:, 0] * np.cos(th) + left[:, 1] * np.sin(th) - r
-        left = left[np.abs(d) > 2.5]
+        d = pts[:, 0] * np.cos(th) + pts[:, 1] * np.sin(th) - r
+        left &= np.abs(d) > 2.5
     return lines
 
 
@@ -168,9 +170,10 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     v0 = np.floor(v).astype(np.int64)
     fu = (u - u0)[..., None]
     fv = (v - v0)[..., None]
-    f = img.astype(np.float32)
-    return ((1 - fu) * (1 - fv) * f[v0, u0] + fu * (1 - fv) * f[v0, u0 + 1]
-            + (1 - fu) * fv * f[v0 + 1, u0] + fu * fv * f[v0 + 1, u0 + 1])
+    f = img
+    g = np.float32
+    return ((1 - fu) * (1 - fv) * f[v0, u0].astype(g) + fu * (1 - fv) * f[v0, u0 + 1].astype(g)
+            + (1 - fu) * fv * f[v0 + 1, u0].astype(g) + fu * fv * f[v0 + 1, u0 + 1].astype(g))
 
 
 def subpixel_edge_points(img: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.ndarray,
@@ -260,17 +263,32 @@ def _marker_corner(differs: np.ndarray, gu: np.ndarray, gv: np.ndarray, corners:
     from study.render import MARKER_INSET, MARKER_SIZE
 
     lo, hi = MARKER_INSET + 0.15 * MARKER_SIZE, MARKER_INSET + 0.85 * MARKER_SIZE
+    sq_unit = np.array([[lo, lo, 1.0], [hi, lo, 1.0], [hi, hi, 1.0], [lo, hi, 1.0]])
+    u_org, v_org = gu[0, 0], gv[0, 0]
     scores, cents = [], []
     for i in range(4):
-        Hi = np.linalg.inv(homography_unit_square(corners[[i, (i + 1) % 4, (i + 2) % 4, (i + 3) % 4]]))
-        w = Hi[2, 0] * gu + Hi[2, 1] * gv + Hi[2, 2]
-        s_ = (Hi[0, 0] * gu + Hi[0, 1] * gv + Hi[0, 2]) / w
-        t_ = (Hi[1, 0] * gu + Hi[1, 1] * gv + Hi[1, 2]) / w
+        Hm = homography_unit_square(corners[[i, (i + 1) % 4, (i + 2) % 4, (i + 3) % 4]])
+        img_sq = sq_unit @ Hm.T
+        img_sq = img_sq[:, :2] / img_sq[:, 2:]
+        # only the pixels in the bounding box of the marker square's image
+        c0 = int(max(np.floor(img_sq[:, 0].min()) - u_org, 0))
+        c1 = int(min(np.ceil(img_sq[:, 0].max()) - u_org + 1, gu.shape[1]))
+        r0 = int(max(np.floor(img_sq[:, 1].min()) - v_org, 0))
+        r1 = int(min(np.ceil(img_sq[:, 1].max()) - v_org + 1, gu.shape[0]))
+        if c1 - c0 < 2 or r1 - r0 < 2:
+            scores.append(0.0)
+            cents.append(None)
+            continue
+        bu, bv, bd = gu[r0:r1, c0:c1], gv[r0:r1, c0:c1], differs[r0:r1, c0:c1]
+        Hi = np.linalg.inv(Hm)
+        w = Hi[2, 0] * bu + Hi[2, 1] * bv + Hi[2, 2]
+        s_ = (Hi[0, 0] * bu + Hi[0, 1] * bv + Hi[0, 2]) / w
+        t_ = (Hi[1, 0] * bu + Hi[1, 1] * bv + Hi[1, 2]) / w
         sq = (s_ > lo) & (s_ < hi) & (t_ > lo) & (t_ < hi)
         n = sq.sum()
-        hit = sq & differs
+        hit = sq & bd
         scores.append(hit.sum() / n if n >= 4 else 0.0)
-        cents.append(np.array([gu[hit].mean(), gv[hit].mean()]) if hit.any() else None)
+        cents.append(np.array([bu[hit].mean(), bv[hit].mean()]) if hit.any() else None)
     order = np.argsort(scores)[::-1]
     best, second = scores[order[0]], scores[order[1]]
     if best < 0.6:
@@ -321,10 +339,11 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
             or corners[:, 1].max() > H - 1):
         raise FeatureError(f"{name}: a corner is out of the image")
     # the quad's colour: median of its interior (the marker is a small part of it)
-    core = ndimage.binary_erosion(comp, iterations=3)
-    if core.sum() < 20:
+    inner_v, inner_u = np.nonzero(comp & ~boundary)
+    if len(inner_v) < 20:
         raise FeatureError(f"{name}: the quadrilateral is too small")
-    c_quad = np.median(img[ov:ov + comp.shape[0], ou:ou + comp.shape[1]][core][::3].astype(np.float32), axis=0)
+    step = max(1, len(inner_v) // 4000)
+    c_quad = np.median(img[inner_v[::step] + ov, inner_u[::step] + ou].astype(np.float32), axis=0)
     # sub-pixel edges and least-squares lines
     fitted, epts, rms = [], [], []
     for k in range(4):
@@ -342,14 +361,14 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     gv, gu = np.mgrid[ov:ov + comp.shape[0], ou:ou + comp.shape[1]]
     dist = np.max([ln[0] * gu + ln[1] * gv - ln[2] for ln in fitted], axis=0)  # < 0 inside
     poly_area = abs(_signed_area(corners))
-    pix = img[ov:ov + comp.shape[0], ou:ou + comp.shape[1]].astype(np.float32)
+    crop = img[ov:ov + comp.shape[0], ou:ou + comp.shape[1]]
     ring = (dist > 2.0) & (dist < 5.0) & ~comp
     if ring.sum() < 10:
         raise FeatureError(f"{name}: the quadrilateral fills its surroundings (no background around it)")
-    c_bg = np.median(pix[ring][::2], axis=0)
-    near_bg = ((pix - c_bg) ** 2).sum(axis=2) < max(tol, 40.0) ** 2
+    c_bg = np.median(crop[ring][::2].astype(np.float32), axis=0)
     extra = int((comp & (dist > 1.5)).sum())
-    notch = int((~comp & (dist < -1.5) & near_bg).sum())
+    hole = ~comp & (dist < -1.5)
+    notch = int((((crop[hole].astype(np.float32) - c_bg) ** 2).sum(axis=1) < max(tol, 40.0) ** 2).sum())
     if extra + notch > 0.02 * poly_area + 10:
         raise FeatureError(f"{name}: the region is not a quadrilateral")
     for k in range(4):
@@ -361,7 +380,8 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
         corners = corners[::-1].copy()
     marker_uv = None
     if marker:
-        differs = (dist < -1.0) & (((pix - c_quad) ** 2).sum(axis=2) > max(tol, 40.0) ** 2)
+        differs = dist < -1.0
+        differs[differs] = ((crop[differs].astype(np.float32) - c_quad) ** 2).sum(axis=1) > max(tol, 40.0) ** 2
         start, marker_uv = _marker_corner(differs, gu, gv, corners, name)
     else:
         start = int(np.argmin(corners.sum(axis=1)))
