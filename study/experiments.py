@@ -220,9 +220,9 @@ def parse_spec(d: dict, name: str) -> ExperimentSpec:
     cams = d["cameras"]
     if not all(isinstance(cams.get(c), dict) for c in ("C1", "C2")):
         raise InputError(f"{name}.cameras: needs tables C1 and C2")
-    c1, c2 = _camera(cams["C1"], f"{name}.cameras.C1"), _camera(cams["C2"], f"{name}.cameras.C2")
-    if not cams["C1"].get("aligned_with_robot", False):
+    if cams["C1"].get("aligned_with_robot", False) is not True:
         raise InputError(f"{name}.cameras.C1: the method needs C1's axes parallel to W_r (aligned_with_robot = true)")
+    c1, c2 = _camera(cams["C1"], f"{name}.cameras.C1"), _camera(cams["C2"], f"{name}.cameras.C2")
     o = d["object"]
     nrm = _unit(_vec(o, "normal", f"{name}.object"), f"{name}.object.normal")
     xh = _vec(o, "x_hint", f"{name}.object", default=[1.0, 0.0, 0.0])

@@ -16,7 +16,6 @@ A run that raises a :class:`StudyError` (a failed calibration, a degenerate meas
 """
 from __future__ import annotations
 
-from dataclasses import replace
 
 import numpy as np
 
@@ -92,4 +91,27 @@ def sweep(spec: ExperimentSpec, n_seeds: int, base_seed: int, axes: dict[str, tu
     return rows
 
 
-__all__ = ["EXTRINSIC_MM_PER_DEG", "LEVELS", "run_config", "run_cell", "cell_stats", "sweep", "replace"]
+__all__ = ["EXTRINSIC_MM_PER_DEG", "LEVELS", "run_config", "run_cell", "cell_stats", "sweep", "reference_metrics"]
+
+
+#: The reduced run of the CI accuracy regression (scripts/reference_experiments.py, tests/test_reference_experiments.py).
+REFERENCE_SEEDS = (11, 12, 13)
+
+
+def reference_metrics(seeds: tuple[int, ...] = REFERENCE_SEEDS) -> dict[str, float]:
+    """Mean final errors and steps of Experiment 1 (pose-based) and Experiment 2 (both methods), analytic
+    observer at the specs' noise, fixed seeds (a few seconds)."""
+    from study.experiments import load_experiment
+
+    out: dict[str, float] = {}
+    for number, methods in ((1, ("pose_based",)), (2, ("pose_based", "position_based"))):
+        spec = load_experiment(number)
+        for m in methods:
+            fn = run_pose_based if m == "pose_based" else run_position_based
+            rs = [fn(spec, RunConfig(seed=s, noise_px=spec.noise_px)).summary for s in seeds]
+            key = f"exp{number}_{m}"
+            out[f"{key}_pos_mean_mm"] = float(np.mean([r["final_position_error_mm"] for r in rs]))
+            out[f"{key}_ori_mean_deg"] = float(np.mean([r["final_orientation_error_deg"] for r in rs]))
+            out[f"{key}_steps_mean"] = float(np.mean([r["steps"] for r in rs]))
+            out[f"{key}_converged_frac"] = float(np.mean([r["converged"] for r in rs]))
+    return out
