@@ -516,30 +516,40 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
             # object pose 1R_o from its side lines (Sec. IV-B, V-B)
             lx1, ly1 = rectangle_lines(last_obj[0])
             lx2, ly2 = rectangle_lines(last_obj[1])
+            # every space line of this step in one batched call of Sec. IV-B's (30)-(35): the object's two
+            # +X and two +Y sides, the tool point -> object centre line, and the bar (Experiment 2)
+            pts1 = [lx1, ly1, np.stack([tool[0], centre[0]])[None]]
+            pts2 = [lx2, ly2, np.stack([tool[1], centre[1]])[None]]
+            if spec.number == 2:
+                pts1.append(obs[0]["bar"][None])
+                pts2.append(obs[1]["bar"][None])
+            P1, P2 = np.concatenate(pts1), np.concatenate(pts2)
             try:
-                R_1o = ctl.rotation_from_edges(line_direction(lx1, lx2, K1, K2, R_12),
-                                               line_direction(ly1, ly2, K1, K2, R_12))
-            except DegenerateGeometryError:
+                dirs = line_direction(P1, P2, K1, K2, R_12)
+            except DegenerateGeometryError:  # find which ones: keep the previous value of those
                 degenerate += 1
-                if R_1o is None:
-                    raise
-            # direction from the tool point to the object's centre
-            try:
-                P_oe = line_direction(np.stack([tool[0], centre[0]]), np.stack([tool[1], centre[1]]), K1, K2, R_12)
-            except DegenerateGeometryError:
-                degenerate += 1
-                if P_oe is None:
-                    raise
+                dirs = [None] * len(P1)
+                for k in range(len(P1)):
+                    try:
+                        dirs[k] = line_direction(P1[k], P2[k], K1, K2, R_12)
+                    except DegenerateGeometryError:
+                        pass
+            if all(dirs[k] is not None for k in range(4)):
+                R_1o = ctl.rotation_from_edges(np.stack(dirs[0:2]), np.stack(dirs[2:4]))
+            elif R_1o is None:
+                raise DegenerateGeometryError(f"step {i}: the object's sides give no direction (Sec. VII-B)")
+            if dirs[4] is not None:
+                P_oe = dirs[4]  # direction from the tool point to the object's centre
+            elif P_oe is None:
+                raise DegenerateGeometryError(f"step {i}: the tool-to-object line gives no direction")
             # pose error (37)-(38)
             if spec.number == 1:
                 R_rea = ctl.pose_error(R_1r, ctl.desired_pose(R_1o), H_em[:3, :3])
             else:
-                try:
-                    a_em = line_direction(obs[0]["bar"], obs[1]["bar"], K1, K2, R_12)
-                except DegenerateGeometryError:
-                    degenerate += 1
-                    if a_em is None:
-                        raise
+                if dirs[5] is not None:
+                    a_em = dirs[5]
+                elif a_em is None:
+                    raise DegenerateGeometryError(f"step {i}: the bar gives no direction")
                 R_rea = ctl.alignment_pose_error(R_1r, a_em, -R_1o[:, 2])
             _, theta = ctl.axis_angle(R_rea)
             R_ec = ctl.step_rotation(R_rea, c.k_theta)
