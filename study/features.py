@@ -338,12 +338,15 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     if (corners[:, 0].min() < 0 or corners[:, 1].min() < 0 or corners[:, 0].max() > W - 1
             or corners[:, 1].max() > H - 1):
         raise FeatureError(f"{name}: a corner is out of the image")
-    # the quad's colour: median of its interior (the marker is a small part of it)
-    inner_v, inner_u = np.nonzero(comp & ~boundary)
-    if len(inner_v) < 20:
-        raise FeatureError(f"{name}: the quadrilateral is too small")
-    step = max(1, len(inner_v) // 4000)
-    c_quad = np.median(img[inner_v[::step] + ov, inner_u[::step] + ou].astype(np.float32), axis=0)
+    # the quad's colour: median of samples 3 px inside the coarse sides (robust to the marker, to a hole
+    # in the middle of a frame-shaped object and to what shows through it)
+    inner = []
+    for k in range(4):
+        a, b = corners[k - 1], corners[k]
+        f = np.linspace(0.15, 0.85, 24)[:, None]
+        inner.append(a + f * (b - a) - 3.0 * L[k][:2])
+    inner = np.concatenate(inner)
+    c_quad = np.median(_bilinear(img, inner[:, 0], inner[:, 1]), axis=0)
     # sub-pixel edges and least-squares lines
     fitted, epts, rms = [], [], []
     for k in range(4):

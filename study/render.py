@@ -370,11 +370,20 @@ class Renderer:
 
     def _mesh_and_pose(self, p: Primitive) -> tuple[tuple, Any, np.ndarray]:
         if isinstance(p, Quad):
-            key = ("quad", p.corners_w.tobytes(), p.color, p.marker, p.marker_color)
-            polys = [(p.corners_w, p.color)]
+            # geometry in the quad's own frame (origin P1, x along P1->P2, z along the normal), so a rigid
+            # quad that moves (a tool) only changes its node pose
+            P = p.corners_w
+            ex = (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
+            ez = p.normal
+            T = np.eye(4)
+            T[:3, :3] = np.stack([ex, np.cross(ez, ex), ez], axis=1)
+            T[:3, 3] = P[0]
+            local = (P - P[0]) @ T[:3, :3]
+            key = ("quad", np.round(local, 6).tobytes(), p.color, p.marker, p.marker_color)
+            polys = [(local, p.color)]
             if p.marker:
-                polys.append((p.marker_corners(), p.marker_color))
-            return key, (lambda: self._poly_mesh(polys)), np.eye(4)
+                polys.append(((p.marker_corners() - P[0]) @ T[:3, :3], p.marker_color))
+            return key, (lambda: self._poly_mesh(polys)), T
         if isinstance(p, Box):
             key = ("box", p.size.tobytes(), p.color, p.R.tobytes())
             c = box_corners(p.size)
@@ -475,13 +484,13 @@ class Renderer:
 
 def degrade(rgb: np.ndarray, noise_sigma: float = 0.0, blur_sigma: float = 0.0, seed: int | None = None) -> np.ndarray:
     """Gaussian blur (``blur_sigma`` px) then additive Gaussian noise (``noise_sigma`` grey levels), uint8."""
-    img = rgb.astype(np.float64)
+    img = rgb.astype(np.float32)
     if blur_sigma > 0:
         from scipy.ndimage import gaussian_filter
 
-        img = gaussian_filter(img, sigma=(blur_sigma, blur_sigma, 0), mode="nearest")
+        img = gaussian_filter(img, sigma=(blur_sigma, blur_sigma, 0), mode="nearest", truncate=3.5)
     if noise_sigma > 0:
-        img = img + np.random.default_rng(seed).normal(0.0, noise_sigma, img.shape)
+        img += np.float32(noise_sigma) * np.random.default_rng(seed).standard_normal(img.shape, dtype=np.float32)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 

@@ -150,3 +150,56 @@ def corners_from_table(df, label: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
     ok = g["detected"].to_numpy().reshape(n, 4).all(axis=1)
     r = g.iloc[0]
     return det, tru, ok, Intrinsics(float(r.kx), float(r.ky), float(r.u0), float(r.v0))
+
+
+REFERENCE = {"views": 8, "placements": 4, "noise_grey": 10.0, "blur_px": 1.0, "noise_seed": 20060506}
+
+
+def reference_metrics(calib_spec: str = "scenes/calibration_c1.toml",
+                      rig_spec: str = "scenes/render_rig.toml") -> tuple[dict, dict]:
+    """The reduced, seeded render study of the CI regression (a few seconds): metrics and tolerances.
+
+    8 calibration views of C1 and of its square-pixel variant, rendered clean and once degraded (blur 1 px,
+    noise 10 grey levels, fixed seed); 4 rig placements in both cameras. Tolerances allow for Mesa /
+    BLAS differences between machines (pixels may differ in anti-aliasing), not for a convention error.
+    """
+    from study.camera import project_world, rectangle_corners
+    from study.render import Renderer, degrade
+    from study.scenes import load_spec
+
+    ref = REFERENCE
+    seq, R, t = calibration_views("C1", n=ref["views"], spec=calib_spec)
+    rig = load_spec(rig_spec)
+    rects = rig.sample_placements(ref["placements"])
+    Ksq = square_pixel(seq.camera)
+    with Renderer(seq.image_size) as r:
+        imgs = render_quads(r, seq.camera, R, t, seq.a, seq.b)
+        imgs_sq = render_quads(r, Ksq, R, t, seq.a, seq.b)
+        (d1, d2), (t1, t2), ok_rig = rig_corners(rig, rects, r)
+    truth = project_world(rectangle_corners(seq.a, seq.b), R, t, seq.camera)
+    truth_sq = project_world(rectangle_corners(seq.a, seq.b), R, t, Ksq)
+    det, ok = detect_all(imgs)
+    det_sq, ok_sq = detect_all(imgs_sq)
+    noisy = [degrade(im, ref["noise_grey"], ref["blur_px"], ref["noise_seed"] + i) for i, im in enumerate(imgs)]
+    det_n, ok_n = detect_all(noisy)
+    e = (det - truth)[ok]
+    en = (det_n - truth)[ok_n]
+    m1 = calib_errors(calibrate_model(det_sq[ok_sq], 1, Ksq), Ksq)
+    m4 = calib_errors(calibrate_model(det[ok], 4, seq.camera), seq.camera)
+    rot = relative_rotation_errors(rig, None, corners=(d1[ok_rig], d2[ok_rig]))
+    metrics = {
+        "views_detected": int(ok.sum() + ok_sq.sum() + ok_n.sum()),
+        "corner_rms_px": float(np.sqrt(np.mean(np.sum(e ** 2, -1)))),
+        "corner_max_px": float(np.abs(e).max()),
+        "corner_bias_u_px": float(e[..., 0].mean()),
+        "corner_bias_v_px": float(e[..., 1].mean()),
+        "corner_rms_px_noisy": float(np.sqrt(np.mean(np.sum(en ** 2, -1)))),
+        "calib_m1_k_err_pct": float(m1["kx_err_pct"]),
+        "calib_m4_kx_err_pct": float(m4["kx_err_pct"]),
+        "rot12_err_deg_median": float(np.median(rot)),
+    }
+    tol = {"views_detected": {"abs": 0}, "corner_rms_px": {"abs": 0.01}, "corner_max_px": {"abs": 0.05},
+           "corner_bias_u_px": {"abs": 0.01}, "corner_bias_v_px": {"abs": 0.01},
+           "corner_rms_px_noisy": {"abs": 0.01}, "calib_m1_k_err_pct": {"abs": 0.05},
+           "calib_m4_kx_err_pct": {"abs": 0.4}, "rot12_err_deg_median": {"abs": 0.03}}
+    return metrics, tol

@@ -251,3 +251,22 @@ def test_cli_detect_errors(tmp_path):
         p = _cli("detect-rectangle", str(tmp_path / f))
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
         assert f in p.stderr and msg in p.stderr, p.stderr
+
+
+def test_frame_shaped_object_with_tool_in_its_hole(renderer):
+    """A window-like frame (four strips) with a tool seen through the hole: the outer corners."""
+    R, t = look_at([250.0, -2200.0, 500.0], [0.0, 0.0, 0.0])
+    Rq = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    a, b, w = 150.0, 100.0, 35.0
+
+    def rect(x0, x1, y0, y1):
+        return np.array([[x1, y1, 0], [x0, y1, 0], [x0, y0, 0], [x1, y0, 0]]) @ Rq.T
+
+    strips = [rect(-a, a, b - w, b), rect(-a, a, -b, -b + w), rect(-a, -a + w, -b, b), rect(a - w, a, -b, b)]
+    prims = [Quad(s, color=(1.0, 1.0, 1.0), marker=False) for s in strips]
+    prims.append(Quad(rect(20, 60, -20, 10) + [0.0, -200.0, 0.0], color=(0.95, 0.5, 0.1), marker=False))
+    fr = renderer.render(prims, C1, R, t)
+    c = detect_quad_edges(fr.rgb, (1.0, 1.0, 1.0), marker=False)["corners"]
+    truth = project_world(rectangle_corners(a, b) @ Rq.T, R, t, C1)
+    d = np.linalg.norm(c[:, None] - truth[None], axis=-1).min(axis=1)  # order aside (no marker)
+    assert d.max() < 0.3

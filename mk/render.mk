@@ -1,0 +1,32 @@
+# Procedural scenes, headless rendering and feature extraction: the chain on real images (issue 4).
+# Whole fragment (clean run): ~75 s on the 2-core machine (noise sweep ~50 s, corners ~10 s, bench ~15 s).
+RENDER_CORE := $(CORE) study/render.py study/features.py study/scenes.py study/render_study.py
+RENDER_CHAIN := $(RENDER_CORE) study/calibration.py study/pose.py
+RENDER_SCENES := scenes/calibration_c1.toml scenes/render_rig.toml
+
+RENDER_TABLES := results/tables/render_corners.csv results/tables/render_calibration.csv \
+	results/tables/render_rotation.csv results/tables/render_noise_sweep.csv
+RESULTS += $(RENDER_TABLES)
+FIGURES += results/figures/render_corners.png results/figures/render_calibration.png \
+	results/figures/render_noise_sweep.png
+BENCH += results/bench/render.csv
+
+results/tables/render_corners.csv results/figures/render_corners.png &: scripts/render_corners.py $(RENDER_CORE) $(RENDER_SCENES) $(FIG)
+	@echo "study: render corner accuracy"
+	@nice $(PY) scripts/render_corners.py
+
+results/tables/render_calibration.csv results/tables/render_rotation.csv results/figures/render_calibration.png &: scripts/render_calibration.py results/tables/render_corners.csv $(RENDER_CHAIN) scenes/render_rig.toml $(FIG)
+	@echo "study: calibration and 1R2 from rendered views"
+	@nice $(PY) scripts/render_calibration.py
+
+results/tables/render_noise_sweep.csv results/figures/render_noise_sweep.png &: scripts/render_noise_sweep.py $(RENDER_CHAIN) scenes/calibration_c1.toml $(FIG)
+	@echo "study: render noise and blur sweep"
+	@nice $(PY) scripts/render_noise_sweep.py
+
+results/reference/render.json: scripts/reference_render.py $(RENDER_CHAIN) $(RENDER_SCENES)
+	@echo "reference: render"
+	@nice $(PY) scripts/reference_render.py
+
+results/bench/render.csv: scripts/bench_render.py $(RENDER_CORE) scenes/calibration_c1.toml
+	@echo "bench: render"
+	@nice $(PY) scripts/bench_render.py
