@@ -9,19 +9,19 @@ results/figures/fig1_parallels.png: scripts/fig1_parallels.py $(SCHEMATIC) $(COR
 	@echo "figure: fig1_parallels"
 	@$(PY) scripts/fig1_parallels.py
 
-results/figures/fig2_world_frame.png: scripts/fig2_world_frame.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/pose_two_cameras.toml
+results/figures/fig2_world_frame.png: scripts/fig2_world_frame.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/render_rig.toml
 	@echo "figure: fig2_world_frame"
 	@$(PY) scripts/fig2_world_frame.py
 
-results/figures/fig3_camera_frames.png: scripts/fig3_camera_frames.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/pose_two_cameras.toml
+results/figures/fig3_camera_frames.png: scripts/fig3_camera_frames.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/render_rig.toml
 	@echo "figure: fig3_camera_frames"
 	@$(PY) scripts/fig3_camera_frames.py
 
-results/figures/fig4_pose_sketch.png: scripts/fig4_pose_sketch.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/pose_two_cameras.toml
+results/figures/fig4_pose_sketch.png: scripts/fig4_pose_sketch.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/render_rig.toml
 	@echo "figure: fig4_pose_sketch"
 	@$(PY) scripts/fig4_pose_sketch.py
 
-results/figures/fig5_configuration.png: scripts/fig5_configuration.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/experiment1.toml
+results/figures/fig5_configuration.png: scripts/fig5_configuration.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py study/experiments.py study/control.py study/robot.py scenes/experiment1.toml
 	@echo "figure: fig5_configuration"
 	@$(PY) scripts/fig5_configuration.py
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Fig. 3 (camera frames assignment), redrawn from the two-camera rig scenes/pose_two_cameras.toml."""
+"""Fig. 3 (camera frames assignment), redrawn from the two-camera rig scenes/render_rig.toml with its first
+sampled rectangle placement."""
 from __future__ import annotations
 
 import argparse
@@ -7,15 +8,17 @@ import argparse
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--spec", default="scenes/pose_two_cameras.toml")
+    ap.add_argument("--spec", default="scenes/render_rig.toml")
     ap.add_argument("--out", default="results/figures/fig3_camera_frames")
     args = ap.parse_args(argv)
     from study.figures import save_figure
-    from study.schematics import fig3_camera_frames, rig_from_toml
+    from study.scenes import load_spec
+    from study.schematics import fig3_camera_frames, rig_cameras
 
-    cams, corners, info = rig_from_toml(args.spec)
-    fig = fig3_camera_frames(cams, corners, title=f"camera frames of {args.spec} (seed {info['seed']}); "
-                             f"rectangle tilted {info['tilt_deg']:.0f}° from C1's axis")
+    rig = load_spec(args.spec)
+    rect = rig.sample_placements(1)[0]
+    fig = fig3_camera_frames(rig_cameras(rig), rect.corners_w,
+                             title=f"camera frames of {args.spec} (seed {rig.seed}), first rectangle placement")
     save_figure(fig, args.out)
     return 0
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fig. 5 (configuration of the visual control), redrawn from scenes/experiment1.toml."""
+"""Fig. 5 (configuration of the visual control), redrawn from scenes/experiment1.toml (study.experiments)."""
 from __future__ import annotations
 
 import argparse
@@ -10,12 +10,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spec", default="scenes/experiment1.toml")
     ap.add_argument("--out", default="results/figures/fig5_configuration")
     args = ap.parse_args(argv)
+    from study.experiments import load_experiment
     from study.figures import save_figure
-    from study.schematics import experiment_from_toml, fig5_configuration
+    from study.schematics import experiment_cameras, fig5_configuration
 
-    s = experiment_from_toml(args.spec)
-    fig = fig5_configuration(s["cameras"], s["object"], s["tool"], s["ee_position"], s["ee_R"],
-                             title=f"Experiment 1 set-up ({args.spec}, seed {s['seed']}): start pose")
+    spec = load_experiment(args.spec)
+    sc, H = spec.scene, spec.start_H
+    tool = sc.tool_corners(H) if sc.tool_kind == "rectangle" else None
+    fig = fig5_configuration(experiment_cameras(spec), sc.object_corners, tool, H[:3, 3], H[:3, :3],
+                             bar=None if tool is not None else sc.bar_ends(H),
+                             title=f"Experiment {spec.number} set-up ({args.spec}, seed {spec.seed}): start pose")
     save_figure(fig, args.out)
     return 0
 

@@ -85,7 +85,7 @@ def _set_equal_3d(ax, points: np.ndarray, pad: float = 0.05, zoom: float = 1.0) 
     ax.set_box_aspect(tuple(hi - lo), zoom=zoom)
 
 
-RIG_LABELS = ("x_c1 (mm)", "z_c1 (mm, depth)", "-y_c1 (mm, up)")
+RIG_LABELS = ("x_w (mm)", "y_w (mm)", "z_w (mm, up)")
 
 
 def _style_3d(ax, elev: float, azim: float, labels: tuple[str, str, str] = ("x (mm)", "y (mm)", "z (mm)")) -> None:
@@ -352,10 +352,12 @@ def fig4_pose_sketch(cams: list[Camera], p0: np.ndarray, p1: np.ndarray, fractio
 
 
 # -------------------------------------------------------------------------------------------- Fig. 5
-def fig5_configuration(cams: list[Camera], object_w: np.ndarray, tool_w: np.ndarray, ee_position: np.ndarray,
-                       ee_R: np.ndarray, base: np.ndarray | None = None, title: str = "") -> "plt.Figure":
+def fig5_configuration(cams: list[Camera], object_w: np.ndarray, tool_w: np.ndarray | None, ee_position: np.ndarray,
+                       ee_R: np.ndarray, base: np.ndarray | None = None, bar: tuple | None = None,
+                       title: str = "") -> "plt.Figure":
     """Fig. 5: robot frame W_r, cameras C1 (axes parallel to W_r) and C2, object W_o (white rectangle),
-    tool (coloured rectangle) on the end effector E, and P_oe from E to W_o. The arm is only sketched."""
+    tool (coloured rectangle ``tool_w``, or a bar ``(base, tip)``) on the end effector E, and P_oe from E
+    to W_o. The arm is only sketched."""
     fig = plt.figure(figsize=(7.6, 5.6))
     ax = fig.add_subplot(1, 1, 1, projection="3d")
     base = np.zeros(3) if base is None else np.asarray(base, float)
@@ -370,11 +372,15 @@ def fig5_configuration(cams: list[Camera], object_w: np.ndarray, tool_w: np.ndar
     draw_frame(ax, obj_c, obj_axes, 0.1 * scale, "W_o")
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    ax.add_collection3d(Poly3DCollection([np.asarray(tool_w, float)], facecolor="tab:orange", edgecolor="k", alpha=0.9))
+    if tool_w is not None:
+        ax.add_collection3d(Poly3DCollection([np.asarray(tool_w, float)], facecolor="tab:orange", edgecolor="k", alpha=0.9))
+    if bar is not None:
+        ax.plot(*np.stack([np.asarray(bar[0], float), np.asarray(bar[1], float)]).T, color="tab:orange", lw=4)
     draw_frame(ax, ee, np.asarray(ee_R, float), 0.1 * scale, "E")
     ax.quiver(*ee, *(obj_c - ee), color="tab:green", lw=1.5, arrow_length_ratio=0.08)
     ax.text(*(0.5 * (ee + obj_c)), " P_oe", color="tab:green", fontsize=8)
-    pts = [object_w, tool_w, base[None], ee[None]]
+    pts = [object_w, base[None], ee[None]] + ([tool_w] if tool_w is not None else []) + \
+        ([np.stack(bar)] if bar is not None else [])
     for cam in cams:
         d = np.linalg.norm(cam.center - obj_c)
         pts.append(draw_camera(ax, cam, 0.12 * d, axes_len=0.08 * d))
@@ -385,130 +391,15 @@ def fig5_configuration(cams: list[Camera], object_w: np.ndarray, tool_w: np.ndar
     return fig
 
 
-# ------------------------------------------------------------------- scene specs read for the figures
-# study/scenes.py has no loader for these kinds yet, so the figures read the TOML directly, with the
-# conventions of the studies that use them (study/pose_study.py, study/control.py), stated here.
-DISPLAY_FROM_RIG = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-"""Rig frame (camera 1's: x right, y down, z forward) -> display frame (x right, y forward, z up)."""
+# ------------------------------------------------------------------------- cameras from the loaded specs
+def rig_cameras(rig) -> list[Camera]:
+    """:class:`Camera` objects of a ``rig`` spec (:func:`study.scenes.load_spec`)."""
+    return [Camera(c.name, c.K, np.asarray(c.R, float), np.asarray(c.t, float), tuple(rig.image_size))
+            for c in rig.cameras]
 
 
-def _aim(eye: np.ndarray, target: np.ndarray, down: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(R, t)`` of a camera at ``eye`` looking at ``target`` with image y (down) as close to ``down``."""
-    z = np.asarray(target, float) - np.asarray(eye, float)
-    z /= np.linalg.norm(z)
-    x = np.cross(down, z)
-    if np.linalg.norm(x) < 1e-9:
-        raise DegenerateGeometryError("camera: viewing direction parallel to the image 'down' direction")
-    x /= np.linalg.norm(x)
-    R = np.stack([x, np.cross(z, x), z])
-    return R, -R @ np.asarray(eye, float)
-
-
-def _toml(path) -> dict:
-    import tomllib
-    from pathlib import Path
-
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such scene spec") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
-
-
-def _vec(d: dict, key: str, name: str, n: int = 3) -> np.ndarray:
-    try:
-        v = np.asarray(d[key], float)
-    except KeyError:
-        raise InputError(f"{name}: missing '{key}'") from None
-    except (TypeError, ValueError):
-        raise InputError(f"{name}.{key}: expected {n} numbers") from None
-    if v.shape != (n,) or not np.all(np.isfinite(v)):
-        raise InputError(f"{name}.{key}: expected {n} finite numbers")
-    return v
-
-
-def rig_from_toml(path) -> tuple[list[Camera], np.ndarray, dict]:
-    """Cameras and a representative rectangle of a ``pose_two_cameras`` spec, in the display frame.
-
-    Cameras: ``eye``/``target`` in the rig frame (camera 1's frame), image y (down) as close to the rig's
-    +y as possible (as study/pose_study.py aims them). Rectangle: the ``[parallels]`` half-extents a, b,
-    centred at camera 1's target, its normal tilted from camera 1's optical axis by the middle of
-    ``tilt_deg`` toward azimuth 45 deg (the studies draw many such planes; this is one typical one).
-    """
-    from study.scenes import camera_from_spec
-
-    d = _toml(path)
-    name = getattr(path, "stem", str(path))
-    if d.get("kind") != "pose_two_cameras":
-        raise InputError(f"{path}: expected kind = 'pose_two_cameras', got {d.get('kind')!r}")
-    size = tuple(int(x) for x in d.get("image_size", IMAGE_SIZE))
-    cams = []
-    for i, key in enumerate(("camera1", "camera2")):
-        c = d.get(key)
-        if not isinstance(c, dict):
-            raise InputError(f"{path}: missing [{key}]")
-        R, t = _aim(_vec(c, "eye", f"{name}.{key}"), _vec(c, "target", f"{name}.{key}"), np.array([0.0, 1.0, 0.0]))
-        K = camera_from_spec(c.get("intrinsics", f"C{i + 1}"), f"{name}.{key}.intrinsics")
-        cams.append(Camera(f"C{i + 1}", K, R @ DISPLAY_FROM_RIG.T, t, size))
-    target = _vec(d["camera1"], "target", f"{name}.camera1")
-    p = d.get("parallels", {})
-    a, b = float(p.get("a_mm", 150.0)), float(p.get("b_mm", 100.0))
-    tilt = np.radians(np.mean(p.get("tilt_deg", [20.0, 50.0])))
-    az = np.radians(45.0)
-    nrm = np.array([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)])  # away from camera 1
-    ref = np.cross(nrm, [0.0, 1.0, 0.0])
-    ref /= np.linalg.norm(ref)
-    Rw = np.stack([ref, np.cross(nrm, ref), nrm], axis=1)
-    from study.camera import rectangle_corners
-
-    corners_rig = rectangle_corners(a, b) @ Rw.T + target
-    info = {"seed": d.get("seed"), "a": a, "b": b, "tilt_deg": float(np.degrees(tilt)), "name": d.get("name", name)}
-    return cams, corners_rig @ DISPLAY_FROM_RIG.T, info
-
-
-def experiment_from_toml(path) -> dict:
-    """Fig. 5's geometry from an ``experiment1`` spec (robot frame W_r, mm), as study/control.py uses it.
-
-    C1: axes parallel to W_r (``x_c = x_r, y_c = -z_r, z_c = y_r``); C2 aimed at ``target_mm`` with image y
-    as close to -z_r as possible; the object rectangle from centre, normal and x hint; the tool rectangle
-    in the end effector's x-y plane at the start pose ``Rot(axis, angle) 1R_ed`` with the desired pose
-    ``R_o diag(1, -1, -1)`` (the end effector's z axis against the object's normal).
-    """
-    from study.camera import rectangle_corners
-    from study.scenes import camera_from_spec, rotation_about
-
-    d = _toml(path)
-    name = getattr(path, "stem", str(path))
-    size = tuple(int(x) for x in d.get("image_size", IMAGE_SIZE))
-    cams = []
-    for key, c in sorted(d.get("cameras", {}).items()):
-        eye = _vec(c, "eye_mm", f"{name}.cameras.{key}")
-        if c.get("aligned_with_robot"):
-            R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-            t = -R @ eye
-        else:
-            R, t = _aim(eye, _vec(c, "target_mm", f"{name}.cameras.{key}"), np.array([0.0, 0.0, -1.0]))
-        cams.append(Camera(key, camera_from_spec(c.get("intrinsics", key), f"{name}.cameras.{key}"), R, t, size))
-    if len(cams) < 2:
-        raise InputError(f"{path}: expected [cameras.C1] and [cameras.C2]")
-    o = d.get("object", {})
-    c = _vec(o, "center_mm", f"{name}.object")
-    n = _vec(o, "normal", f"{name}.object")
-    n /= np.linalg.norm(n)
-    x = _vec(o, "x_hint", f"{name}.object")
-    x = x - (x @ n) * n
-    x /= np.linalg.norm(x)
-    R_o = np.stack([x, np.cross(n, x), n], axis=1)
-    a, b = _vec(o, "half_sides_mm", f"{name}.object", 2)
-    obj = rectangle_corners(a, b) @ R_o.T + c
-    s = d.get("start", {})
-    R_ed = R_o @ np.diag([1.0, -1.0, -1.0])
-    axis = _vec(s, "rotation_axis", f"{name}.start")
-    R_e = rotation_about(axis / np.linalg.norm(axis), np.radians(float(s.get("rotation_deg", 0.0)))) @ R_ed
-    tcp = _vec(s, "tcp_mm", f"{name}.start")
-    ta, tb = _vec(d.get("tool", {}), "half_sides_mm", f"{name}.tool", 2)
-    tool = rectangle_corners(ta, tb) @ R_e.T + tcp
-    return {"cameras": cams, "object": obj, "tool": tool, "ee_position": tcp, "ee_R": R_e,
-            "seed": d.get("seed"), "name": d.get("name", name)}
+def experiment_cameras(spec) -> list[Camera]:
+    """:class:`Camera` objects of an experiment spec (:func:`study.experiments.load_experiment`), in W_r."""
+    sc = spec.scene
+    return [Camera(c.name, c.K, np.asarray(c.R, float), np.asarray(c.t, float), tuple(sc.image_size))
+            for c in sc.cameras]
