@@ -270,3 +270,30 @@ def test_frame_shaped_object_with_tool_in_its_hole(renderer):
     truth = project_world(rectangle_corners(a, b) @ Rq.T, R, t, C1)
     d = np.linalg.norm(c[:, None] - truth[None], axis=-1).min(axis=1)  # order aside (no marker)
     assert d.max() < 0.3
+
+
+def test_platform_selection(monkeypatch):
+    from study.errors import RenderError
+    from study.render import _probe, select_platform
+
+    monkeypatch.setenv("PYOPENGL_PLATFORM", "glx")
+    with pytest.raises(RenderError, match="PYOPENGL_PLATFORM='glx'"):
+        select_platform()
+    monkeypatch.setenv("PYOPENGL_PLATFORM", "egl")
+    assert select_platform() == "egl"
+    assert _probe("egl") is None  # EGL (Mesa's software renderer here) opens a context in a subprocess
+    err = _probe("no-such-platform")
+    assert isinstance(err, str) and err
+
+
+def test_no_headless_platform_is_one_clear_error(monkeypatch):
+    import study.render as rd
+    from study.errors import RenderError
+
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    monkeypatch.setattr(rd, "_probe", lambda plat: f"{plat} unavailable")
+    with pytest.raises(RenderError, match=r"EGL failed \(egl unavailable\); OSMesa failed \(osmesa unavailable\)"):
+        rd.select_platform()
+    monkeypatch.setattr(rd, "_probe", lambda plat: None if plat == "osmesa" else "no EGL")
+    assert rd.select_platform() == "osmesa"  # the fallback is taken when EGL fails
+    monkeypatch.setenv("PYOPENGL_PLATFORM", "egl")  # restore for the rest of the session
