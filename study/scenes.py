@@ -14,8 +14,11 @@ Kinds of spec (the ``kind`` key):
     of them: fixed ones from the spec and ``placements.count`` sampled rectangle poses seen by every camera
     (Sec. IV-A: the relative rotation ``1R2`` from a common rectangle); see :class:`Rig`.
 
-The experiment set-ups of Sec. VII (``scenes/experiment1.toml``, ``experiment2.toml``) are loaded by
-:func:`study.experiments.load_experiment`.
+``experiment1`` / ``experiment2``
+    the set-ups of Sec. VII (``scenes/experiment1.toml``, ``experiment2.toml``: cameras C1, C2 in the
+    robot frame, the object rectangle, the tool, the start pose, the control gains, seeds); their schema
+    belongs to the visual-control engineer: :func:`load_spec` hands them to
+    :func:`study.experiments.load_experiment`.
 """
 from __future__ import annotations
 
@@ -415,12 +418,18 @@ def _rig(d: dict, name: str) -> Rig:
 
 
 LOADERS = {"calibration_sequence": _calibration_sequence, "rig": _rig}
+EXPERIMENT_KINDS = ("experiment1", "experiment2")
 
 
 def load_spec(path: str | Path) -> Any:
     """Load ``scenes/NAME.toml`` into the spec object its ``kind`` names."""
     d = _load_toml(path)
     kind = d.get("kind")
+    if kind in EXPERIMENT_KINDS:  # Sec. VII set-ups: parsed by the visual-control module
+        from study.experiments import load_experiment
+
+        return load_experiment(path)
     if kind not in LOADERS:
-        raise InputError(f"{path}: unknown or missing kind {kind!r} (known: {', '.join(LOADERS)})")
+        raise InputError(f"{path}: unknown or missing kind {kind!r} "
+                         f"(known: {', '.join([*LOADERS, *EXPERIMENT_KINDS])})")
     return LOADERS[kind](d, Path(path).stem)

@@ -43,3 +43,15 @@ def test_rig_spec_errors(tmp_path):
                  '[cameras.C2]\neye_mm = [100, -2000]\ntarget_mm = [0, 0, 0]\n')
     with pytest.raises(InputError, match=r"cameras.C2.eye_mm: expected 3"):
         load_spec(p)
+
+
+def test_load_spec_dispatches_every_kind(tmp_path):
+    from study.scenes import CalibrationSequence, Rig
+
+    assert isinstance(load_spec("scenes/calibration_c1.toml"), CalibrationSequence)
+    assert isinstance(load_spec("scenes/render_rig.toml"), Rig)
+    assert type(load_spec("scenes/experiment1.toml")).__name__ == "ExperimentSpec"
+    p = tmp_path / "x.toml"
+    p.write_text('kind = "nope"\n')
+    with pytest.raises(InputError, match="unknown or missing kind 'nope'.*rig.*experiment1"):
+        load_spec(p)
