@@ -13,6 +13,9 @@ Verdict rules (:func:`judge`), never silently "reproduced":
   with ``compare = "at_most"`` (``"at_least"``) only ``reproduced <= paper + tol`` (``>= paper - tol``)
   is asked, for claims that are bounds ("limited to 25 mm or less");
 - bools and strings: equality (strings ignoring case and surrounding blanks);
+- comparative statements ("similar to", "more robust than") name a second value ``baseline =
+  "AREA:VALUE_ID"`` (the competing method's): the reproduced value is then compared with the baseline's
+  value instead of ``paper`` (which keeps the paper's wording), with the same ``compare`` and tolerance;
 - anything else -> ``"differs"``, with the note taken from the claim's ``explanation`` or, failing that,
   from the value's own ``note``.
 """
@@ -74,6 +77,7 @@ class Claim:
     verdict: str = ""
     why: str = ""
     explanation: str = ""
+    baseline: str = ""
 
 
 @dataclass(frozen=True)
@@ -84,6 +88,7 @@ class Judgement:
     reproduced: Any
     verdict: str
     note: str
+    baseline_value: Any = None
 
 
 def _is_number(x: Any) -> bool:
@@ -134,7 +139,7 @@ def parse_claim(d: Any, index: int) -> Claim:
         raise InputError(f"{name}.id: {cid!r} must start with a lower-case letter and hold only letters, digits and '_'")
     name = f"claim {cid!r}"
     known = {"id", "section", "location", "equation", "text", "paper", "unit", "source", "tolerance",
-             "compare", "verdict", "why", "explanation"}
+             "compare", "verdict", "why", "explanation", "baseline"}
     unknown = sorted(set(d) - known)
     if unknown:
         raise InputError(f"{name}: unknown key(s) {', '.join(unknown)}")
@@ -160,15 +165,21 @@ def parse_claim(d: Any, index: int) -> Claim:
     if compare not in COMPARES:
         raise InputError(f"{name}.compare: expected one of {', '.join(COMPARES)}, got {compare!r}")
     tol = _tolerance(d["tolerance"], name) if "tolerance" in d else None
+    baseline = _str(d, "baseline", name, required=False)
+    if baseline:
+        if not _SOURCE.match(baseline):
+            raise InputError(f"{name}.baseline: expected 'AREA:VALUE_ID', got {baseline!r}")
+        if not source or tol is None:
+            raise InputError(f"{name}: a 'baseline' comparison needs a 'source' and a 'tolerance'")
     if source and not verdict and _is_numeric(paper) and tol is None:
         raise InputError(f"{name}: a numeric claim with a source needs a 'tolerance' with a reason")
-    if compare != "within" and not _is_number(paper):
+    if compare != "within" and not _is_number(paper) and not baseline:
         raise InputError(f"{name}.compare: {compare!r} needs a single number as 'paper'")
     return Claim(id=cid, section=_str(d, "section", name), location=_str(d, "location", name),
                  text=_str(d, "text", name), paper=paper, unit=_str(d, "unit", name, required=False),
                  equation=_str(d, "equation", name, required=False), source=source, tolerance=tol,
                  compare=compare, verdict=verdict, why=why,
-                 explanation=_str(d, "explanation", name, required=False))
+                 explanation=_str(d, "explanation", name, required=False), baseline=baseline)
 
 
 def parse_claims(doc: Any, name: str = "claims") -> list[Claim]:
@@ -209,15 +220,18 @@ def _shape(x: Any) -> tuple[int, ...]:
     return ()
 
 
-def _compare_numeric(c: Claim, r: Any) -> tuple[bool, str]:
-    """(within tolerance?, short account of the deviation)."""
+def _compare_numeric(c: Claim, r: Any, ref: Any = None) -> tuple[bool, str]:
+    """(within tolerance of ``ref`` (default: the paper's value)?, short account of the deviation)."""
+    ref = c.paper if ref is None else ref
     if not _is_numeric(r):
         return False, f"reproduced value {r!r} is not numeric"
-    if _shape(r) != _shape(c.paper):
-        return False, f"shape {list(_shape(r))} differs from the paper's {list(_shape(c.paper))}"
+    if not _is_numeric(ref):
+        return False, f"reference value {ref!r} is not numeric"
+    if _shape(r) != _shape(ref):
+        return False, f"shape {list(_shape(r))} differs from the reference's {list(_shape(ref))}"
     tol = c.tolerance or Tolerance()
     ok, worst = True, 0.0
-    for p, x in zip(_flatten(c.paper), _flatten(r)):
+    for p, x in zip(_flatten(ref), _flatten(r)):
         if not math.isfinite(x):
             return False, "reproduced value is not finite"
         allowed = tol.allowed(p)
@@ -252,6 +266,17 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         why = "no value" if found is None else "value is null"
         return Judgement(claim, None, MISSING, f"{why} for {claim.source} in results/values/"
                          + (f" ({vnote})" if vnote else ""))
+    if claim.baseline:
+        base = _value_entry(values, claim.baseline)
+        if base is None or base[0] is None:
+            return Judgement(claim, reproduced, MISSING, f"no value for the baseline {claim.baseline} in results/values/")
+        ok, detail = _compare_numeric(claim, reproduced, base[0])
+        rel = {"at_most": "≤", "at_least": "≥"}.get(claim.compare, "≈")
+        head = f"{fmt_number(reproduced)} {rel} {fmt_number(base[0])} ({claim.baseline})"
+        if ok:
+            return Judgement(claim, reproduced, REPRODUCED, f"{head}; {vnote}" if vnote else head, base[0])
+        note = claim.explanation or vnote or "no explanation recorded"
+        return Judgement(claim, reproduced, DIFFERS, f"{head} does not hold; {note}", base[0])
     if isinstance(claim.paper, bool):
         ok = isinstance(reproduced, bool) and reproduced == claim.paper
         detail = "" if ok else f"expected {claim.paper!r}"
@@ -266,6 +291,13 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
     if detail and not detail.startswith("deviation"):
         note = f"{detail}; {note}"
     return Judgement(claim, reproduced, DIFFERS, note)
+
+
+def fmt_number(x: Any) -> str:
+    """Short text of a reproduced number (6 significant digits) or list, for notes."""
+    if _is_number(x):
+        return f"{x:.6g}"
+    return str(x)
 
 
 def judge_all(claims: list[Claim], values: dict[str, Any]) -> list[Judgement]:

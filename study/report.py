@@ -210,7 +210,8 @@ def claims_markdown(judgements: list[Judgement]) -> str:
             paper = fmt_value(c.paper) + unit
             rep = (fmt_value(j.reproduced) + unit) if j.reproduced is not None else "—"
             if c.tolerance is not None:
-                bound = {"at_most": "≤ paper", "at_least": "≥ paper"}.get(c.compare, "")
+                ref = "baseline" if c.baseline else "paper"
+                bound = {"at_most": f"≤ {ref}", "at_least": f"≥ {ref}"}.get(c.compare, f"{ref}" if c.baseline else "")
                 amount = c.tolerance.describe()
                 if bound:
                     amount = bound if amount == "exact" else f"{bound} {amount}"

@@ -86,6 +86,21 @@ def test_lists_bools_strings_and_bounds():
     assert judge(claim(), vals("1.0")).verdict == DIFFERS  # a string is not a number
 
 
+def test_comparative_claims_use_the_baseline_value():
+    c = claim(paper="more robust", baseline="a:y", compare="at_least", tolerance={"abs": 0, "reason": "r"})
+    both = {"a:x": {"value": 0.9, "note": ""}, "a:y": {"value": 0.5, "note": ""}}
+    j = judge(c, both)
+    assert j.verdict == REPRODUCED and j.baseline_value == 0.5 and "0.9 ≥ 0.5" in j.note
+    both["a:y"]["value"] = 0.95
+    assert judge(c, both).verdict == DIFFERS
+    assert judge(c, {"a:x": {"value": 0.9, "note": ""}}).verdict == MISSING
+    sim = claim(paper="similar", baseline="a:y", tolerance={"abs": 1.0, "reason": "r"})
+    assert judge(sim, {"a:x": {"value": 1.9, "note": ""}, "a:y": {"value": 1.2, "note": ""}}).verdict == REPRODUCED
+    assert judge(sim, {"a:x": {"value": 2.3, "note": ""}, "a:y": {"value": 1.2, "note": ""}}).verdict == DIFFERS
+    with pytest.raises(InputError, match="baseline"):
+        claim(baseline="nocolon")
+
+
 @pytest.mark.parametrize("bad, msg", [
     ({"id": None}, "missing 'id'"),
     ({"paper": None}, "missing 'paper'"),
