@@ -300,7 +300,8 @@ def _marker_corner(differs: np.ndarray, gu: np.ndarray, gv: np.ndarray, corners:
 
 # ------------------------------------------------------------------------------------------- public API
 def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, marker: bool = True,
-                      tol: float = 60.0, half_width: float = 5.0, name: str = "image") -> dict:
+                      tol: float = 60.0, half_width: float = 5.0, min_contrast: float = 30.0,
+                      name: str = "image") -> dict:
     """A quadrilateral's four sides and corners P1..P4 from an image (module doc, steps 1-5).
 
     Returns ``{"corners": (4, 2) P1..P4, "lines": (4, 3) [nx, ny, c] with nx u + ny v = c for the sides
@@ -351,7 +352,8 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     fitted, epts, rms = [], [], []
     for k in range(4):
         a, b = corners[k - 1], corners[k]
-        e = subpixel_edge_points(img, a, b, L[k][:2], half_width=half_width, c_in=c_quad)
+        e = subpixel_edge_points(img, a, b, L[k][:2], half_width=half_width, c_in=c_quad,
+                                 min_contrast=min_contrast)
         ln, kept, r = _fit_line(e, name, f"{k + 1}")
         if ln[:2] @ L[k][:2] < 0:
             ln = -ln
@@ -505,3 +507,48 @@ def detect_bar(rgb: np.ndarray, color: Sequence[float], tip_color: Sequence[floa
     far = s[bw > 0.5].min()
     base_uv = tip_uv + far * d
     return np.array([base_uv, tip_uv])
+
+
+def detect_box_faces(rgb: np.ndarray, color: Sequence[float], *, min_face_px: int = 300,
+                     name: str = "image") -> list[dict]:
+    """The visible faces of a box of base ``color`` (:class:`study.render.Box`: each face is the base colour
+    times a fixed shade in [0.55, 1]), each as :func:`detect_quad_edges` output (``marker=False``: corners
+    start at the smallest ``u + v``) plus ``"shade"``; largest face first.
+
+    Pixels whose colour is a multiple ``s`` of the base colour (residual < 12 grey levels, s in [0.5, 1.02])
+    form the box; peaks of the histogram of ``s`` are the faces. The corners shared by two faces come from
+    both faces' fitted sides, so the box's edges (Sec. IV-B2: three edge directions give the rigid-object
+    pose) are the faces' ``lines``. Two faces of equal shade merge into a non-quadrilateral region and are
+    reported (FeatureError), as is a box with no face found.
+    """
+    img = _check_image(rgb, name)
+    c = _color255(color, "color")
+    f = img.astype(np.float32)
+    sc = f @ c / float(c @ c)
+    res = np.linalg.norm(f - sc[..., None] * c, axis=-1)
+    box = (res < 12.0) & (sc > 0.5) & (sc < 1.02)
+    comp, (ov, ou) = _largest_component(box, name, f"box of colour {tuple(round(float(x), 3) for x in color)}")
+    s_in = sc[ov:ov + comp.shape[0], ou:ou + comp.shape[1]][comp]
+    hist = np.bincount(np.clip(np.rint((s_in - 0.5) / 0.005).astype(int), 0, 104), minlength=105)
+    peaks = []
+    h = hist.copy()
+    while True:
+        j = int(np.argmax(h))
+        if h[j] < min_face_px:
+            break
+        lo, hi = max(j - 3, 0), min(j + 4, len(h))
+        peaks.append((0.5 + 0.005 * j, int(hist[lo:hi].sum())))
+        h[lo:hi] = 0
+    if not peaks:
+        raise FeatureError(f"{name}: no box face found")
+    faces = []
+    shades = sorted(p[0] for p in peaks)
+    gap = min(np.diff(shades)) if len(shades) > 1 else 0.2
+    for shade, _ in sorted(peaks, key=lambda p: -p[1]):
+        fc = np.clip(shade * c / 255.0, 0, 1)
+        tol_f = float(max(4.0, min(40.0, 0.45 * gap * np.linalg.norm(c))))
+        d = detect_quad_edges(img, fc, marker=False, tol=tol_f, min_contrast=min(30.0, 0.8 * gap * np.linalg.norm(c)),
+                              name=f"{name} (box face, shade {shade:.3f})")
+        d["shade"] = shade
+        faces.append(d)
+    return faces

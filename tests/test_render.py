@@ -297,3 +297,25 @@ def test_no_headless_platform_is_one_clear_error(monkeypatch):
     monkeypatch.setattr(rd, "_probe", lambda plat: None if plat == "osmesa" else "no EGL")
     assert rd.select_platform() == "osmesa"  # the fallback is taken when EGL fails
     monkeypatch.setenv("PYOPENGL_PLATFORM", "egl")  # restore for the rest of the session
+
+
+def test_box_faces_and_corners(renderer):
+    from scipy.spatial.transform import Rotation
+
+    from study.features import detect_box_faces
+
+    R, t = look_at([-1200.0, -2600.0, 900.0], [0.0, 0.0, 100.0])
+    box = Box(Rotation.from_euler("z", 35, degrees=True).as_matrix(), [0.0, 0.0, 100.0], [400.0, 300.0, 200.0],
+              color=(0.3, 0.5, 0.9))
+    fr = renderer.render([box], C1, R, t)
+    uv = np.array(fr.truth["primitives"][0]["corners_uv"])
+    faces = detect_box_faces(fr.rgb, box.color)
+    assert len(faces) == 3  # a general view shows three faces
+    found = set()
+    for f in faces:
+        d = np.linalg.norm(f["corners"][:, None] - uv[None], axis=-1)
+        assert d.min(axis=1).max() < 0.2
+        found |= set(d.argmin(axis=1).tolist())
+    assert len(found) == 7  # the seven visible corners of the cuboid
+    with pytest.raises(FeatureError, match="box"):
+        detect_box_faces(fr.rgb, (0.9, 0.1, 0.1))
