@@ -32,9 +32,11 @@ _NAMES = {4: ("kx", "ky", "u0", "v0"), 3: ("k", "u0", "v0"), 1: ("k",)}
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
-    z = np.zeros_like(w[..., 0])
-    return np.stack([np.stack([z, -w[..., 2], w[..., 1]], -1), np.stack([w[..., 2], z, -w[..., 0]], -1),
-                     np.stack([-w[..., 1], w[..., 0], z], -1)], -2)
+    """``[w]x`` (..., 3, 3) of vectors (..., 3)."""
+    S = np.zeros(w.shape + (3,))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return S
 
 
 def _exp_and_left_jacobian(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,22 +84,23 @@ def _residual_parts(k4: np.ndarray, rho: np.ndarray, w: np.ndarray, t: np.ndarra
     uv = np.stack([kx * xn + u0, ky * yn + v0], -1)
     if not jac:
         return uv
-    zero = np.zeros_like(z)
-    du = np.stack([kx / z, zero, -kx * xn / z], -1)  # (..., n, 4, 3)
-    dv = np.stack([zero, ky / z, -ky * yn / z], -1)
-    D = np.stack([du, dv], -2)  # (..., n, 4, 2, 3)
+    D = np.zeros(z.shape + (2, 3))  # d(u, v) / d x_c, (..., n, 4, 2, 3)
+    D[..., 0, 0] = kx / z
+    D[..., 0, 2] = -kx * xn / z
+    D[..., 1, 1] = ky / z
+    D[..., 1, 2] = -ky * yn / z
     dw = -_skew(RX) @ Jl[..., None, :, :]  # (..., n, 4, 3, 3)
     Jw = D @ dw
     Jt = D
     dr = R[..., :, 1][..., None, :] * _T[:, None]  # (..., n, 4, 3)
     Jr = D @ dr[..., None]
-    one = np.ones_like(z)
+    Jk = np.zeros(z.shape + (2, {4: 4, 3: 3, 1: 1}[model]))
     if model == 4:
-        Jk = np.stack([np.stack([xn, zero, one, zero], -1), np.stack([zero, yn, zero, one], -1)], -2)
+        Jk[..., 0, 0], Jk[..., 1, 1], Jk[..., 0, 2], Jk[..., 1, 3] = xn, yn, 1.0, 1.0
     elif model == 3:
-        Jk = np.stack([np.stack([xn, one, zero], -1), np.stack([yn, zero, one], -1)], -2)
+        Jk[..., 0, 0], Jk[..., 1, 0], Jk[..., 0, 1], Jk[..., 1, 2] = xn, yn, 1.0, 1.0
     else:
-        Jk = np.stack([xn, yn], -1)[..., None]
+        Jk[..., 0, 0], Jk[..., 1, 0] = xn, yn
     return uv, np.concatenate([Jk, Jr], -1), np.concatenate([Jw, Jt], -1)
 
 
@@ -165,8 +168,131 @@ def _as_k4(initial: object) -> np.ndarray:
     return k
 
 
+def _pose_step(k4, rho, w, t, R0, cu, model, lam):
+    """Cost per view and a damped Gauss-Newton step of each view's pose (w, t) at fixed intrinsics."""
+    out = _residual_parts(k4, rho, w, t, R0, model)
+    if out is None:
+        return None
+    uv, Jg, Jp = out
+    n = len(w)
+    r = (uv - cu).reshape(n, 8)
+    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(Jp)) and np.max(np.abs(r)) < 1e7):
+        return None  # diverged (a trial pose far outside the image)
+    Jp = Jp.reshape(n, 8, 6)
+    N = np.einsum("nmi,nmj->nij", Jp, Jp)
+    gvec = np.einsum("nmi,nm->ni", Jp, r)
+    Nd = N + lam[:, None, None] * (np.einsum("nii->ni", N)[:, :, None] * np.eye(6))
+    d = -np.linalg.solve(Nd, gvec[..., None])[..., 0]
+    return np.sum(r * r, -1), d, r, Jg.reshape(n, 8, -1), Jp
+
+
+def _optimal_poses(k4, rho, w, t, R0, cu, model, max_iter=100):
+    """Per-view least-squares poses at fixed intrinsics and aspect: batched Levenberg-Marquardt on the 6
+    pose parameters of each view (independent problems), warm-started from ``w, t``. Returns
+    ``(w, t, r (n, 8), Jg (n, 8, g), Jp (n, 8, 6))`` at the optimum, or None if a corner is behind the camera."""
+    n = len(w)
+    lam = np.full(n, 1e-6)
+    step = _pose_step(k4, rho, w, t, R0, cu, model, lam)
+    if step is None:
+        return None
+    cost, d, r, Jg, Jp = step
+    for _ in range(max_iter):
+        w2, t2 = w + d[:, :3], t + d[:, 3:]
+        trial = _residual_parts(k4, rho, w2, t2, R0, model, jac=False)
+        new = np.full(n, np.inf) if trial is None else np.sum(((trial - cu).reshape(n, 8)) ** 2, -1)
+        new = np.where(np.isfinite(new), new, np.inf)
+        better = new <= cost
+        scale = 1.0 + np.max(np.abs(np.concatenate([w, t], -1)), -1)
+        # converged: a negligible step, or a cost change at the rounding level (either sign)
+        done = (np.max(np.abs(d), -1) < 1e-11 * scale) | (np.abs(cost - new) <= 1e-10 * cost + 1e-28)
+        w = np.where(better[:, None], w2, w)
+        t = np.where(better[:, None], t2, t)
+        lam = np.clip(np.where(better, lam / 10.0, lam * 10.0), 1e-12, 1e8)
+        step = _pose_step(k4, rho, w, t, R0, cu, model, lam)
+        if step is None:
+            return None
+        cost, d, r, Jg, Jp = step
+        if np.all(done):
+            break
+    return w, t, r, Jg, Jp
+
+
+def _solve_varpro(cu, H, k4, model, pp, q, n, max_nfev, ftol):
+    """The refinement as a separable least-squares problem (variable projection).
+
+    The outer unknowns are the intrinsics of ``model`` (magnifications as logarithms) and log rho; for each
+    value the per-view poses are the exact least-squares poses (:func:`_optimal_poses`), so the outer
+    residual is the reprojection error minimized over the poses, and its Jacobian is Kaufman's
+    ``(I - Jp (Jp^T Jp)^-1 Jp^T) Jg`` per view. This removes the long, curved valley between the
+    magnifications and the views' distances in which a joint Levenberg-Marquardt over all 6 n + 5
+    unknowns crawls (tens to hundreds of evaluations from a poor closed form); the outer problem (2 to 5
+    unknowns) is solved by ``scipy.optimize.least_squares`` (Levenberg-Marquardt).
+    """
+    from scipy.optimize import least_squares
+
+    R0, t0, rhos = _initial_poses(H, k4)
+    mags = [0, 1] if model == 4 else [0]
+    kq0 = k4.copy() if model == 4 else (np.array([0.5 * (k4[0] + k4[1]), k4[2], k4[3]]) if model == 3
+                                        else np.array([0.5 * (k4[0] + k4[1])]))
+    rho0 = float(np.median(rhos))
+    phi0 = np.concatenate([kq0, [rho0]])
+    phi0[mags] = np.log(phi0[mags])
+    phi0[q] = np.log(phi0[q])
+    # inner solves are warm-started from the poses of the best outer point so far, never from a rejected
+    # trial step, so that every evaluation at the same intrinsics finds the same pose minimum
+    state = {"w": np.zeros((n, 3)), "t": t0, "best": np.inf, "phi": None, "sol": None}
+
+    def natural(phi):
+        kq = phi[:q].copy()
+        kq[mags] = np.exp(kq[mags])
+        return _intr_from_params(kq, model, pp), np.asarray(np.exp(phi[q]))
+
+    def solve_inner(phi):
+        if state["phi"] is not None and np.array_equal(phi, state["phi"]):
+            return state["sol"]
+        kk, rho = natural(phi)
+        try:
+            sol = _optimal_poses(kk, rho, state["w"], state["t"], R0, cu, model)
+        except np.linalg.LinAlgError:  # a pose Jacobian lost rank at an extreme trial point
+            sol = None
+        state["phi"], state["sol"] = phi.copy(), sol
+        if sol is not None:
+            cost = float(np.sum(sol[2] ** 2))
+            if cost < state["best"]:
+                state["best"], state["w"], state["t"] = cost, sol[0], sol[1]
+        return sol
+
+    def fun(phi):
+        sol = solve_inner(phi)
+        if sol is None:  # a corner behind the camera: a large, finite residual
+            return np.full(8 * n, 1e6)
+        return sol[2].ravel()
+
+    def jac(phi):
+        sol = solve_inner(phi)
+        if sol is None:
+            return np.zeros((8 * n, q + 1))
+        kk, rho = natural(phi)
+        Jg, Jp = sol[3].copy(), sol[4]
+        Jg[..., mags] *= kk[mags]  # d / d log k = k d / dk
+        Jg[..., q] *= rho
+        N = np.einsum("nmi,nmj->nij", Jp, Jp)
+        try:
+            proj = Jg - Jp @ np.linalg.solve(N, np.einsum("nmi,nmj->nij", Jp, Jg))
+        except np.linalg.LinAlgError:
+            return np.zeros((8 * n, q + 1))
+        return proj.reshape(8 * n, q + 1)
+
+    r_init = _residual_parts(k4, np.asarray(rho0), np.zeros((n, 3)), t0, R0, model, jac=False)
+    r_init = np.full(8 * n, 1e6) if r_init is None else (r_init - cu).ravel()
+    res = least_squares(fun, phi0, jac=jac, method="lm", x_scale="jac", max_nfev=max_nfev, ftol=ftol)
+    kk, rho = natural(res.x)
+    sol = solve_inner(res.x)
+    return res, kk, rho, sol, R0, r_init
+
+
 def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.ndarray, model: int = 4,
-           max_nfev: int = 200) -> RefinementResult:
+           max_nfev: int = 200, ftol: float = 1e-10) -> RefinementResult:
     """Maximum-likelihood intrinsics from rectangle corners ``(n, 4, 2)`` (P1..P4 of Fig. 1 per view).
 
     Starts from ``initial`` (a closed-form :class:`~study.calibration.CalibrationResult` or an
@@ -194,47 +320,17 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
     H = np.stack([np.stack([raw.m["m11p"], raw.m["m12p"], raw.m["m14p"]], -1),
                   np.stack([raw.m["m21p"], raw.m["m22p"], raw.m["m24p"]], -1),
                   np.stack([raw.m["m31p"], raw.m["m32p"], np.ones_like(raw.m["m31p"])], -1)], -2)[used]
-    R0, t0, rhos = _initial_poses(H, k4)
     pp = k4[2:] if model == 1 else None
-    rho0 = float(np.median(rhos))
-    p0 = np.concatenate([k4 if model == 4 else (np.array([0.5 * (k4[0] + k4[1]), k4[2], k4[3]]) if model == 3
-                                                 else np.array([0.5 * (k4[0] + k4[1])])),
-                         [rho0], np.concatenate([np.zeros((n, 3)), t0], -1).ravel()])
     g = q + 1
-    rows = np.arange(n)
-
-    def unpack(p):
-        loc = p[g:].reshape(n, 6)
-        return _intr_from_params(p[:q], model, pp), np.asarray(p[q]), loc[:, :3], loc[:, 3:]
-
-    def fun(p):
-        kk, rho, w, t = unpack(p)
-        uv = _residual_parts(kk, rho, w, t, R0, model, jac=False)
-        if uv is None:  # a trial step put a corner behind the camera: a large, finite residual
-            return np.full(8 * n, 1e6)
-        return (uv - cu).ravel()
-
-    def jac(p):
-        kk, rho, w, t = unpack(p)
-        out = _residual_parts(kk, rho, w, t, R0, model)
-        J = np.zeros((n, 8, g + 6 * n))
-        if out is None:
-            return J.reshape(8 * n, -1)
-        _, Jg, Jp = out
-        J[:, :, :g] = Jg.reshape(n, 8, g)
-        J4 = J[:, :, g:].reshape(n, 8, n, 6)
-        J4[rows, :, rows, :] = Jp.reshape(n, 8, 6)
-        J[:, :, g:] = J4.reshape(n, 8, 6 * n)
-        return J.reshape(8 * n, -1)
-
-    from scipy.optimize import least_squares
-
-    r0 = fun(p0)
-    sol = least_squares(fun, p0, jac=jac, method="lm", x_scale="jac", max_nfev=max_nfev)
-    kk, rho, w, t = unpack(sol.x)
+    opt, kk, rho, sol, R0, r0 = _solve_varpro(cu, H, k4, model, pp, q, n, max_nfev, ftol)
+    if opt.status <= 0 or sol is None:
+        raise DegenerateGeometryError(f"corners: the maximum-likelihood refinement did not converge in "
+                                      f"{opt.nfev} evaluations")
+    w, t = sol[0], sol[1]
     out = _residual_parts(kk, rho, w, t, R0, model)
-    if out is None or not np.all(np.isfinite(sol.x)) or rho <= 0 or kk[0] <= 0 or kk[1] <= 0:
+    if out is None or rho <= 0 or kk[0] <= 0 or kk[1] <= 0:
         raise DegenerateGeometryError("corners: the maximum-likelihood refinement did not converge to a valid camera")
+    total_nfev = int(opt.nfev)
     uv, Jg, Jp = out
     res = (uv - cu).ravel()
     dof = 8 * n - (g + 6 * n)
@@ -252,7 +348,7 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
     return RefinementResult(intrinsics=Intrinsics(*(float(x) for x in kk)), stderr=stderr,
                             rms_reprojection_px=float(np.sqrt(np.mean(res.reshape(-1, 2) ** 2 @ [1, 1]))),
                             initial_rms_px=float(np.sqrt(np.mean(r0.reshape(-1, 2) ** 2 @ [1, 1]))),
-                            R=Rf, t=t, aspect=float(rho), model=model, views_used=used, nfev=int(sol.nfev))
+                            R=Rf, t=t, aspect=float(rho), model=model, views_used=used, nfev=total_nfev)
 
 
 def cramer_rao_bound(K: Intrinsics | np.ndarray, R: np.ndarray, t: np.ndarray, a: float, b: float,
