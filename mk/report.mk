@@ -25,6 +25,13 @@ results/figures/fig5_configuration.png: scripts/fig5_configuration.py $(SCHEMATI
 	@echo "figure: fig5_configuration"
 	@$(PY) scripts/fig5_configuration.py
 
+# Facts of the experiment runs read off their trajectory tables (largest step, constant steps, ...).
+results/values/derived.json: scripts/report_derived.py study/derived.py study/values.py $(CORE) \
+		results/tables/exp1_trajectory.csv results/tables/exp2_trajectory.csv scenes/experiment1.toml scenes/experiment2.toml
+	@echo "report: derived values"
+	@$(PY) scripts/report_derived.py
+RESULTS += results/values/derived.json
+
 REPORT_INPUTS := paper/claims.toml paper/figures.toml study/claims.py study/report.py study/values.py study/io.py \
 	scripts/report.py $(wildcard results/values/*.json) $(wildcard results/tables/*.csv) \
 	$(wildcard results/figures/*.png) $(wildcard scenes/*.toml) $(wildcard results/reference/*.json)

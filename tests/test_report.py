@@ -261,3 +261,27 @@ def test_figure_bytes_are_reproducible_without_timestamps(tmp_path):
     png = outs[0][0].read_bytes()
     assert b"CreationDate" not in pdf and b"ModDate" not in pdf and b"Producer" not in pdf
     assert b"tIME" not in png and b"Software" not in png
+
+
+# ----------------------------------------------------------------------------- derived run facts
+def test_trajectory_facts_against_a_hand_made_run():
+    import pandas as pd
+
+    from study.derived import trajectory_facts
+
+    nan = float("nan")
+    true = [100.0, 75.0, 50.0, 30.0, 20.0, 10.0, 5.0, 2.0, 1.0]
+    est = [nan, nan, 70.0, 40.0, 26.0, 12.0, 5.5, 2.2, 1.1]  # errors 20, 10, 6, 2, 0.5, 0.2, 0.1
+    df = pd.DataFrame({"step": range(9), "method": "pose_based",
+                       "phase": ["constant"] * 3 + ["pid"] * 6,
+                       "step_mm": [25, 25, 25, 20, 10, 10, 5, 3, 1],
+                       "true_distance_mm": true, "est_distance_mm": est, "raw_distance_mm": est})
+    f = trajectory_facts(df, "pose_based")
+    assert f["max_step_mm"] == 25 and f["constant_steps"] == 3 and f["moves_before_distance"] == 2
+    # 7 estimates: first ceil(14/3) = 5 (median of 20, 10, 6, 2, 0.5 = 6), last 2 (median of 0.2, 0.1 = 0.15)
+    assert f["distance_abs_err_early_mm"] == pytest.approx(6.0) and f["distance_abs_err_end_mm"] == pytest.approx(0.15)
+    assert f["end_more_precise"] is True
+    with pytest.raises(InputError, match="no rows for method"):
+        trajectory_facts(df, "position_based")
+    with pytest.raises(InputError, match="missing column"):
+        trajectory_facts(df.drop(columns="phase"), "pose_based")
