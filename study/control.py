@@ -208,6 +208,21 @@ def cross_ratio_distance(d_em_prev: float, d_em: float, r_e_prev: float, r_e: fl
     return d
 
 
+def scale_distance(r_de: np.ndarray, r_e: np.ndarray, d_em: np.ndarray) -> np.ndarray:
+    """Fall-back distance ``d_ed = d_em r_de / r_e`` from the image scale of a moved step (our addition).
+
+    This is (43) in the limit of an affine camera (image lengths proportional to space lengths along the
+    line, ``r = s d``), where the cross ratio reduces to a ratio of lengths; it holds well near the target,
+    where the loop needs it: there the moves are so small that ``r_e`` sinks into the pixel noise and (43)
+    has no valid estimate, yet the tool has not reached the target (``r_de`` is not zero). ``r_e, d_em``
+    are those of the latest step with a usable image motion. Batched; ``r_e <= 0`` is bad input.
+    """
+    r_de, r_e, d_em = (np.asarray(x, dtype=float) for x in (r_de, r_e, d_em))
+    if np.any(~(r_e > 0)) or np.any(~(d_em >= 0)) or np.any(~(r_de >= 0)):
+        raise InputError("scale distance: need r_e > 0, d_em >= 0 and r_de >= 0")
+    return d_em * r_de / r_e
+
+
 def fuse_distances(d1: float, ok1: bool, d2: float, ok2: bool, reached: bool) -> float | None:
     """The fall-backs of Sec. V-B after (44): the mean of both cameras' estimates, the only valid one when one
     camera's moved image distance is zero, and 0 ("the end effector has reached the target") when both are.
@@ -225,12 +240,23 @@ def fuse_distances(d1: float, ok1: bool, d2: float, ok2: bool, reached: bool) ->
     return 0.0 if reached else None
 
 
-def low_pass(previous: float | None, value: float, alpha: float) -> float:
-    """First-order low-pass filter ``y_i = alpha y_{i-1} + (1 - alpha) x_i`` (Sec. VII-A filters the distance;
-    the filter is not specified: this is the simplest one). The first sample passes unchanged."""
+def low_pass(previous: float | None, value: float, alpha: float, moved: float = 0.0) -> float:
+    """First-order low-pass filter of the cross-ratio distance (Sec. VII-A filters it; the filter is not
+    specified), ``y_i = alpha max(y_{i-1} - moved, 0) + (1 - alpha) x_i``.
+
+    ``moved`` is the distance the end effector moved toward the target since the previous sample
+    (``d_em^i``, read from the controller): the previous estimate is carried forward to the current sample
+    before it is averaged, so the filter smooths the noise without lagging behind the approach (with
+    ``moved = 0`` it is the plain filter, whose lag makes the tool overshoot the target by
+    ``alpha Kp d_em / (1 - alpha)``). The first sample passes unchanged.
+    """
     if not (0.0 <= alpha < 1.0):
         raise InputError(f"low_pass alpha: expected 0 <= alpha < 1, got {alpha!r}")
-    return float(value) if previous is None else alpha * float(previous) + (1.0 - alpha) * float(value)
+    if not (np.isfinite(moved) and moved >= 0):
+        raise InputError(f"low_pass moved: expected a non-negative distance, got {moved!r}")
+    if previous is None:
+        return float(value)
+    return alpha * max(float(previous) - float(moved), 0.0) + (1.0 - alpha) * float(value)
 
 
 def position_error(d_ed: float, R_1r: np.ndarray, P_oe_1: np.ndarray) -> np.ndarray:

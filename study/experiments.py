@@ -66,8 +66,10 @@ class ControlSettings:
     Kd: tuple[float, float, float] = (0.0, 0.0, 0.0)
     step_limit_mm: float = 25.0
     low_pass_alpha: float = 0.5
+    filter_moved: bool = True
     r_zero_px: float = 0.5
     reach_px: float = 1.0
+    dir_min_px: float = 0.0
     theta_tol_deg: float = 0.5
     position_tol_mm: float = 1.0
     max_steps: int = 80
@@ -270,8 +272,10 @@ def parse_spec(d: dict, name: str) -> ExperimentSpec:
         Kd=tuple(_vec(c, "Kd", f"{name}.control", default=dflt.Kd)),
         step_limit_mm=_num(c, "step_limit_mm", f"{name}.control", dflt.step_limit_mm, positive=True),
         low_pass_alpha=_num(c, "low_pass_alpha", f"{name}.control", dflt.low_pass_alpha, nonneg=True),
+        filter_moved=bool(c.get("filter_moved", True)),
         r_zero_px=_num(c, "r_zero_px", f"{name}.control", dflt.r_zero_px, nonneg=True),
         reach_px=_num(c, "reach_px", f"{name}.control", dflt.reach_px, positive=True),
+        dir_min_px=_num(c, "dir_min_px", f"{name}.control", dflt.dir_min_px, nonneg=True),
         theta_tol_deg=_num(c, "theta_tol_deg", f"{name}.control", dflt.theta_tol_deg, positive=True),
         position_tol_mm=_num(c, "position_tol_mm", f"{name}.control", dflt.position_tol_mm, positive=True),
         max_steps=int(_num(c, "max_steps", f"{name}.control", dflt.max_steps, positive=True)))
@@ -490,6 +494,7 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
         hist_uv: list[list[np.ndarray]] = [[], []]
         hist_T: list[np.ndarray] = []
         errors: list[np.ndarray] = []
+        scale: list[tuple[float, float] | None] = [None, None]
         last_obj = [obj0[0], obj0[1]]
         P_oe = None
         R_1o = None
@@ -538,8 +543,12 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
                 R_1o = ctl.rotation_from_edges(np.stack(dirs[0:2]), np.stack(dirs[2:4]))
             elif R_1o is None:
                 raise DegenerateGeometryError(f"step {i}: the object's sides give no direction (Sec. VII-B)")
-            if dirs[4] is not None:
-                P_oe = dirs[4]  # direction from the tool point to the object's centre
+            r_de = [float(np.linalg.norm(centre[j] - tool[j])) for j in range(2)]
+            dir_held = P_oe is not None and min(r_de) < c.dir_min_px
+            if dirs[4] is not None and not dir_held:
+                # direction from the tool point to the object's centre; when the two points nearly coincide in
+                # one image, that camera's interpretation plane is set by the pixel noise: keep the last one
+                P_oe = dirs[4]
             elif P_oe is None:
                 raise DegenerateGeometryError(f"step {i}: the tool-to-object line gives no direction")
             # pose error (37)-(38)
@@ -559,8 +568,8 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
             for j in range(2):
                 hist_uv[j].append(tool[j])
             hist_T.append(T_em.copy())
-            r_de = [float(np.linalg.norm(centre[j] - tool[j])) for j in range(2)]
             d_raw = None
+            source = "none"
             d_cams = [0.0, 0.0]
             ok_cams = [False, False]
             if i >= 2:
@@ -571,10 +580,18 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
                     dj, okj = ctl.cross_ratio_solve(d_em_prev, d_em, r_prev, r_cur, rde)
                     ok_cams[j] = bool(okj) and r_prev >= c.r_zero_px and r_cur >= c.r_zero_px
                     d_cams[j] = float(dj)
+                    if r_cur >= c.r_zero_px and d_em > 0:
+                        scale[j] = (r_cur, d_em)
                 reached = all(r < c.reach_px for r in r_de)
                 d_raw = ctl.fuse_distances(d_cams[0], ok_cams[0], d_cams[1], ok_cams[1], reached)
+                source = "reached" if d_raw == 0.0 else ("cross_ratio" if d_raw is not None else "none")
+                if d_raw is None and any(s is not None for s in scale):
+                    # (43) has no estimate but the target is not reached: the image scale of the last usable step
+                    d_raw = float(np.mean([ctl.scale_distance(r_de[j], *scale[j]) for j in range(2) if scale[j] is not None]))
+                    source = "scale"
                 if d_raw is not None:
-                    d_f = 0.0 if d_raw == 0.0 else ctl.low_pass(d_f, d_raw, c.low_pass_alpha)
+                    moved = d_em if c.filter_moved else 0.0
+                    d_f = 0.0 if d_raw == 0.0 else ctl.low_pass(d_f, d_raw, c.low_pass_alpha, moved)
             # translation: (42) for the first steps, then (45)-(46); step limit
             phase = "constant" if (i < c.constant_steps or d_f is None) else "pid"
             if phase == "constant":
@@ -592,7 +609,7 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
                    "distance_c2_mm": d_cams[1] if ok_cams[1] else np.nan,
                    "image_distance_c1_px": r_de[0], "image_distance_c2_px": r_de[1],
                    "est_dir_x": dir_r[0], "est_dir_y": dir_r[1], "est_dir_z": dir_r[2],
-                   "est_theta_deg": float(np.degrees(theta)), "phase": phase,
+                   "est_theta_deg": float(np.degrees(theta)), "phase": phase, "distance_source": source, "direction_held": bool(dir_held),
                    "step_mm": float(np.linalg.norm(T_e2)) if not done else 0.0}
             R_ed_r = R_1r.T @ ctl.desired_pose(R_1o)
             erpy = _euler_deg(R_ed_r)
@@ -666,7 +683,7 @@ def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> R
                    "image_distance_c1_px": float(np.linalg.norm(obs[0]["tool"] - np.mean(last_obj[0], axis=0))),
                    "image_distance_c2_px": float(np.linalg.norm(obs[1]["tool"] - np.mean(last_obj[1], axis=0))),
                    "est_dir_x": e_r[0], "est_dir_y": e_r[1], "est_dir_z": e_r[2],
-                   "est_theta_deg": float(np.degrees(info["theta"])), "phase": "position",
+                   "est_theta_deg": float(np.degrees(info["theta"])), "phase": "position", "distance_source": "stereo", "direction_held": False,
                    "step_mm": float(np.linalg.norm(H[:3, 3] - (np.eye(3) - H[:3, :3]) @ H_em[:3, 3])) if not done else 0.0,
                    "est_desired_roll_deg": np.nan, "est_desired_pitch_deg": np.nan, "est_desired_yaw_deg": np.nan}
             rows.append(row)
@@ -692,7 +709,7 @@ def settings_dict(spec: ExperimentSpec) -> dict:
     c = spec.control
     return {"k_theta": c.k_theta, "k_s_mm": c.k_s_mm, "constant_steps": c.constant_steps, "Kp": list(c.Kp),
             "Ki": list(c.Ki), "Kd": list(c.Kd), "step_limit_mm": c.step_limit_mm,
-            "low_pass_alpha": c.low_pass_alpha, "r_zero_px": c.r_zero_px, "reach_px": c.reach_px,
+            "low_pass_alpha": c.low_pass_alpha, "filter_moved": c.filter_moved, "r_zero_px": c.r_zero_px, "reach_px": c.reach_px, "dir_min_px": c.dir_min_px,
             "theta_tol_deg": c.theta_tol_deg, "max_steps": c.max_steps}
 
 

@@ -220,3 +220,28 @@ def test_robot_execution_noise_is_seeded():
     c = SimulatedRobot(H0, seed=4, exec_noise_mm=0.1).apply(step)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
     assert np.linalg.norm(a[:3, 3] - np.array([10.0, 500.0, 300.0])) < 1.0
+
+
+def test_low_pass_with_motion_has_no_lag_on_a_steady_approach():
+    """A target approached at 10 mm per step with exact distance samples: the plain filter lags by
+    alpha/(1-alpha) steps (10 mm at alpha = 0.5), the motion-compensated one tracks exactly."""
+    plain = moved = None
+    for k in range(30):
+        d = 400.0 - 10.0 * k
+        plain = ctl.low_pass(plain, d, 0.5)
+        moved = ctl.low_pass(moved, d, 0.5, moved=10.0 if k else 0.0)
+    assert plain - d == pytest.approx(10.0, abs=1e-6)
+    assert moved == pytest.approx(d, abs=1e-9)
+    with pytest.raises(InputError, match="moved"):
+        ctl.low_pass(1.0, 1.0, 0.5, moved=-1.0)
+
+
+def test_scale_distance_is_the_affine_limit_of_the_cross_ratio():
+    """Far from the camera relative to the moves, (43) and the scale fall-back agree with the truth."""
+    R, t = look_at([0.0, -1.0e6, 0.0], [0.0, 0.0, 0.0])  # nearly affine: 1 km away
+    u = np.array([0.6, 0.0, 0.8])
+    r1, r2, rde = _collinear_setup(None, C1, R, t, np.zeros(3), u, 20.0, 15.0, 60.0)
+    assert ctl.scale_distance(rde, r2, 15.0) == pytest.approx(60.0, rel=1e-4)
+    assert ctl.cross_ratio_distance(20.0, 15.0, r1, r2, rde) == pytest.approx(60.0, rel=1e-4)
+    with pytest.raises(InputError, match="r_e > 0"):
+        ctl.scale_distance(5.0, 0.0, 1.0)
