@@ -8,7 +8,7 @@ RENDER_TABLES := results/tables/render_corners.csv results/tables/render_calibra
 	results/tables/render_rotation.csv results/tables/render_noise_sweep.csv
 RESULTS += $(RENDER_TABLES)
 FIGURES += results/figures/render_corners.png results/figures/render_calibration.png \
-	results/figures/render_noise_sweep.png
+	results/figures/render_noise_sweep.png results/figures/render_examples.png
 BENCH += results/bench/render.csv
 
 results/tables/render_corners.csv results/figures/render_corners.png &: scripts/render_corners.py $(RENDER_CORE) $(RENDER_SCENES) $(FIG)
@@ -22,6 +22,10 @@ results/tables/render_calibration.csv results/tables/render_rotation.csv results
 results/tables/render_noise_sweep.csv results/figures/render_noise_sweep.png &: scripts/render_noise_sweep.py $(RENDER_CHAIN) scenes/calibration_c1.toml $(FIG)
 	@echo "study: render noise and blur sweep"
 	@nice $(PY) scripts/render_noise_sweep.py
+
+results/figures/render_examples.png: scripts/render_examples.py $(RENDER_CORE) scenes/render_rig.toml $(FIG)
+	@echo "figure: render examples"
+	@nice $(PY) scripts/render_examples.py
 
 results/reference/render.json: scripts/reference_render.py $(RENDER_CHAIN) $(RENDER_SCENES)
 	@echo "reference: render"

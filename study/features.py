@@ -518,8 +518,8 @@ def detect_box_faces(rgb: np.ndarray, color: Sequence[float], *, min_face_px: in
     Pixels whose colour is a multiple ``s`` of the base colour (residual < 12 grey levels, s in [0.5, 1.02])
     form the box; peaks of the histogram of ``s`` are the faces. The corners shared by two faces come from
     both faces' fitted sides, so the box's edges (Sec. IV-B2: three edge directions give the rigid-object
-    pose) are the faces' ``lines``. Two faces of equal shade merge into a non-quadrilateral region and are
-    reported (FeatureError), as is a box with no face found.
+    pose) are the faces' ``lines``. Faces that fail (edge-on slivers, occluded faces, two faces of equal
+    shade merged) are skipped; FeatureError when no face is left.
     """
     img = _check_image(rgb, name)
     c = _color255(color, "color")
@@ -530,25 +530,33 @@ def detect_box_faces(rgb: np.ndarray, color: Sequence[float], *, min_face_px: in
     comp, (ov, ou) = _largest_component(box, name, f"box of colour {tuple(round(float(x), 3) for x in color)}")
     s_in = sc[ov:ov + comp.shape[0], ou:ou + comp.shape[1]][comp]
     hist = np.bincount(np.clip(np.rint((s_in - 0.5) / 0.005).astype(int), 0, 104), minlength=105)
-    peaks = []
+    peaks = []  # (shade, pixels) of every shade cluster of >= 20 px; faces are those >= min_face_px
     h = hist.copy()
     while True:
         j = int(np.argmax(h))
-        if h[j] < min_face_px:
+        if h[j] < 20:
             break
         lo, hi = max(j - 3, 0), min(j + 4, len(h))
         peaks.append((0.5 + 0.005 * j, int(hist[lo:hi].sum())))
         h[lo:hi] = 0
-    if not peaks:
+    big = [p for p in peaks if p[1] >= min_face_px]
+    if not big:
         raise FeatureError(f"{name}: no box face found")
-    faces = []
-    shades = sorted(p[0] for p in peaks)
-    gap = min(np.diff(shades)) if len(shades) > 1 else 0.2
-    for shade, _ in sorted(peaks, key=lambda p: -p[1]):
+    faces, failed = [], []
+    shades = np.array([p[0] for p in peaks])
+    for shade, _ in sorted(big, key=lambda p: -p[1]):
+        others = np.abs(shades - shade)
+        gap = float(others[others > 1e-9].min()) if len(shades) > 1 else 0.2
         fc = np.clip(shade * c / 255.0, 0, 1)
-        tol_f = float(max(4.0, min(40.0, 0.45 * gap * np.linalg.norm(c))))
-        d = detect_quad_edges(img, fc, marker=False, tol=tol_f, min_contrast=min(30.0, 0.8 * gap * np.linalg.norm(c)),
-                              name=f"{name} (box face, shade {shade:.3f})")
+        tol_f = float(max(3.0, min(40.0, 0.45 * gap * np.linalg.norm(c))))
+        try:
+            d = detect_quad_edges(img, fc, marker=False, tol=tol_f, min_contrast=min(30.0, 0.8 * gap * np.linalg.norm(c)),
+                                  name=f"{name} (box face, shade {shade:.3f})")
+        except FeatureError as exc:  # an edge-on sliver or an occluded face: skipped, reported if none is left
+            failed.append(str(exc))
+            continue
         d["shade"] = shade
         faces.append(d)
+    if not faces:
+        raise FeatureError(f"{name}: no clean box face ({failed[0]})")
     return faces
