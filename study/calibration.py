@@ -100,7 +100,7 @@ def _check_corners(corners: object, name: str = "corners") -> np.ndarray:
 
 def _fp(du1, dv1, du2, dv2) -> np.ndarray:
     """Parallelism index (18) of two lines with directions (du1, dv1), (du2, dv2); 1.0 for a zero-length side."""
-    den = np.hypot(du1, dv1) * np.hypot(du2, dv2)
+    den = np.sqrt((du1 * du1 + dv1 * dv1) * (du2 * du2 + dv2 * dv2))
     dot = np.abs(du1 * du2 + dv1 * dv2)
     safe = den > 0
     return np.where(safe, np.minimum(dot / np.where(safe, den, 1.0), 1.0), 1.0)
@@ -130,7 +130,8 @@ def _raw_terms(c: np.ndarray, fp_eps: float) -> _Raw:
     r2 = v2 + v4 - v1 - v3
     det = a11 * a22 - a12 * a21
     # det = -2 cross(P1 - P3, P2 - P4): zero when the diagonals are parallel (degenerate quadrilateral)
-    scale = np.hypot(u1 - u3, v1 - v3) * np.hypot(u2 - u4, v2 - v4)
+    e1u, e1v, e2u, e2v = u1 - u3, v1 - v3, u2 - u4, v2 - v4
+    scale = np.sqrt((e1u * e1u + e1v * e1v) * (e2u * e2u + e2v * e2v))
     degen = ~(np.abs(det) > 2.0 * _DIAG_EPS * scale)
     sdet = np.where(degen, 1.0, det)
     m31 = np.where(degen, 0.0, (r1 * a22 - a12 * r2) / sdet)
@@ -258,13 +259,12 @@ def _solve_batch(raw: _Raw, model: int, pp: np.ndarray | None, cond_max: float):
     from (19)/(15) averaged over the views, which is ``k^2 = c - u0^2 - v0^2`` and
     ``h1 = c - u0^2 - h2 v0^2``. The coordinates are first centred and scaled (the equations are
     equivariant under that map, so the solution is unchanged; it only improves the conditioning), and the
-    system is solved by normal equations with one step of iterative refinement.
+    system is solved by normal equations (batched explicit inverse) with one step of iterative refinement.
     """
     code = raw.code
     use = code == _OK
-    vh, vv = raw.vh, raw.vv
-    pu = _dehom(vh, use)
-    pv = _dehom(vv, use)
+    pu = _dehom(raw.vh, use)
+    pv = _dehom(raw.vv, use)
     T, n = code.shape
     if model == 1:
         d = pp[:, None, :]
@@ -305,15 +305,25 @@ def _solve_batch(raw: _Raw, model: int, pp: np.ndarray | None, cond_max: float):
     cn = np.sqrt(np.sum(A * A, axis=1))  # column norms (T, p)
     cn = np.where(cn > 0, cn, 1.0)
     Ae = A / cn[:, None, :]
-    N = np.einsum("tni,tnj->tij", Ae, Ae)
-    ev = np.linalg.eigvalsh(N)
-    cond = np.sqrt(np.abs(ev[:, -1]) / np.maximum(np.abs(ev[:, 0]), 1e-300))
-    solvable = enough & (ev[:, 0] > 0) & (cond < cond_max)
-    Ns = np.where(solvable[:, None, None], N, np.eye(N.shape[-1]))
-    rhs = np.einsum("tni,tn->ti", Ae, b)
-    y = np.linalg.solve(Ns, rhs[..., None])[..., 0]
-    r = b - np.einsum("tni,ti->tn", Ae, y)
-    y = y + np.linalg.solve(Ns, np.einsum("tni,tn->ti", Ae, r)[..., None])[..., 0]
+    AeT = np.swapaxes(Ae, 1, 2)
+    N = AeT @ Ae  # unit diagonal where a column is non-zero
+    rhs = (AeT @ b[..., None])[..., 0]
+    # invert; an exactly singular matrix (e.g. repeated views) is replaced by I and flagged
+    try:
+        Ninv = np.linalg.inv(N)
+        sing = np.zeros(T, dtype=bool)
+    except np.linalg.LinAlgError:
+        det = np.linalg.det(N)
+        sing = ~(np.abs(det) > 1e-300)
+        Ninv = np.linalg.inv(np.where(sing[:, None, None], np.eye(N.shape[-1]), N))
+    # condition number of Ae (sqrt of that of N), estimated as sqrt(trace(N) trace(N^-1)): for a symmetric
+    # positive definite N this lies between cond(N) and p^2 cond(N) (p = 3 or 4 unknowns)
+    tr = np.einsum("tii->t", N) * np.einsum("tii->t", Ninv)
+    cond = np.sqrt(np.where(sing | ~(tr > 0), np.inf, tr))
+    solvable = enough & ~sing & (cond < cond_max)
+    y = (Ninv @ rhs[..., None])[..., 0]
+    r = b - (Ae @ y[..., None])[..., 0]
+    y = y + (Ninv @ (AeT @ r[..., None]))[..., 0]  # one step of iterative refinement
     x = y / cn
     if model == 3:
         u0n, v0n, c = x[:, 0], x[:, 1], x[:, 2]
