@@ -42,3 +42,8 @@ results/figures/robustness.png: scripts/fig_robustness.py results/tables/robustn
 results/reference/experiments.json: scripts/reference_experiments.py $(EXP_CORE)
 	@echo "reference: experiments"
 	@$(PY) scripts/reference_experiments.py
+
+BENCH += results/bench/experiments.csv
+results/bench/experiments.csv: scripts/bench_experiments.py $(EXP_CORE) $(EXP_RENDER)
+	@echo "bench: experiments"
+	@nice $(PY) scripts/bench_experiments.py

@@ -16,6 +16,17 @@ lines (Sec. IV-B), the unit direction ``1P'_oe`` from the tool point to the obje
 third sample on) the cross-ratio distance (43)-(44); the end effector's pose comes from the simulated
 controller (:class:`study.robot.SimulatedRobot`). The first ``constant_steps`` steps use (39), (42), (47),
 the following ones (39), (45)-(46), (47) with the low-pass filtered distance and the 25 mm step limit.
+Choices where the text is silent (all in the spec's ``[control]`` table):
+
+* an image motion below ``r_zero_px`` counts as "zero" in the fall-backs of (43); when neither camera gives
+  an estimate, the distance is 0 ("reached") only if the tool-to-target image distances are below
+  ``reach_px`` in both images, else the image scale of the last usable step gives it
+  (:func:`study.control.scale_distance`), so a loop that pauses once does not stop forever;
+* the filter is first order with ``low_pass_alpha``, the previous estimate carried forward by the distance
+  moved (``filter_moved``, :func:`study.control.low_pass`), which removes the overshoot a lagging filter
+  causes at the end;
+* the loop stops ("converged") at the first step with a zero distance and an estimated pose error below
+  ``theta_tol_deg``, or after ``max_steps``.
 
 Position-based baseline ([2], Experiment 2), :func:`run_position_based`: both cameras fully calibrated
 (intrinsics and extrinsics in W_r, with seeded calibration errors), the tool's base and tip and the
