@@ -182,7 +182,7 @@ def view_terms(corners: np.ndarray, fp_eps: float = FP_EPS) -> ViewTerms:
     bad = raw.code != _OK
     if np.any(bad):
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        where = f"view {idx[0] if len(idx) == 1 else list(idx)}"
+        where = "the view" if not idx else f"view {idx[0] if len(idx) == 1 else list(idx)}"
         raise DegenerateGeometryError(f"corners, {where}: {_reason(int(raw.code[idx]), raw, idx, fp_eps)}")
     return ViewTerms(**raw.m, vp_h=_dehom(raw.vh, ~bad), vp_v=_dehom(raw.vv, ~bad), fp_h=raw.fp_h, fp_v=raw.fp_v)
 

@@ -337,6 +337,9 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
     s2 = float(res @ res) / dof
     cov = _schur_cov(Jg.reshape(n, 8, g), Jp.reshape(n, 8, 6)) * s2
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    if not (np.all(np.isfinite(sd)) and np.all(np.isfinite(res))):
+        raise DegenerateGeometryError("corners: the refined intrinsics are not observable from these views "
+                                      "(singular information matrix)")
     names = _NAMES[model]
     stderr = {nm: float(sd[i]) for i, nm in enumerate(names)}
     if model in (1, 3):

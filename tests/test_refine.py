@@ -139,3 +139,20 @@ def test_refine_bad_input():
         refine(uv[:2], C1)
     with pytest.raises(InputError, match="sigma_px"):
         cramer_rao_bound(C1, np.eye(3)[None].repeat(4, 0), np.ones((4, 3)), A, B, -1.0)
+
+
+def test_refinement_uses_views_the_closed_form_rejected():
+    """The likelihood needs no vanishing point: a fronto-parallel view (rejected by (18)) still counts."""
+    from study.camera import look_at
+
+    rng = np.random.default_rng(27)
+    _, _, uv = _views(rng, 5)
+    R, t = look_at([0.0, 0.0, 2800.0], [0.0, 0.0, 0.0], (0.0, 1.0, 0.0))
+    fronto = project_world(rectangle_corners(A, B), R, t, C1)
+    allv = np.concatenate([uv, fronto[None]])
+    cf = calibrate(allv, 4)
+    assert [i for i, _ in cf.rejected_views] == [5]
+    ml = refine(allv, Intrinsics(C1.kx * 1.02, C1.ky * 1.01, C1.u0 + 5, C1.v0 - 5))
+    assert ml.views_used == [0, 1, 2, 3, 4, 5]
+    assert np.allclose(ml.intrinsics.array, C1.array, rtol=1e-8)
+    assert np.allclose(ml.R[5], R, atol=1e-8) and np.allclose(ml.t[5] * A, t, rtol=1e-8)
