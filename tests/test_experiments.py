@@ -174,3 +174,16 @@ def test_rendered_observer_matches_exact_projection(spec1, spec2):
         for g, e in zip(got, exact):
             assert np.abs(g["object"] - e["object"]).max() < 0.5
             assert np.linalg.norm(g["tool"] - e["tool"]) < 1.0
+
+
+def test_c1_misalignment_biases_experiment1_not_experiment2(spec1, spec2):
+    """1R_r is assumed from C1's placement: a C1 rotated by 2 deg from W_r's axes tilts Experiment 1's final
+    pose (desired pose from vision, measured pose from the controller) by about 2 deg, while Experiment 2,
+    whose tool direction and object normal are both measured in C1, still aligns exactly."""
+    cfg = RunConfig(seed=2, noise_px=0.0, intrinsic_error=0.0, c1_misalignment_deg=2.0)
+    s1 = run_pose_based(spec1, cfg).summary
+    s2 = run_pose_based(spec2, cfg).summary
+    assert s1["converged"] and s2["converged"]
+    assert s1["final_orientation_error_deg"] == pytest.approx(2.0, abs=0.2)
+    assert s2["final_orientation_error_deg"] < 0.1
+    assert s1["final_position_error_mm"] < 2.0 and s2["final_position_error_mm"] < 2.0
