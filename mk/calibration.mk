@@ -8,7 +8,7 @@
 CAL_LIB := study/calibration.py study/refine.py study/calibration_study.py study/scenes.py study/values.py $(CORE)
 CAL_SPECS := scenes/calibration_c1.toml scenes/calibration_c2.toml scenes/calibration_c1_square.toml
 CAL_TABLES := results/tables/calibration_accuracy.csv results/tables/calibration_tilt.csv \
-	results/tables/calibration_single_trial.csv
+	results/tables/calibration_single_trial.csv results/values/calibration.json
 CAL_FIGS := results/figures/calibration_noise.png results/figures/calibration_views.png \
 	results/figures/calibration_tilt.png
 
