@@ -323,7 +323,6 @@ def triangulate(uv1: np.ndarray, uv2: np.ndarray, K1: np.ndarray, K2: np.ndarray
     """
     from study.camera import back_project
 
-    out = []
     sys_A = 0.0
     sys_b = 0.0
     dirs = []
@@ -335,7 +334,6 @@ def triangulate(uv1: np.ndarray, uv2: np.ndarray, K1: np.ndarray, K2: np.ndarray
         sys_A = sys_A + P
         sys_b = sys_b + P @ c
         dirs.append(d)
-        out.append(c)
     ang = np.degrees(np.arccos(np.clip(np.abs(np.einsum("...i,...i->...", dirs[0], dirs[1])), 0.0, 1.0)))
     if np.any(ang < min_angle_deg):
         raise DegenerateGeometryError(f"triangulation: rays within {min_angle_deg} deg of parallel")

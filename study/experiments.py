@@ -44,7 +44,7 @@ from scipy.spatial.transform import Rotation
 
 from study import control as ctl
 from study.camera import Intrinsics, angle_between_deg, look_at, rectangle_corners, rotation_angle_deg
-from study.errors import DegenerateGeometryError, InputError, StudyError
+from study.errors import DegenerateGeometryError, InputError
 from study.robot import SimulatedRobot, pose_matrix
 
 #: ``1R_r`` when C1's axes are parallel to W_r's (Sec. V-A): robot x is image right (x_c = x_r), robot z is
@@ -473,6 +473,7 @@ def _summary(method: str, rows: list[dict], converged: bool, cfg: RunConfig, obs
 
 def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunResult:
     """The pose-based scheme of Sec. V for Experiment 1 (rectangle tool) or 2 (bar, (71)-(72))."""
+    from study.observers import diagonal_centre
     from study.pose import line_direction, rectangle_lines, relative_rotation, rotation_from_rectangle
 
     c = spec.control
@@ -526,8 +527,6 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
                 raise DegenerateGeometryError(f"step {i}: the tool is not visible in camera "
                                               f"{1 if obs[0]['tool'] is None else 2}")
             tool = [obs[0]["tool"], obs[1]["tool"]]
-            from study.observers import diagonal_centre
-
             centre = [diagonal_centre(last_obj[0]), diagonal_centre(last_obj[1])]
             # object pose 1R_o from its side lines (Sec. IV-B, V-B)
             lx1, ly1 = rectangle_lines(last_obj[0])
@@ -645,7 +644,7 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
 def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunResult:
     """The position-based baseline of [2]: calibrated stereo, triangulated tool and target, same limits."""
     c = spec.control
-    scene = true_scene(replace(spec), replace(cfg, c1_misalignment_deg=0.0))
+    scene = spec.scene  # the baseline calibrates C1's pose, so its physical alignment plays no role
     if spec.number != 2:
         raise InputError("position-based baseline: defined for Experiment 2 (bar tool) only")
     own = observer is None
