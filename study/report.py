@@ -225,6 +225,16 @@ def claims_markdown(judgements: list[Judgement]) -> str:
     return "\n".join(out)
 
 
+def section_summary_markdown(judgements: list[Judgement]) -> str:
+    """Verdict counts per paper section, in the claims file's order."""
+    sections: dict[str, Counter] = {}
+    for j in judgements:
+        sections.setdefault(j.claim.section, Counter())[j.verdict] += 1
+    head = "| section | " + " | ".join(VERDICTS) + " |\n|---|" + "---|" * len(VERDICTS)
+    rows = [f"| {md_cell(sec)} | " + " | ".join(str(c.get(v, 0)) for v in VERDICTS) + " |" for sec, c in sections.items()]
+    return head + "\n" + "\n".join(rows) + "\n"
+
+
 def figures_markdown(inp: ReportInputs, figures: list[PaperFigure]) -> tuple[str, set[str]]:
     """One section per paper figure: ours (image links) beside the paper's caption and description."""
     fig_dir = inp.path(inp.figures)
@@ -322,6 +332,7 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
     parts.append("| verdict | claims |\n|---|---|")
     parts.append("\n".join(f"| {v} | {counts.get(v, 0)} |" for v in VERDICTS))
     parts.append(f"| **total** | **{len(judgements)}** |\n")
+    parts.append(section_summary_markdown(judgements))
     parts.append("## Claims\n")
     parts.append(claims_markdown(judgements))
     parts.append("## Figures of the paper\n")
