@@ -199,6 +199,7 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     row = next(line for line in text.splitlines() if line.startswith("| `m` |"))
     assert "**missing**" in row
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
+    assert "| VI-A | 1 | 0 | 1 | 0 |" in text and "| VII | 0 | 0 | 0 | 1 |" in text  # counts per section
     assert "`calibration:extra`" in text  # a value no claim uses is listed
     assert "| `scenes/s.toml` | `seed` | 7 |" in text and "views.noise_seed" in text
     assert "### Fig. 9." in text and "no <code>results/figures/fig9*.png</code>" in text
