@@ -31,6 +31,9 @@ SIGMAS = (0.0, 0.05, 0.1, 0.2, 0.5, 1.0)
 N_VIEWS = (4, 5, 6, 8, 10, 12, 16, 20)
 #: cells (n_views, sigma) where the ML refinement runs (on the first --refine-trials trials)
 REFINE_CELLS = {(12, s) for s in SIGMAS} | {(20, 0.2), (20, 0.5), (20, 1.0)} | {(n, 0.5) for n in (4, 6, 8)}
+#: 6 significant digits: Monte-Carlo statistics need no more, and ill-posed cells (4 views, 0.5 px) differ
+#: between runs at the 1e-7 level (numpy's SIMD sums round differently with memory alignment)
+FMT = "%.6g"
 TILT_SIGMA = 0.2  # in the regime where the refinement reaches the bound (see the sigma sweep)
 TILTS = ((5.0, 10.0), (10.0, 20.0), (20.0, 30.0), (30.0, 40.0), (40.0, 50.0), (50.0, 60.0), (60.0, 70.0))
 
@@ -120,6 +123,22 @@ def degenerate_check(seq) -> dict:
                                          "views still give the exact intrinsics"}}
 
 
+def noise_free_sweep(c1, c1sq, trials: int) -> tuple[float, float, float]:
+    """Max relative error, max error / (cond eps), and the cond of the worst trial, over the sigma = 0 cells."""
+    worst, ratio, cond = 0.0, 0.0, 1.0
+    for n in N_VIEWS:
+        for seq, model in ((c1, 4), (c1sq, 3), (c1sq, 1)):
+            cell = make_cell(seq, n, 0.0, trials)
+            K = seq.camera
+            res = calibrate(cell.uv, model, principal_point=(K.u0, K.v0) if model == 1 else None)
+            err = np.max(np.abs(res.array / K.array - 1), -1)
+            i = int(np.argmax(err))
+            if err[i] > worst:
+                worst, cond = float(err[i]), float(np.asarray(res.cond)[i])
+            ratio = max(ratio, float(np.max(err / (np.asarray(res.cond) * np.finfo(float).eps))))
+    return worst, ratio, cond
+
+
 def headline(df: pd.DataFrame) -> dict:
     out = {}
     c1 = df[df.camera == "calibration_c1"]
@@ -146,9 +165,9 @@ def main(argv=None) -> int:
     c1sq = load_spec("scenes/calibration_c1_square.toml")
     out = Path(args.out)
     acc = accuracy_table(c1, c1sq, args.trials, args.refine_trials)
-    write_csv(out / "calibration_accuracy.csv", acc)
+    write_csv(out / "calibration_accuracy.csv", acc, float_format=FMT)
     tilt = tilt_table(c1, args.trials, args.tilt_refine_trials)
-    write_csv(out / "calibration_tilt.csv", tilt)
+    write_csv(out / "calibration_tilt.csv", tilt, float_format=FMT)
     vals: dict = {}
     est_rows = []
     for tag, seq in (("c1", c1), ("c2", c2)):
@@ -159,18 +178,21 @@ def main(argv=None) -> int:
         est_rows += [{"camera": seq.name, "method": m, **dict(zip(("kx", "ky", "u0", "v0"), e)),
                       **{f"true_{k}": v for k, v in seq.camera.as_dict().items()}, "note": note}
                      for m, e in (("closed_form", cf), ("ml_refined", ml))]
-    write_csv(out / "calibration_single_trial.csv", pd.DataFrame(est_rows))
+    write_csv(out / "calibration_single_trial.csv", pd.DataFrame(est_rows), float_format=FMT)
     mv = minimal_views(c1, c1sq)
     worst = max(mv.pop("_worst1"), mv.pop("_worst3"), mv.pop("_worst4"))
-    zero = acc[(acc.sigma_px == 0) & (acc.method == "closed_form")
-               & ((acc.model == 4) | (acc.camera == "calibration_c1_square"))]
-    worst_cells = float(np.nanmax(zero[["rms_rel_kx", "rms_rel_ky"]].to_numpy()))
+    nf_max, nf_ratio, nf_cond = noise_free_sweep(c1, c1sq, args.trials)
     vals.update(mv)
     vals.update(degenerate_check(c1))
     vals["noise_free_max_rel_error"] = {
-        "value": max(worst, worst_cells),
-        "note": "largest relative error of kx, ky, u0, v0 over the noise-free closed forms (models 1, 3 on square-pixel "
-                "C1, model 4 on C1): minimal-view checks and the sigma = 0 cells of calibration_accuracy.csv"}
+        "value": max(worst, nf_max),
+        "note": f"largest relative error of kx, ky, u0, v0 of the noise-free closed forms (model 4 on C1, models 3 and 1 "
+                f"on square-pixel C1) over the sigma = 0 cells ({args.trials} trials x {len(N_VIEWS)} view counts) and the "
+                f"minimal-view checks; the worst trial is a 4-view set whose stacked system (17) has condition number "
+                f"{nf_cond:.1e}: the error is rounding amplified by the conditioning"}
+    vals["noise_free_max_error_over_cond_eps"] = {
+        "value": nf_ratio, "note": "max over the same trials of relative error / (condition number of (17)/(21) x 2.2e-16): "
+                                   "the noise-free closed forms are exact to rounding times conditioning"}
     vals.update(headline(acc))
     write_values("calibration", vals)
     print(f"calibration_accuracy: {len(acc)} + {len(tilt)} rows in {time.perf_counter() - t0:.1f} s", file=sys.stderr)

@@ -1,7 +1,7 @@
 """CI accuracy regression reference of the calibration study: results/reference/calibration.json.
 
 A reduced run (study.calibration_study.REFERENCE: 8 views of C1 at sigma 0.5 px, 200 closed-form and bound
-trials, 10 refined trials, fixed seeds) through the same study code; tests/test_reference_calibration.py
+trials; 10 refined trials of 12 views at 0.2 px; fixed seeds) through the same study code; tests/test_reference_calibration.py
 recomputes it and compares every metric within its tolerance."""
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def tolerances(metrics: dict) -> dict:
         elif k == "noise_free_max_rel_error":
             tol[k] = {"abs": 1e-9}  # must stay at rounding level
         else:
-            tol[k] = {"rel": 1e-6}  # deterministic seeds: only BLAS/libm rounding may differ
+            tol[k] = {"rel": 1e-6}  # deterministic seeds: only BLAS/libm/SIMD rounding may differ
     return tol
 
 

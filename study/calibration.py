@@ -259,7 +259,7 @@ def _solve_batch(raw: _Raw, model: int, pp: np.ndarray | None, cond_max: float):
     from (19)/(15) averaged over the views, which is ``k^2 = c - u0^2 - v0^2`` and
     ``h1 = c - u0^2 - h2 v0^2``. The coordinates are first centred and scaled (the equations are
     equivariant under that map, so the solution is unchanged; it only improves the conditioning), and the
-    system is solved by normal equations (batched explicit inverse) with one step of iterative refinement.
+    system is solved by normal equations (batched explicit inverse) with two steps of iterative refinement.
     """
     code = raw.code
     use = code == _OK
@@ -323,7 +323,9 @@ def _solve_batch(raw: _Raw, model: int, pp: np.ndarray | None, cond_max: float):
     solvable = enough & ~sing & (cond < cond_max)
     y = (Ninv @ rhs[..., None])[..., 0]
     r = b - (Ae @ y[..., None])[..., 0]
-    y = y + (Ninv @ (AeT @ r[..., None]))[..., 0]  # one step of iterative refinement
+    y = y + (Ninv @ (AeT @ r[..., None]))[..., 0]  # iterative refinement: each step multiplies the
+    r = b - (Ae @ y[..., None])[..., 0]  # error of the normal equations by ~cond(N) eps
+    y = y + (Ninv @ (AeT @ r[..., None]))[..., 0]
     x = y / cn
     if model == 3:
         u0n, v0n, c = x[:, 0], x[:, 1], x[:, 2]

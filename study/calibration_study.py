@@ -133,7 +133,7 @@ def refine_rows(cell: Cell, trials: int) -> list[dict]:
     if fallback:
         note += f"; {fallback} started from model 1 at the image centre (closed form 4 failed)"
     if failed:
-        note += f"; {failed} did not converge"
+        note += f"; {failed} failed (no likelihood maximum near the start, excluded)"
     return [_row(cell, "ml_refined", 4, trials, len(est), _summary(_errors(est, cell.seq.camera)), note=note)]
 
 
@@ -144,7 +144,10 @@ def view_tilts_deg(R: np.ndarray) -> np.ndarray:
 
 
 #: the reduced run of the CI accuracy regression (scripts/reference_calibration.py, tests/test_reference_calibration.py)
-REFERENCE = {"n_views": 8, "sigma": 0.5, "trials": 200, "refine_trials": 10, "noise_free_trials": 20}
+#: (the refinement runs on a well-posed cell, 12 views at 0.2 px: in flat-likelihood cells such as 4-8 views at
+#: 0.5 px single trials react to rounding differences)
+REFERENCE = {"n_views": 8, "sigma": 0.5, "trials": 200, "refine_n_views": 12, "refine_sigma": 0.2,
+             "refine_trials": 10, "noise_free_trials": 20}
 
 
 def reference_metrics(c1: CalibrationSequence, c1sq: CalibrationSequence) -> dict[str, float]:
@@ -152,7 +155,8 @@ def reference_metrics(c1: CalibrationSequence, c1sq: CalibrationSequence) -> dic
     p = REFERENCE
     cell = make_cell(c1, p["n_views"], p["sigma"], p["trials"])
     out: dict[str, float] = {}
-    for r in closed_form_rows(cell, (4,)) + bound_rows(cell, (4,)) + refine_rows(cell, p["refine_trials"]):
+    rcell = make_cell(c1, p["refine_n_views"], p["refine_sigma"], p["refine_trials"])
+    for r in closed_form_rows(cell, (4,)) + bound_rows(cell, (4,)) + refine_rows(rcell, p["refine_trials"]):
         tag = {"closed_form": "cf4", "crb": "crb4", "ml_refined": "ml4"}[r["method"]]
         for col in ("rms_rel_kx", "rms_rel_ky", "rms_u0_px", "rms_v0_px"):
             out[f"{tag}_{col}"] = float(r[col])

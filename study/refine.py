@@ -6,8 +6,9 @@ i.i.d. Gaussian pixel noise, with ``X_j = [s_j, rho t_j, 0]``, ``(s_j, t_j)`` = 
 ``a``) and one unknown aspect ratio ``rho = b / a`` shared by all views. The parameters are the
 intrinsics (model 4: kx, ky, u0, v0; model 3: k, u0, v0; model 1: k, principal point fixed), ``rho``, and
 per view a rotation vector ``w_i`` (``R_i = exp([w_i]x) R0_i`` about the start ``R0_i``) and ``t_i``.
-Minimizing the corner reprojection error is the maximum-likelihood estimate under that noise model; its
-Jacobian is analytic:
+Minimizing the corner reprojection error is the maximum-likelihood estimate under that noise model. It is
+solved by variable projection (``_solve_varpro``: the poses are optimized per view inside every evaluation,
+scipy's Levenberg-Marquardt handles the 2-5 global unknowns). The Jacobian is analytic:
 
     d x_c / d w = -[R X]x J_l(w),  d x_c / d t = I,  d x_c / d rho = R[:, 1] t_j,
     d u / d x_c = [kx / z, 0, -kx x / z^2],  d v / d x_c = [0, ky / z, -ky y / z^2],
@@ -292,7 +293,7 @@ def _solve_varpro(cu, H, k4, model, pp, q, n, max_nfev, ftol):
 
 
 def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.ndarray, model: int = 4,
-           max_nfev: int = 200, ftol: float = 1e-10) -> RefinementResult:
+           max_nfev: int = 200, ftol: float = 1e-10, max_change: float = 10.0) -> RefinementResult:
     """Maximum-likelihood intrinsics from rectangle corners ``(n, 4, 2)`` (P1..P4 of Fig. 1 per view).
 
     Starts from ``initial`` (a closed-form :class:`~study.calibration.CalibrationResult` or an
@@ -300,7 +301,10 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
     rejected for parallel sides: the likelihood needs no vanishing point), with per-view poses and the aspect
     ratio from each view's homography ``H' ~ K [r1, rho r2, t]`` (eq. (3) divided by m34), and minimizes the
     corner reprojection error of (1)-(3) with ``scipy.optimize.least_squares`` (Levenberg-Marquardt,
-    analytic Jacobian, see the module docstring). Model 1 keeps the initial principal point fixed.
+    analytic Jacobian, variable projection over the poses: see ``_solve_varpro``). Model 1 keeps the initial
+    principal point fixed. A refinement that does not converge within ``max_nfev`` outer evaluations, or whose
+    kx or ky moves by more than a factor ``max_change`` from the start (the likelihood then runs toward a
+    degenerate camera, which happens with 4-6 views at 0.5 px), raises :class:`DegenerateGeometryError`.
     """
     model = _check_model(model)
     c = _check_corners(corners)
@@ -331,6 +335,13 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
     if out is None or rho <= 0 or kk[0] <= 0 or kk[1] <= 0:
         raise DegenerateGeometryError("corners: the maximum-likelihood refinement did not converge to a valid camera")
     total_nfev = int(opt.nfev)
+    change = np.max(np.abs(np.log(kk[:2] / k4[:2])))
+    if not change <= np.log(max_change):
+        # with few views and much noise the likelihood can grow toward a degenerate camera (kx, ky -> 0 or
+        # -> infinity, the views' distances with them): no maximum near the closed form exists
+        raise DegenerateGeometryError(
+            f"corners: the likelihood has no maximum near the start (kx, ky ran from {k4[0]:.4g}, {k4[1]:.4g} to "
+            f"{kk[0]:.4g}, {kk[1]:.4g}): these views do not determine the intrinsics")
     uv, Jg, Jp = out
     res = (uv - cu).ravel()
     dof = 8 * n - (g + 6 * n)

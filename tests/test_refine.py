@@ -1,5 +1,7 @@
 """Maximum-likelihood refinement and Cramer-Rao bound: analytic Jacobian against finite differences,
 the bound against an independent dense computation, noise-free recovery, and Monte-Carlo accuracy."""
+import os
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -156,3 +158,19 @@ def test_refinement_uses_views_the_closed_form_rejected():
     assert ml.views_used == [0, 1, 2, 3, 4, 5]
     assert np.allclose(ml.intrinsics.array, C1.array, rtol=1e-8)
     assert np.allclose(ml.R[5], R, atol=1e-8) and np.allclose(ml.t[5] * A, t, rtol=1e-8)
+
+
+def test_likelihood_running_to_a_degenerate_camera_is_an_error():
+    """4 views at 0.5 px: for this seeded trial the likelihood grows toward kx, ky -> 0 (no maximum near
+    the closed form); refine must say so instead of returning a 0.07 px 'camera'."""
+    from study.calibration_study import make_cell
+    from study.scenes import load_spec
+
+    c1 = load_spec(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes",
+                                "calibration_c1.toml"))
+    cell = make_cell(c1, 4, 0.5, 200)  # trial 7 of the study cell (4 views, 0.5 px)
+    start = calibrate(cell.uv[7], 4)
+    with pytest.raises(DegenerateGeometryError, match="no maximum near the start"):
+        refine(cell.uv[7], start)
+    loose = refine(cell.uv[7], start, max_change=1e9)  # without the guard: a near-zero magnification
+    assert loose.intrinsics.kx < 10.0 and loose.rms_reprojection_px < loose.initial_rms_px
