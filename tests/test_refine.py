@@ -166,9 +166,14 @@ def test_likelihood_running_to_a_degenerate_camera_is_an_error():
     from study.calibration_study import make_cell
     from study.scenes import load_spec
 
+    import dataclasses
+
     c1 = load_spec(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scenes",
                                 "calibration_c1.toml"))
-    cell = make_cell(c1, 4, 0.5, 200)  # trial 7 of the study cell (4 views, 0.5 px)
+    # the geometry this trial was found in: rolls within +-20 deg (the spec now draws all rolls, which
+    # redraws every trial), pinned here so the test does not depend on the spec's later edits
+    c1 = dataclasses.replace(c1, views=dataclasses.replace(c1.views, roll_deg=(-20.0, 20.0)))
+    cell = make_cell(c1, 4, 0.5, 200)  # trial 7 of the 4-view, 0.5 px cell
     start = calibrate(cell.uv[7], 4)
     with pytest.raises(DegenerateGeometryError, match="no maximum near the start"):
         refine(cell.uv[7], start)
