@@ -64,6 +64,8 @@ def rot(f: np.ndarray, theta: np.ndarray) -> np.ndarray:
     """``Rot(f, theta)``: rotation by ``theta`` (rad) about the unit axis ``f`` (Rodrigues), batched, eq. (38)."""
     f = _unit(f, "rotation axis f")
     theta = np.asarray(theta, dtype=float)
+    if not np.all(np.isfinite(theta)):
+        raise InputError("rotation angle theta: contains a non-finite number")
     rv = f * theta[..., None]
     lead = rv.shape[:-1]
     return Rotation.from_rotvec(rv.reshape(-1, 3)).as_matrix().reshape(lead + (3, 3))
@@ -254,13 +256,21 @@ def low_pass(previous: float | None, value: float, alpha: float, moved: float = 
         raise InputError(f"low_pass alpha: expected 0 <= alpha < 1, got {alpha!r}")
     if not (np.isfinite(moved) and moved >= 0):
         raise InputError(f"low_pass moved: expected a non-negative distance, got {moved!r}")
+    if not np.isfinite(value) or (previous is not None and not np.isfinite(previous)):
+        raise InputError(f"low_pass: expected finite distances, got previous={previous!r}, value={value!r}")
     if previous is None:
         return float(value)
     return alpha * max(float(previous) - float(moved), 0.0) + (1.0 - alpha) * float(value)
 
 
 def position_error(d_ed: float, R_1r: np.ndarray, P_oe_1: np.ndarray) -> np.ndarray:
-    """Tool-to-target error in W_r, eq. (45): ``e_ed = d_ed (1R_r)^-1 1P'_oe`` (unit direction E -> W_o)."""
+    """Tool-to-target error in W_r, eq. (45): ``e_ed = d_ed (1R_r)^-1 1P'_oe`` (unit direction E -> W_o).
+
+    The printed (45) writes ``1P'_eo``; the error must point from the tool to the target for (46) to move
+    the tool toward it, and the text defines only ``1P'_oe`` (the unit vector from E to W_o, as in (42)).
+    """
+    if not (np.isfinite(d_ed) and d_ed >= 0):
+        raise InputError(f"d_ed: expected a finite non-negative distance, got {d_ed!r}")
     return float(d_ed) * np.einsum("ji,j->i", _rot(R_1r, "1R_r"), _unit(P_oe_1, "1P'_oe"))
 
 

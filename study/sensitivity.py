@@ -353,6 +353,9 @@ def cross_ratio_error_eq68(d_em: ArrayLike, d_ed: ArrayLike, r: ArrayLike, r_pre
     (derivation in the tests); the ``<<`` conditions of the text are not needed for that.
     """
     dm, dd, r, r1, rd = _cr(d_em, d_ed, r, r_prev, r_de)
+    if np.any(~(dm > 0)) or np.any(~(dd > 0)) or np.any(~(r > 0)) or np.any(~(r1 >= 0)):
+        raise DegenerateGeometryError("eq. (68): needs d_em > 0, d_ed > 0, r_e^i > 0 and r_e^{i-1} >= 0 "
+                                      "(it divides by d_em, d_ed and r_e^i)")
     g = {k: np.asarray(deltas.get(k, 0.0), dtype=float) for k in CR_INPUTS}
     return dd / ((r + r1) * r) * ((3 / dd + 1 / dm) * r * rd * g["d_em"]
                                   - (2 * r / dm + rd / dm - rd / dd) * r * g["d_em_prev"]
@@ -364,6 +367,8 @@ def cross_ratio_gain(r_prev: ArrayLike, r: ArrayLike, r_de: ArrayLike) -> np.nda
     """Gain ``r_de / (r + r')`` of (69) (the text's "gain of r_e/(r_e + r_e')" is a slip: the
     example with r = r' = 5, r_de = 50 px gives 5 only with r_de in the numerator)."""
     r1, r, rd = _cr(r_prev, r, r_de)
+    if np.any(~(r + r1 > 0)):
+        raise DegenerateGeometryError("eq. (69) gain: both image steps are zero, r_e^i + r_e^{i-1} = 0")
     return rd / (r + r1)
 
 
@@ -371,6 +376,8 @@ def cross_ratio_relative_error_eq69(r_prev: ArrayLike, r: ArrayLike, r_de: Array
                                     dr: ArrayLike) -> np.ndarray:
     """Eq. (69): ``Delta d_ed / d_ed ~ r_de/(r + r') (Delta r'/r' - Delta r/r)``."""
     r1, r, rd, d1, d = _cr(r_prev, r, r_de, dr_prev, dr)
+    if np.any(~(r1 > 0)) or np.any(~(r > 0)):
+        raise DegenerateGeometryError("eq. (69): an image step r_e^i or r_e^{i-1} is zero (relative error undefined)")
     return rd / (r + r1) * (d1 / r1 - d / r)
 
 
@@ -384,11 +391,19 @@ def image_distances(tool_prev2: ArrayLike, tool_prev: ArrayLike, tool: ArrayLike
 
 def image_distance_jacobian(tool_prev2: ArrayLike, tool_prev: ArrayLike, tool: ArrayLike,
                             target: ArrayLike) -> np.ndarray:
-    """``d(r', r, rd)/d(points)`` (..., 3, 8), points ordered (tool_prev2, tool_prev, tool, target)."""
-    e2, e1, e0, d = (np.asarray(x, dtype=float) for x in (tool_prev2, tool_prev, tool, target))
+    """``d(r', r, rd)/d(points)`` (..., 3, 8), points ordered (tool_prev2, tool_prev, tool, target).
+
+    A zero image distance has no derivative (|v| is not differentiable at v = 0): it raises
+    :class:`DegenerateGeometryError` instead of returning NaN.
+    """
+    e2, e1, e0, d = _cr(tool_prev2, tool_prev, tool, target)
 
     def unit(v: np.ndarray) -> np.ndarray:
-        return v / np.linalg.norm(v, axis=-1, keepdims=True)
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
+        if np.any(~(n > 0)):
+            raise DegenerateGeometryError("image distances (44): two of the points coincide; the derivative "
+                                          "of a zero distance is undefined")
+        return v / n
 
     u1, u0, ud = unit(e1 - e2), unit(e0 - e1), unit(d - e0)
     z = np.zeros_like(u1)

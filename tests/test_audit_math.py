@@ -1,0 +1,93 @@
+"""Audit of the estimators against the paper (Sec. III-VI): independent numerical checks and the
+regressions found by the audit (functions that let NaN / inf out instead of raising)."""
+import numpy as np
+import pytest
+
+from study import control as ctl
+from study import sensitivity as s
+from study.calibration import _raw_terms, calibrate
+from study.camera import C1, C2, look_at, project_world, rectangle_corners
+from study.errors import DegenerateGeometryError, InputError
+from study.pose import line_direction, rotation_from_rectangle
+from study.scenes import ViewSampling, sample_rectangle_views
+
+A, B = 300.0, 200.0
+SAMPLING = ViewSampling(count=20, distance_mm=(2600.0, 4200.0), roll_deg=(-180.0, 180.0))
+
+
+# ------------------------------------------------------------------------ independent checks (Sec. III-IV)
+def test_12_determinant_is_minus_twice_the_diagonals_cross_product():
+    """The degeneracy test of (12) rests on det = -2 (P1 - P3) x (P2 - P4): check it on real views."""
+    rng = np.random.default_rng(40)
+    R, t = sample_rectangle_views(rng, 10, C1, (768, 576), A, B, SAMPLING)
+    uv = project_world(rectangle_corners(A, B), R, t, C1)
+    u, v = uv[..., 0], uv[..., 1]
+    a11 = u[:, 0] - u[:, 2] - u[:, 3] + u[:, 1]
+    a12 = u[:, 0] - u[:, 2] - u[:, 1] + u[:, 3]
+    a21 = v[:, 0] - v[:, 2] - v[:, 3] + v[:, 1]
+    a22 = v[:, 0] - v[:, 2] - v[:, 1] + v[:, 3]
+    cross = (u[:, 0] - u[:, 2]) * (v[:, 1] - v[:, 3]) - (v[:, 0] - v[:, 2]) * (u[:, 1] - u[:, 3])
+    assert np.allclose((a11 * a22 - a12 * a21) / cross, -2.0, rtol=1e-9)
+    # and every corner's w_i = z_c / m34 of the derivation is the true depth ratio
+    raw = _raw_terms(uv, 1e-6)
+    z = (rectangle_corners(A, B) @ np.swapaxes(R, 1, 2) + t[:, None])[..., 2]
+    m31, m32 = raw.m["m31p"], raw.m["m32p"]
+    w = 1.0 + np.array([1, -1, -1, 1])[None] * m31[:, None] + np.array([1, 1, -1, -1])[None] * m32[:, None]
+    assert np.allclose(w, z / t[:, 2:3], rtol=1e-9)
+
+
+def test_closed_forms_at_all_rolls_and_pose_from_the_same_views():
+    """Model 4 and the pose of Sec. IV-A recover the truth from views at any image roll."""
+    rng = np.random.default_rng(41)
+    R, t = sample_rectangle_views(rng, 9, C2, (768, 576), A, B, SAMPLING)
+    uv = project_world(rectangle_corners(A, B), R, t, C2)
+    assert np.allclose(calibrate(uv, 4).array, C2.array, rtol=1e-9)
+    for method in ("svd", "paper"):
+        assert np.allclose(rotation_from_rectangle(uv, C2, method), R, atol=1e-9)
+
+
+def test_line_direction_against_ground_truth_with_general_cameras():
+    """(30)-(35) with two arbitrary cameras (neither at the rig origin) and unmatched points."""
+    rng = np.random.default_rng(42)
+    R1, t1 = look_at([-800.0, -300.0, -3000.0], [0.0, 0.0, 0.0], (0.0, -1.0, 0.0))
+    R2, t2 = look_at([900.0, -200.0, -2800.0], [0.0, 0.0, 0.0], (0.0, -1.0, 0.0))
+    X0 = rng.normal(0.0, 200.0, (50, 3))
+    d = rng.normal(size=(50, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    p1 = project_world(np.stack([X0, X0 + 300 * d], 1), R1[None], t1[None], C1)
+    p2 = project_world(np.stack([X0 - 100 * d, X0 + 100 * d], 1), R2[None], t2[None], C2)
+    L = line_direction(p1, p2, C1, C2, R1 @ R2.T, min_plane_angle_deg=0.0)
+    assert np.allclose(L, d @ R1.T, atol=1e-9)
+
+
+# -------------------------------------------------------------------------- regressions: no NaN out (VI)
+def test_image_distance_jacobian_raises_on_a_zero_step_instead_of_nan():
+    p = np.array([10.0, 20.0])
+    J = s.image_distance_jacobian(p, p + [3.0, 4.0], p + [6.0, 8.0], p + [30.0, 40.0])
+    assert np.all(np.isfinite(J)) and np.allclose(J[1], [0, 0, -0.6, -0.8, 0.6, 0.8, 0, 0])
+    with pytest.raises(DegenerateGeometryError, match="coincide"):
+        s.image_distance_jacobian(p, p, p + [3.0, 4.0], p + [30.0, 40.0])
+
+
+def test_eq68_eq69_raise_on_zero_divisors_instead_of_inf():
+    assert np.isfinite(s.cross_ratio_error_eq68(25.0, 250.0, 5.0, 5.0, 50.0, {"r": 1.0}))
+    with pytest.raises(DegenerateGeometryError, match=r"\(68\)"):
+        s.cross_ratio_error_eq68(0.0, 250.0, 5.0, 5.0, 50.0, {"r": 1.0})
+    with pytest.raises(DegenerateGeometryError, match=r"\(68\)"):
+        s.cross_ratio_error_eq68(25.0, 250.0, 0.0, 5.0, 50.0, {"r": 1.0})
+    with pytest.raises(DegenerateGeometryError, match=r"\(69\)"):
+        s.cross_ratio_gain(0.0, 0.0, 50.0)
+    with pytest.raises(DegenerateGeometryError, match=r"\(69\)"):
+        s.cross_ratio_relative_error_eq69(0.0, 5.0, 50.0, 1.0, 1.0)
+
+
+def test_control_helpers_reject_non_finite_values_instead_of_passing_nan():
+    with pytest.raises(InputError, match="low_pass"):
+        ctl.low_pass(10.0, np.nan, 0.5)
+    with pytest.raises(InputError, match="low_pass"):
+        ctl.low_pass(np.inf, 10.0, 0.5)
+    with pytest.raises(InputError, match="d_ed"):
+        ctl.position_error(np.nan, np.eye(3), [1.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="theta"):
+        ctl.rot([0.0, 0.0, 1.0], np.nan)
+    assert ctl.position_error(2.0, np.eye(3), [0.0, 3.0, 4.0]) == pytest.approx([0.0, 1.2, 1.6])
