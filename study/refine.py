@@ -30,6 +30,14 @@ from study.errors import DegenerateGeometryError, InputError
 _S = np.array([1.0, -1.0, -1.0, 1.0])
 _T = np.array([1.0, 1.0, -1.0, -1.0])
 _NAMES = {4: ("kx", "ky", "u0", "v0"), 3: ("k", "u0", "v0"), 1: ("k",)}
+#: Largest accepted condition number of the unit-diagonal information matrix of the global unknowns
+#: (intrinsics and aspect, poses eliminated). The study's cells reach 1.5e5 (4 views, or level horizons
+#: that leave v0 nearly unobservable); exactly unobservable geometry gives ~1e16 or an indefinite matrix.
+INFO_COND_MAX = 1e10
+#: Smallest accepted fraction of a global unknown's information that survives the elimination of the poses
+#: (``S_ii / A_ii``). The study's cells keep at least 5e-6; exactly unobservable parameters keep only the
+#: rounding error of the subtraction, 1e-16 to 1e-12.
+INFO_RETAINED_MIN = 1e-10
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
@@ -109,17 +117,49 @@ def _schur_cov(Jg: np.ndarray, Jp: np.ndarray) -> np.ndarray:
     """Global block of ``(J^T J)^-1`` for J = [Jg | blockdiag(Jp_i)], batched: (..., g, g).
 
     ``Jg`` (..., n, m, g), ``Jp`` (..., n, m, 6) with ``m`` residuals per view. Raises when singular.
+
+    Singular means numerically singular, not only exactly: the Schur complement ``S`` (the information on
+    the global unknowns after the poses are eliminated) is scaled to unit diagonal, ``S_ij / sqrt(S_ii S_jj)``
+    (which removes the units of kx, u0, rho, ...), and its condition number must stay below
+    :data:`INFO_COND_MAX`; and each ``S_ii`` must keep more than :data:`INFO_RETAINED_MIN` of the
+    information ``A_ii`` the parameter has with the poses held fixed (else ``S_ii`` is the rounding error
+    of ``A_ii - B D^-1 B^T``, which the unit-diagonal scaling would hide). Without these tests, views that
+    do not determine the intrinsics (all of them fronto-parallel: no vanishing point, the magnification
+    trades off against the distances) gave an indefinite rounded ``S^-1`` whose negative variances were
+    clipped to a standard deviation of 0, and :func:`refine` returned a camera with a near-zero error bar.
     """
     A = np.einsum("...nmi,...nmj->...ij", Jg, Jg)
     B = np.einsum("...nmi,...nmj->...nij", Jg, Jp)
     D = np.einsum("...nmi,...nmj->...nij", Jp, Jp)
+    msg = "geometry: the Fisher information is singular (intrinsics not observable from these views"
     try:
         DinvBt = np.linalg.solve(D, np.swapaxes(B, -1, -2))
-        S = A - np.einsum("...nij,...njk->...ik", B, DinvBt)
-        return np.linalg.inv(S)
     except np.linalg.LinAlgError:
-        raise DegenerateGeometryError("geometry: the Fisher information is singular (intrinsics not observable "
-                                      "from these views)") from None
+        raise DegenerateGeometryError(msg + ")") from None
+    S = A - np.einsum("...nij,...njk->...ik", B, DinvBt)
+    d = np.einsum("...ii->...i", S)
+    dA = np.einsum("...ii->...i", A)
+    ok = np.all(np.isfinite(S), axis=(-2, -1)) & np.all(d > INFO_RETAINED_MIN * dA, axis=-1)
+    sd = np.sqrt(np.where(ok[..., None], d, 1.0))
+    Sn = S / sd[..., :, None] / sd[..., None, :]
+    Sn = np.where(ok[..., None, None], 0.5 * (Sn + np.swapaxes(Sn, -1, -2)), np.eye(S.shape[-1]))
+    ev = np.linalg.eigvalsh(Sn)
+    cond = ev[..., -1] / np.where(ev[..., 0] > 0, ev[..., 0], np.nan)
+    ok &= ev[..., 0] > 0
+    ok &= np.where(ok, cond, np.inf) < INFO_COND_MAX
+    if not np.all(ok):
+        bad = tuple(int(i) for i in np.argwhere(~ok)[0]) if ok.ndim else ()
+        where = f"; trial {list(bad)}" if bad else ""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ret = float(np.min(d[bad] / dA[bad]))
+        if not ret > INFO_RETAINED_MIN:
+            why = f"a parameter keeps {ret:.2g} of its information once the poses are free"
+        elif not ev[bad][0] > 0:
+            why = "the information matrix is not positive definite"
+        else:
+            why = f"scaled condition number {float(cond[bad]):.3g} >= {INFO_COND_MAX:g}"
+        raise DegenerateGeometryError(msg + f": {why}{where})")
+    return np.linalg.inv(Sn) / sd[..., :, None] / sd[..., None, :]
 
 
 @dataclass

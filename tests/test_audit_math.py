@@ -91,3 +91,39 @@ def test_control_helpers_reject_non_finite_values_instead_of_passing_nan():
     with pytest.raises(InputError, match="theta"):
         ctl.rot([0.0, 0.0, 1.0], np.nan)
     assert ctl.position_error(2.0, np.eye(3), [0.0, 3.0, 4.0]) == pytest.approx([0.0, 1.2, 1.6])
+
+
+# ------------------------------------------------- regression: unobservable intrinsics are not "exact"
+def _fronto_parallel_views():
+    """Six views with the optical axis perpendicular to the rectangle (Sec. III, Discussions: no vanishing
+    point): the magnification trades off exactly against the distances, the intrinsics are unobservable."""
+    from study.camera import look_at
+    Rs, ts = [], []
+    for i, (x, y) in enumerate([(0, 0), (200, 100), (-150, 80), (100, -120), (-60, -90), (30, 40)]):
+        R, t = look_at([x, y, 3000.0 + 100 * i], [x, y, 0.0], (0.0, 1.0, 0.0))
+        Rs.append(R)
+        ts.append(t)
+    return np.array(Rs), np.array(ts)
+
+
+@pytest.mark.parametrize("model", [4, 3, 1])
+def test_cramer_rao_bound_of_unobservable_intrinsics_raises_instead_of_zero(model):
+    from study.refine import cramer_rao_bound
+    R, t = _fronto_parallel_views()
+    # before the fix: kx's standard deviation came out as 0.0 (a negative variance clipped)
+    with pytest.raises(DegenerateGeometryError, match="Fisher information is singular"):
+        cramer_rao_bound(C1, R, t, A, B, 0.3, model)
+    # views with vanishing points added to them make the intrinsics observable again
+    R2, t2 = sample_rectangle_views(np.random.default_rng(43), 4, C1, (768, 576), A, B, SAMPLING)
+    crb = cramer_rao_bound(C1, np.concatenate([R, R2]), np.concatenate([t, t2]), A, B, 0.3, model)
+    assert np.all(np.asarray(crb["kx"]) > 0) and np.all(np.isfinite(crb["cov"]))
+
+
+@pytest.mark.parametrize("model", [4, 1])
+def test_refine_on_unobservable_views_raises_instead_of_returning_a_camera(model):
+    """Before the fix, model 1 returned kx = 10150 (truth 2499.9) with a standard error of 2.5e-5 px."""
+    from study.refine import refine
+    R, t = _fronto_parallel_views()
+    uv = project_world(rectangle_corners(A, B), R, t, C1)
+    with pytest.raises(DegenerateGeometryError, match="Fisher information is singular"):
+        refine(uv, C1.array * [1.01, 1.01, 1.0, 1.0], model=model)

@@ -177,5 +177,7 @@ def test_likelihood_running_to_a_degenerate_camera_is_an_error():
     start = calibrate(cell.uv[7], 4)
     with pytest.raises(DegenerateGeometryError, match="no maximum near the start"):
         refine(cell.uv[7], start)
-    loose = refine(cell.uv[7], start, max_change=1e9)  # without the guard: a near-zero magnification
-    assert loose.intrinsics.kx < 10.0 and loose.rms_reprojection_px < loose.initial_rms_px
+    # without the guard the likelihood runs to a near-zero magnification, where the information on the
+    # intrinsics is singular: that test refuses the 'camera' too
+    with pytest.raises(DegenerateGeometryError, match="Fisher information is singular"):
+        refine(cell.uv[7], start, max_change=1e9)
