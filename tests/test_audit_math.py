@@ -127,3 +127,49 @@ def test_refine_on_unobservable_views_raises_instead_of_returning_a_camera(model
     uv = project_world(rectangle_corners(A, B), R, t, C1)
     with pytest.raises(DegenerateGeometryError, match="Fisher information is singular"):
         refine(uv, C1.array * [1.01, 1.01, 1.0, 1.0], model=model)
+
+
+# ------------------------------------------------------ (17) and (21) pair by pair, written out independently
+def _pairs_lstsq(vp_h, vp_v, model):
+    """Least squares of (17) (model 4) or (21) (model 3) over every pair of views, in pixels, then v0 = h3/h2
+    and kx from (15) (model 4) or k from (19) (model 3) averaged over the views."""
+    n = len(vp_h)
+    rows, rhs = [], []
+    for i in range(n):
+        for j in range(i + 1, n):
+            (ui1, vi1), (ui2, vi2) = vp_h[i], vp_v[i]
+            (uj1, vj1), (uj2, vj2) = vp_h[j], vp_v[j]
+            if model == 4:   # (17): [u0, h3, h2]
+                rows.append([ui1 + ui2 - uj1 - uj2, vi1 + vi2 - vj1 - vj2, -(vi1 * vi2 - vj1 * vj2)])
+                rhs.append(ui1 * ui2 - uj1 * uj2)
+            else:            # (21): [u0, v0]
+                rows.append([ui1 + ui2 - uj1 - uj2, vi1 + vi2 - vj1 - vj2])
+                rhs.append(ui1 * ui2 - uj1 * uj2 + vi1 * vi2 - vj1 * vj2)
+    x = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)[0]
+    uh, vh, uv_, vv = vp_h[:, 0], vp_h[:, 1], vp_v[:, 0], vp_v[:, 1]
+    if model == 4:
+        u0, h3, h2 = x
+        v0 = h3 / h2
+        h1 = np.mean(-(uh - u0) * (uv_ - u0) - h2 * (vh - v0) * (vv - v0))   # (15) times kx^2
+        kx = np.sqrt(h1)
+        return np.array([kx, kx / np.sqrt(h2), u0, v0])
+    u0, v0 = x
+    k = np.sqrt(np.mean(-(uh - u0) * (uv_ - u0) - (vh - v0) * (vv - v0)))       # (19) squared
+    return np.array([k, k, u0, v0])
+
+
+@pytest.mark.parametrize("model", [4, 3])
+def test_closed_form_equals_pairwise_least_squares_of_17_21_with_noise(model):
+    """calibrate's augmented form claims to be the all-pairs least squares of (17)/(21): check it on noisy
+    corners against a direct pairwise solve written from the printed equations."""
+    from study.calibration import view_terms
+    from study.camera import Intrinsics
+    rng = np.random.default_rng(44)
+    K = C1 if model == 4 else Intrinsics(2400.0, 2400.0, 367.4, 285.2)
+    R, t = sample_rectangle_views(rng, 10, K, (768, 576), A, B, SAMPLING)
+    uv = project_world(rectangle_corners(A, B), R, t, K) + rng.normal(0.0, 0.3, (10, 4, 2))
+    res = calibrate(uv, model)
+    vt = view_terms(uv)
+    assert res.views_used == list(range(10))
+    assert np.allclose(res.array, _pairs_lstsq(vt.vp_h, vt.vp_v, model), rtol=1e-8)
+    assert np.abs(res.array / K.array - 1).max() > 1e-6   # the noise moved the estimate: not a copy of K
