@@ -4,7 +4,9 @@ Reads ``{"image_size": [W, H], "views": [{"corners": [[u1,v1],[u2,v2],[u3,v3],[u
 the order P1..P4 of Fig. 1) and prints one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``,
 ``views_used``, ``rejected_views`` (``[{"index", "reason"}]``), ``principal_point`` (how it was obtained)
 and, with ``--refine``, the maximum-likelihood values with ``stderr``, ``rms_reprojection_px`` and the
-closed form under ``closed_form``. Bad input exits with status 2 and one line on stderr.
+closed form under ``closed_form``. Bad input exits with status 2 and one line on stderr: among it a view
+whose corners are not a convex quadrilateral in the order P1..P4, a non-integer ``image_size`` and, when
+``image_size`` is given, a corner outside the image.
 """
 from __future__ import annotations
 
@@ -40,6 +42,7 @@ def _parse_pp(text: str):
 def _read_views(path: str):
     import numpy as np
 
+    from study.cli_checks import check_in_image, check_quad, image_size
     from study.errors import InputError
     from study.io import as_points, field, read_json
 
@@ -51,19 +54,33 @@ def _read_views(path: str):
         raise InputError(f"{path}: 'views' must be a non-empty list")
     corners = np.stack([as_points(field(v, "corners", f"{path}: views[{i}]"), f"{path}: views[{i}].corners", (4, 2))
                         for i, v in enumerate(views)])
+    for i, c in enumerate(corners):
+        check_quad(c, f"{path}: views[{i}].corners")
     size = None
     if "image_size" in doc:
-        size = as_points(doc["image_size"], f"{path}: image_size", (2,))
-        if not np.all(size > 0):
+        if not np.all(as_points(doc["image_size"], f"{path}: image_size", (2,)) > 0):
             raise InputError(f"{path}: image_size must be two positive numbers [W, H]")
-        size = [float(size[0]), float(size[1])]
+        W, H = image_size(doc["image_size"], f"{path}: image_size")
+        for i, c in enumerate(corners):
+            check_in_image(c, (W, H), f"{path}: views[{i}].corners")
+        size = [float(W), float(H)]
     return corners, size
+
+
+def _named(fn, path: str):
+    """Run ``fn``; a StudyError from the estimators ("corners: ...") is prefixed with the input file."""
+    from study.errors import StudyError
+    try:
+        return fn()
+    except StudyError as exc:
+        msg = str(exc)
+        raise type(exc)(msg if msg.startswith(path) else f"{path}: {msg}") from None
 
 
 def run(args: argparse.Namespace) -> int:
     from study.calibration import calibrate
+    from study.cli_checks import emit
     from study.errors import InputError
-    from study.io import dumps
 
     corners, size = _read_views(args.views)
     out: dict = {"model": args.model}
@@ -80,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         pp_note = "image centre ((W-1)/2, (H-1)/2), assumed (no --principal-point)"
     else:
         pp_note = "estimated"
-    res = calibrate(corners, args.model, principal_point=pp, image_size=size)
+    res = _named(lambda: calibrate(corners, args.model, principal_point=pp, image_size=size), args.views)
     closed = {"kx": res.kx, "ky": res.ky, "u0": res.u0, "v0": res.v0}
     out.update(closed)
     out["principal_point"] = pp_note
@@ -90,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     if args.refine:
         from study.refine import refine
 
-        ref = refine(corners, res, model=args.model)
+        ref = _named(lambda: refine(corners, res, model=args.model), args.views)
         out.update(ref.intrinsics.as_dict())
         out["method"] = "maximum-likelihood refinement of the closed form"
         out["views_refined"] = ref.views_used  # also views the closed form rejected for parallel sides
@@ -99,5 +116,5 @@ def run(args: argparse.Namespace) -> int:
         out["initial_rms_reprojection_px"] = ref.initial_rms_px
         out["aspect_ratio"] = ref.aspect
         out["closed_form"] = closed
-    sys.stdout.write(dumps(out))
+    sys.stdout.write(emit(out, args.views))
     return 0

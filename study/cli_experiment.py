@@ -10,7 +10,7 @@ against position-based) in simulation from ``scenes/experiment{1,2}.toml`` and w
   distances, estimated and true directions, tool direction, errors, quaternion ``qx..qw``);
 * ``DIR/summary.json``: ``converged``, ``steps``, ``final_position_error_mm``,
   ``final_orientation_error_deg`` (for Experiment 2 the same under ``pose_based`` and ``position_based``),
-  the calibration results and the settings.
+  the calibration results and the settings; a quantity never estimated is ``null`` (never NaN).
 
 ``--observer rendered`` (default) renders both cameras at every step and detects the features;
 ``analytic`` projects them exactly and adds ``--noise-px`` Gaussian noise (fast). Bad input exits with
@@ -37,36 +37,35 @@ def write_outputs(rows: list[dict], summary: dict, csv_path, json_path) -> None:
 
     from study.io import write_csv, write_json
 
+    from study.cli_checks import finite_or_null
+
     write_csv(csv_path, pd.DataFrame(rows))
-    write_json(json_path, summary)
+    write_json(json_path, finite_or_null(summary))  # a quantity never estimated is null, never NaN
 
 
 def run(args: argparse.Namespace) -> int:
     import math
     import os
-    from pathlib import Path
 
+    from study.cli_checks import output_dir
     from study.errors import InputError
 
     if args.noise_px is not None and not (math.isfinite(args.noise_px) and args.noise_px >= 0):
         raise InputError(f"--noise-px: expected a non-negative number of pixels, got {args.noise_px}")
     if args.seed is not None and args.seed < 0:
         raise InputError(f"--seed: expected a non-negative integer, got {args.seed}")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"--out {out}: cannot create the directory ({exc.strerror})") from None
-    if not os.access(out, os.W_OK):
-        raise InputError(f"--out {out}: not writable")
+    out = output_dir(args.out)
     if args.observer == "rendered":
         os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
+    from study.errors import StudyError
     from study.experiments import run_experiment
 
-    rows, summary = run_experiment(args.number, seed=args.seed, noise_px=args.noise_px, observer=args.observer)
+    try:
+        rows, summary = run_experiment(args.number, seed=args.seed, noise_px=args.noise_px, observer=args.observer)
+    except StudyError as exc:  # e.g. the self-calibration fails under a large --noise-px: say which run
+        opts = "".join(f", {k} {v}" for k, v in (("--seed", args.seed), ("--noise-px", args.noise_px)) if v is not None)
+        raise type(exc)(f"experiment {args.number} ({args.observer} observer{opts}): {exc}") from None
     write_outputs(rows, summary, out / "trajectory.csv", out / "summary.json")
     keys = ("converged", "steps", "final_position_error_mm", "final_orientation_error_deg")
     if args.number == 1:

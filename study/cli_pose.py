@@ -8,7 +8,8 @@ line-pose reads ``{"camera1": {...}, "camera2": {...}, "R12": 3x3, "lines": [{"p
 "points2": [[u, v], [u, v]]}, ...]}`` and prints ``{"directions_c1": [[x, y, z], ...]}`` (unit, oriented
 from the first to the second camera-1 point).
 
-Bad input (missing field, wrong shape, non-finite numbers, degenerate geometry) raises a StudyError:
+Bad input (missing field, wrong shape, booleans or strings for numbers, non-finite numbers, corners that are
+not a convex quadrilateral in the order P1..P4, degenerate geometry) raises a StudyError:
 study.cli prints one line naming the input and exits with status 2.
 """
 from __future__ import annotations
@@ -45,6 +46,9 @@ def _camera_pose(args: argparse.Namespace) -> dict:
     K1, K2 = _camera(doc, "camera1", src), _camera(doc, "camera2", src)
     c1 = as_points(field(doc, "corners1", src), f"{src}: corners1", (4, 2))
     c2 = as_points(field(doc, "corners2", src), f"{src}: corners2", (4, 2))
+    from study.cli_checks import check_quad
+    check_quad(c1, f"{src}: corners1")
+    check_quad(c2, f"{src}: corners2")
     R1w = _named(lambda: rotation_from_rectangle(c1, K1, args.method), f"{src}: corners1")
     R2w = _named(lambda: rotation_from_rectangle(c2, K2, args.method), f"{src}: corners2")
     return {"R1w": R1w, "R2w": R2w, "R12": relative_rotation(R1w, R2w)}
@@ -85,7 +89,7 @@ def _named(fn, prefix: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    from study.io import dumps
+    from study.cli_checks import emit
     out = _camera_pose(args) if args.command == "camera-pose" else _line_pose(args)
-    sys.stdout.write(dumps(out))
+    sys.stdout.write(emit(out, args.pose_json if args.command == "camera-pose" else args.lines_json))
     return 0

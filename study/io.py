@@ -86,13 +86,32 @@ def read_json(path: str | os.PathLike) -> Any:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{p}: cannot read ({exc.__class__.__name__})") from None
     try:
-        return json.loads(text, parse_constant=lambda c: float(c))
+        return json.loads(text, parse_constant=lambda c: float(c), parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise InputError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    except RecursionError:
+        raise InputError(f"{p}: JSON nested too deeply") from None
+
+
+def _parse_int(text: str) -> int | float:
+    """A JSON integer; one too large for a float (or for Python's int parser) becomes +-inf, which every
+    reader then refuses as non-finite, instead of an OverflowError deep inside numpy."""
+    try:
+        v = int(text)
+        float(v)
+        return v
+    except (OverflowError, ValueError):
+        return -math.inf if text.startswith("-") else math.inf
 
 
 def as_points(value: Any, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
-    """A finite float array of the given shape (``None`` = any length), or :class:`InputError`."""
+    """A finite float array of the given shape (``None`` = any length), or :class:`InputError`.
+
+    Only numbers count: booleans, strings and nulls are refused (``np.asarray(dtype=float)`` would turn
+    ``true`` into 1.0 and ``"2"`` into 2.0).
+    """
+    if not _numbers_only(value):
+        raise InputError(f"{name}: expected numbers in an array of shape {_fmt(shape)}")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -102,6 +121,17 @@ def as_points(value: Any, name: str, shape: tuple[int | None, ...]) -> np.ndarra
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name}: contains a non-finite number")
     return arr
+
+
+def _numbers_only(value: Any) -> bool:
+    """True when every leaf of nested lists/tuples/arrays is an int or float (not a bool)."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "iuf"
+    if isinstance(value, (list, tuple)):
+        return all(_numbers_only(v) for v in value)
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    return isinstance(value, (int, float, np.integer, np.floating))
 
 
 def _fmt(shape: tuple[int | None, ...]) -> str:

@@ -529,7 +529,7 @@ def read_png(path: str | os.PathLike) -> np.ndarray:
         raise InputError(f"{p}: no such file") from None
     except IsADirectoryError:
         raise InputError(f"{p}: is a directory, expected an image") from None
-    except (UnidentifiedImageError, OSError, ValueError):
+    except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError):
         raise InputError(f"{p}: not a readable image") from None
 
 
