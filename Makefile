@@ -3,6 +3,7 @@
 #   make test        set up and run the test suite (the CI command)
 #   make bench       benchmark tables under results/bench/
 #   make figures     redraw figures from the cached tables
+#   make references  regenerate the CI accuracy references under results/reference/
 # Results are file targets: only what changed since the last run (a script, a module it uses, a scene
 # spec) is rerun. Each study adds its targets in mk/*.mk.
 SHELL := /bin/bash
@@ -20,7 +21,7 @@ RESULTS :=
 FIGURES :=
 BENCH :=
 
-.PHONY: reproduce test bench figures setup sysdeps results report clean-results
+.PHONY: reproduce test bench figures setup sysdeps results report references clean-results
 .DEFAULT_GOAL := reproduce
 
 $(STAMP): pyproject.toml
@@ -48,6 +49,11 @@ test: setup
 	$(PY) -m pytest -q
 
 bench: setup $(BENCH)
+
+# Regenerate the committed CI accuracy references (results/reference/*.json) after an intended change of
+# results; tests/test_reference_*.py compare a reduced rerun with them.
+references: setup
+	@for s in scripts/reference_*.py; do echo "reference: $$s"; $(PY) $$s || exit 1; done
 
 clean-results:
 	rm -rf results/tables results/figures results/bench results/cache
