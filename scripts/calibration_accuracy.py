@@ -50,6 +50,7 @@ def accuracy_table(c1, c1sq, trials: int, refine_trials: int) -> pd.DataFrame:
             sq = make_cell(c1sq, n, s, trials)
             rows += closed_form_rows(sq, (4, 3, 1))
             rows += bound_rows(sq, (4, 3, 1))
+        print(f"  calibration accuracy: {n} views done ({len(N_VIEWS)} view counts)", flush=True)
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
@@ -65,6 +66,7 @@ def tilt_table(c1, trials: int, refine_trials: int, n: int = 12, sigma: float = 
             r["tilt_deg"] = tilt_s
             r["note"] = (r["note"] + "; " if r["note"] else "") + extra
             rows.append(r)
+        print(f"  calibration tilt: {tilt_s} deg done", flush=True)
     return pd.DataFrame(rows, columns=COLUMNS)
 
 

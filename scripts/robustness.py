@@ -19,9 +19,12 @@ def main() -> int:
     from study.robustness import LEVELS, sweep
     from study.values import write_values
 
-    rows = sweep(load_experiment(2), args.seeds, args.base_seed)
+    def say(msg: str) -> None:
+        print(msg, flush=True)
+
+    rows = sweep(load_experiment(2), args.seeds, args.base_seed, progress=say)
     rows += sweep(load_experiment(1), args.seeds, args.base_seed,
-                  axes={"noise": (0.1, 0.2), "extrinsic": (1.0, 2.0)}, methods=("pose_based",))
+                  axes={"noise": (0.1, 0.2), "extrinsic": (1.0, 2.0)}, methods=("pose_based",), progress=say)
     df = pd.DataFrame(rows)
     write_csv(args.out, df)
 

@@ -16,6 +16,7 @@ A run that raises a :class:`StudyError` (a failed calibration, a degenerate meas
 """
 from __future__ import annotations
 
+from typing import Callable
 
 import numpy as np
 
@@ -77,8 +78,10 @@ def cell_stats(runs: list[dict], pos_tol: float = 2.0, ori_tol: float = 1.0) -> 
 
 
 def sweep(spec: ExperimentSpec, n_seeds: int, base_seed: int, axes: dict[str, tuple[float, ...]] | None = None,
-          methods: tuple[str, ...] = ("pose_based", "position_based")) -> list[dict]:
-    """Rows ``{experiment, axis, level, unit, method, observer, ...cell_stats}`` for every cell."""
+          methods: tuple[str, ...] = ("pose_based", "position_based"),
+          progress: Callable[[str], None] | None = None) -> list[dict]:
+    """Rows ``{experiment, axis, level, unit, method, observer, ...cell_stats}`` for every cell;
+    ``progress`` (e.g. ``print``) is told of each finished cell."""
     axes = LEVELS if axes is None else axes
     seeds = [base_seed + k for k in range(n_seeds)]
     rows = []
@@ -88,6 +91,9 @@ def sweep(spec: ExperimentSpec, n_seeds: int, base_seed: int, axes: dict[str, tu
                 st = cell_stats(run_cell(spec, axis, level, seeds, m))
                 rows.append({"experiment": spec.number, "axis": axis, "level": level, "unit": UNITS[axis],
                              "method": m, "observer": "analytic", **st})
+                if progress is not None:
+                    progress(f"  robustness: experiment {spec.number}, {axis} {level:g}, {m}: "
+                             f"accept {st['accept_frac']:.2f}")
     return rows
 
 
