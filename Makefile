@@ -43,7 +43,11 @@ reproduce: setup
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s"
 
-figures: setup $(FIGURES)
+# Tables first, one at a time (study scripts read-modify-write results/values/*.json; a no-op when they are
+# cached), then the figures two at a time: no figure script writes values or any other shared file.
+figures: setup
+	@$(MAKE) -s --no-print-directory $(filter results/tables/%,$(RESULTS))
+	@set -o pipefail; $(MAKE) --no-print-directory -j2 $(FIGURES) | { grep -v ' is up to date\.$$' || true; }
 
 test: setup
 	$(PY) -m pytest -q

@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Line-direction error (deg) of Sec. IV-B against pixel noise and the interpretation-plane angle.
 
-Writes results/tables/pose_line_direction_noise.csv, results/tables/pose_line_direction_plane_angle.csv,
-results/figures/pose_line_direction.{png,pdf} and pose values (results/values/pose.json).
+Writes results/tables/pose_line_direction_noise.csv, results/tables/pose_line_direction_plane_angle.csv
+and pose values (results/values/pose.json); scripts/fig_pose_line_direction.py draws the figure from them.
 """
 import argparse
 
@@ -16,10 +16,7 @@ def main() -> None:
     ap.add_argument("--lines", type=int, default=None, help="number of sampled lines (default: the spec's)")
     args = ap.parse_args()
 
-    import matplotlib.pyplot as plt
-
     from study.camera import angle_between_deg
-    from study.figures import save_figure
     from study.io import write_csv
     from study.errors import DegenerateGeometryError
     from study.pose import MIN_PLANE_ANGLE_DEG, line_direction
@@ -90,24 +87,6 @@ def main() -> None:
         "degenerate_fraction": {"value": float(flat.mean()), "note": "fraction of random lines of the rig whose "
                                 f"interpretation planes are within {MIN_PLANE_ANGLE_DEG} deg"},
     })
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
-    ax[0].loglog(by_noise.sigma_px, by_noise.median_deg, "o-", label="median (MC)")
-    ax[0].loglog(by_noise.sigma_px, by_noise.rms_deg, "s-", label="RMS (MC)")
-    ax[0].loglog(by_noise.sigma_px, by_noise.predicted_rms_deg, "k--", label="RMS, first order (51)+(57)")
-    ax[0].set_xlabel("pixel noise sigma (px)")
-    ax[0].set_ylabel("line-direction error (deg)")
-    ax[0].set_title(f"{int(by_noise.n_lines[0])} lines, plane angle > {MIN_PLANE_ANGLE_DEG} deg")
-    ax[0].legend(fontsize=7)
-    for s, g in by_angle.groupby("sigma_px"):
-        mid = np.sqrt(np.maximum(g.plane_angle_lo_deg, 0.25) * g.plane_angle_hi_deg)
-        line, = ax[1].loglog(mid, g.median_deg, "o-", label=f"{s:g} px")
-        ax[1].loglog(mid, g.predicted_rms_deg, "--", color=line.get_color(), lw=0.8)
-    ax[1].axvline(MIN_PLANE_ANGLE_DEG, color="grey", lw=0.8)
-    ax[1].set_xlabel("angle between the interpretation planes (deg)")
-    ax[1].set_ylabel("median error (deg); dashed: first-order RMS")
-    ax[1].legend(fontsize=7, title="sigma")
-    save_figure(fig, "results/figures/pose_line_direction")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Relative-rotation error of Sec. IV-A against pixel noise and lines per group, SVD vs the paper's (28)-(29).
 
-Writes results/tables/pose_relative_rotation.csv, results/figures/pose_relative_rotation.{png,pdf} and
-pose values.
+Writes results/tables/pose_relative_rotation.csv and pose values; the figure is drawn from the table by
+scripts/fig_pose_relative_rotation.py.
 """
 import argparse
 
@@ -13,11 +13,9 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=400)
     args = ap.parse_args()
 
-    import matplotlib.pyplot as plt
     import numpy as np
 
     from study.errors import StudyError
-    from study.figures import save_figure
     from study.io import write_csv
     from study.pose import rotation_from_parallels
     from study.pose_study import load_rig, relative_rotation_study, sample_parallels
@@ -50,24 +48,6 @@ def main() -> None:
                 "value": float(t.loc[(m, 0.5, meth), "R12_median_deg"]),
                 "note": f"median 1R2 error, {m} lines per group, 0.5 px noise, method {meth}"}
     write_values("pose", vals)
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
-    for i, (m, g) in enumerate(df.groupby("lines_per_group")):
-        for meth, st in (("svd", "o-"), ("paper", "x--")):
-            h = g[g.method == meth]
-            ax[0].loglog(h.sigma_px, h.R12_median_deg, st, color=f"C{i}", label=f"m={m} {meth}")
-    ax[0].set_xlabel("pixel noise sigma (px)")
-    ax[0].set_ylabel("median error of 1R2 (deg)")
-    ax[0].legend(fontsize=6, ncol=2)
-    h = df[df.sigma_px == 0.5]
-    for meth, st in (("svd", "o-"), ("paper", "x--")):
-        g = h[h.method == meth]
-        ax[1].plot(g.lines_per_group, g.R12_median_deg, st, label=f"1R2 {meth}")
-        ax[1].plot(g.lines_per_group, g.R1w_median_deg, st, alpha=0.5, label=f"1Rw {meth}")
-    ax[1].set_xlabel("lines per group m")
-    ax[1].set_ylabel("median error at 0.5 px (deg)")
-    ax[1].legend(fontsize=7)
-    save_figure(fig, "results/figures/pose_relative_rotation")
 
 
 if __name__ == "__main__":

@@ -5,8 +5,8 @@ Reads the detected and true corners of results/tables/render_corners.csv; calibr
 corners and from the analytic corners plus Gaussian noise whose sigma per coordinate matches the measured
 corner error of that set (`--trials` draws); estimates 1R2 of scenes/render_rig.toml from each rectangle
 placement, with the true and with the self-calibrated (model 4, from the rendered calibration views)
-intrinsics. Writes results/tables/render_calibration.csv, results/tables/render_rotation.csv,
-results/figures/render_calibration.{png,pdf} and render values.
+intrinsics. Writes results/tables/render_calibration.csv, results/tables/render_rotation.csv and render
+values; scripts/fig_render_calibration.py draws the figure from the two tables.
 """
 import argparse
 
@@ -19,11 +19,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=20060504)
     args = ap.parse_args()
 
-    import matplotlib.pyplot as plt
     import numpy as np
     import pandas as pd
 
-    from study.figures import save_figure
     from study.io import write_csv
     from study.render_study import (calib_errors, calibrate_model, corners_from_table, matching_noise,
                                     relative_rotation_errors)
@@ -101,33 +99,6 @@ def main() -> None:
         "rot12_placements": {"value": int(ok.sum()), "note": "rectangle placements seen by both rig cameras"},
     })
     write_values("render", values)
-
-    # figure: rendered error vs the matching-noise distribution, per camera and model; 1R2 errors
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
-    labels, rv, nv = [], [], []
-    for cam in ("C1", "C2"):
-        for model in (4, 3, 1):
-            r = cal[(cal.camera == cam) & (cal.model == model) & (cal.stat == "value")].iloc[0]
-            n = cal[(cal.camera == cam) & (cal.model == model) & (cal.stat == "p95_abs")].iloc[0]
-            labels.append(f"{cam} m{model}")
-            rv.append(max(abs(r.kx_err_pct), abs(r.ky_err_pct)))
-            nv.append(max(n.kx_err_pct, n.ky_err_pct))
-    x = np.arange(len(labels))
-    ax[0].bar(x - 0.2, rv, 0.4, label="rendered views", color="C0")
-    ax[0].bar(x + 0.2, nv, 0.4, label="analytic + matching noise (95th pct)", color="0.6")
-    ax[0].set_xticks(x, labels)
-    ax[0].set_ylabel("max(|dkx|, |dky|) / k  (%)")
-    ax[0].set_yscale("log")
-    ax[0].legend(fontsize=7)
-    ax[1].plot(rot.placement, rot.err_deg_rendered, "o", label="rendered, true K")
-    ax[1].plot(rot.placement, rot.err_deg_rendered_selfcal, "s", mfc="none", label="rendered, self-calibrated K")
-    ax[1].plot(rot.placement, rot.err_deg_noise_p95, "_", color="0.4", ms=10, label="matching noise, 95th pct")
-    ax[1].set_xlabel("rectangle placement")
-    ax[1].set_ylabel("1R2 error (deg)")
-    ax[1].set_yscale("log")
-    ax[1].legend(fontsize=7)
-    fig.suptitle("Self-calibration and 1R2 from rendered views vs analytic corners with matching noise")
-    save_figure(fig, "results/figures/render_calibration")
 
 
 if __name__ == "__main__":

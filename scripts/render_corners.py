@@ -3,8 +3,8 @@
 
 Renders the calibration views of scenes/calibration_c1.toml for C1, C2 and their square-pixel variants
 (the model-1/3 truths) and the rectangle placements of scenes/render_rig.toml in both rig cameras; writes
-every detected and true corner to results/tables/render_corners.csv, the error distribution to
-results/figures/render_corners.{png,pdf}, and render values (corner RMS, max, bias).
+every detected and true corner to results/tables/render_corners.csv and render values (corner RMS, max,
+bias); scripts/fig_render_corners.py draws the error distribution from the table.
 """
 import argparse
 import os
@@ -17,12 +17,10 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-    import matplotlib.pyplot as plt
     import numpy as np
     import pandas as pd
 
     from study.camera import project_world, rectangle_corners
-    from study.figures import save_figure
     from study.io import write_csv
     from study.render import Renderer
     from study.render_study import calibration_views, corner_table, detect_all, render_quads, rig_corners, square_pixel
@@ -48,25 +46,6 @@ def main() -> None:
     good = df[df.detected]
     e = np.hypot(good.du, good.dv)
     rms = float(np.sqrt(np.mean(e ** 2)))
-    fig, ax = plt.subplots(1, 2, figsize=(8.5, 3.4))
-    ax[0].hist(e, bins=40, color="0.3")
-    ax[0].axvline(rms, color="C3", label=f"RMS {rms:.3f} px")
-    ax[0].axvline(0.1, color="C0", ls="--", label="target 0.1 px")
-    ax[0].set_xlabel("corner error |detected - projected| (px)")
-    ax[0].set_ylabel("corners")
-    ax[0].legend()
-    for k, (lab, g) in enumerate(good.groupby("set")):
-        ax[1].scatter(g.du, g.dv, s=6, label=lab, alpha=0.7)
-    ax[1].set_aspect("equal")
-    lim = max(0.3, float(np.abs(good[["du", "dv"]]).max().max()) * 1.1)
-    ax[1].set_xlim(-lim, lim)
-    ax[1].set_ylim(lim, -lim)
-    ax[1].set_xlabel("du (px)")
-    ax[1].set_ylabel("dv (px, down)")
-    ax[1].legend(fontsize=6, markerscale=2)
-    fig.suptitle(f"Corners in clean 768x576 renders vs analytic projection ({len(good)} corners, "
-                 f"{int((~df.detected).sum()) // 4} views not detected)")
-    save_figure(fig, "results/figures/render_corners")
 
     write_values("render", {
         "corner_rms_px": {"value": round(rms, 4), "note": "RMS corner error, clean 768x576 renders vs analytic projection"},

@@ -3,7 +3,8 @@
 
 Renders camera C1's calibration views (scenes/calibration_c1.toml) once, degrades them with Gaussian blur
 (sigma px) then Gaussian noise (sigma grey levels, seeded), detects the corners and self-calibrates model 4.
-Writes results/tables/render_noise_sweep.csv, results/figures/render_noise_sweep.{png,pdf} and render values.
+Writes results/tables/render_noise_sweep.csv and render values; scripts/fig_render_noise_sweep.py draws the
+figure from the table.
 """
 import argparse
 import os
@@ -19,16 +20,15 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-    import matplotlib.pyplot as plt
     import numpy as np
     import pandas as pd
 
     from study.camera import project_world, rectangle_corners
     from study.errors import StudyError
-    from study.figures import save_figure
     from study.io import write_csv
     from study.render import Renderer, degrade
-    from study.render_study import calib_errors, calibrate_model, calibration_views, detect_all, render_quads
+    from study.render_study import (calib_errors, calibrate_model, calibration_views, detect_all,
+                                    noise_sweep_summary, render_quads)
     from study.values import write_values
 
     seq, R, t = calibration_views("C1", spec=args.spec)
@@ -60,26 +60,7 @@ def main() -> None:
     df = pd.DataFrame(rows)
     write_csv("results/tables/render_noise_sweep.csv", df)
 
-    g = df.groupby(["blur_px", "noise_grey"]).agg(
-        rms=("corner_rms_px", "mean"), k=("kx_err_pct", lambda x: np.sqrt(np.mean(x ** 2))),
-        ky=("ky_err_pct", lambda x: np.sqrt(np.mean(x ** 2))),
-        v0=("v0_err_px", lambda x: np.sqrt(np.mean(x ** 2))), det=("detected", "mean")).reset_index()
-    fig, ax = plt.subplots(1, 3, figsize=(11, 3.3))
-    for blur, gg in g.groupby("blur_px"):
-        ax[0].plot(gg.noise_grey, gg.rms, "o-", label=f"blur {blur:g} px")
-        ax[1].plot(gg.noise_grey, np.maximum(gg.k, gg.ky), "o-", label=f"blur {blur:g} px")
-        ax[2].plot(gg.rms, np.maximum(gg.k, gg.ky), "o", label=f"blur {blur:g} px")
-    ax[0].set_xlabel("image noise sigma (grey levels)")
-    ax[0].set_ylabel("corner RMS (px)")
-    ax[1].set_xlabel("image noise sigma (grey levels)")
-    ax[1].set_ylabel("model 4: RMS of kx, ky error (%)")
-    ax[2].set_xlabel("corner RMS (px)")
-    ax[2].set_ylabel("model 4: kx, ky error (%)")
-    for a in ax:
-        a.legend(fontsize=7)
-    fig.suptitle(f"Camera C1, {len(R)} rendered views: image noise and blur -> corner error -> calibration error")
-    save_figure(fig, "results/figures/render_noise_sweep")
-
+    g = noise_sweep_summary(df)
     worst = g.iloc[-1]
     write_values("render", {
         "sweep_corner_rms_px_worst": {"value": round(float(worst.rms), 4),

@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Check the first-order models of Sec. VI against Monte Carlo: line pose (51)+(57) and cross ratio (67)/(69).
 
-Writes results/tables/sensitivity_linearization_line.csv, results/tables/sensitivity_linearization_cross_ratio.csv,
-results/figures/sensitivity_linearization.{png,pdf} and sensitivity values.
+Writes results/tables/sensitivity_linearization_line.csv, results/tables/sensitivity_linearization_cross_ratio.csv
+and sensitivity values; scripts/fig_sensitivity_linearization.py draws the figure from the tables.
 """
 import argparse
 
@@ -14,10 +14,8 @@ def main() -> None:
     ap.add_argument("--cr-trials", type=int, default=2000, help="noise draws per cross-ratio geometry")
     args = ap.parse_args()
 
-    import matplotlib.pyplot as plt
     import numpy as np
 
-    from study.figures import save_figure
     from study.io import write_csv
     from study.pose_study import cross_ratio_study, line_direction_study, load_rig
     from study.values import write_values
@@ -59,25 +57,6 @@ def main() -> None:
         "cr_eq67_ratio_median": {"value": float(np.median(cr[(cr.pred67_rms_rel < 0.05) & (cr.failed == 0)].mc_over_pred67)),
                                  "note": "median MC / (67) RMS where (67) predicts < 5 %"},
     })
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
-    sc = ax[0].scatter(line.predicted_rms_deg, line.mc_over_predicted, c=np.log10(line.sigma_px), s=14, cmap="viridis")
-    ax[0].set_xscale("log")
-    ax[0].axhspan(0.9, 1.1, color="grey", alpha=0.2)
-    ax[0].set_xlabel("first-order RMS line-direction error (deg), per plane-angle bin")
-    ax[0].set_ylabel("Monte-Carlo RMS / first-order RMS")
-    ax[0].set_title("line pose (51)+(57)")
-    fig.colorbar(sc, ax=ax[0], label="log10 sigma (px)")
-    ax[1].scatter(crv.pred67_rms_rel, crv.mc_over_pred67, s=10, label="MC / (67)")
-    ax[1].scatter(crv.pred67_rms_rel, crv.mc_over_pred69, s=10, marker="x", label="MC / (69)")
-    ax[1].set_xscale("log")
-    ax[1].set_yscale("log")
-    ax[1].axhspan(0.9, 1.1, color="grey", alpha=0.2)
-    ax[1].set_xlabel("first-order RMS relative distance error (67)")
-    ax[1].set_ylabel("Monte-Carlo RMS / model RMS")
-    ax[1].set_title("cross-ratio distance (trials without failure)")
-    ax[1].legend(fontsize=7)
-    save_figure(fig, "results/figures/sensitivity_linearization")
 
 
 if __name__ == "__main__":

@@ -155,6 +155,15 @@ def corners_from_table(df, label: str) -> tuple[np.ndarray, np.ndarray, np.ndarr
 REFERENCE = {"views": 8, "placements": 4, "noise_grey": 10.0, "blur_px": 1.0, "noise_seed": 20060506}
 
 
+def noise_sweep_summary(df):
+    """Per (blur, noise) condition of the noise/blur sweep table (render_noise_sweep.csv): mean corner RMS
+    ``rms``, RMS of the model-4 kx / ky / v0 errors ``k``, ``ky``, ``v0`` and the mean detected views ``det``."""
+    return df.groupby(["blur_px", "noise_grey"]).agg(
+        rms=("corner_rms_px", "mean"), k=("kx_err_pct", lambda x: np.sqrt(np.mean(x ** 2))),
+        ky=("ky_err_pct", lambda x: np.sqrt(np.mean(x ** 2))),
+        v0=("v0_err_px", lambda x: np.sqrt(np.mean(x ** 2))), det=("detected", "mean")).reset_index()
+
+
 def reference_metrics(calib_spec: str = "scenes/calibration_c1.toml",
                       rig_spec: str = "scenes/render_rig.toml") -> tuple[dict, dict]:
     """The reduced, seeded render study of the CI regression (a few seconds): metrics and tolerances.
