@@ -44,10 +44,13 @@ reproduce: setup
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s"
 
 # Tables first, one at a time (study scripts read-modify-write results/values/*.json; a no-op when they are
-# cached), then the figures two at a time: no figure script writes values or any other shared file.
+# cached). Then the figure scripts make finds out of date run in two worker processes that import matplotlib
+# once (scripts/run_figures.py; no figure script writes values or any other shared file); the last make call
+# only confirms that nothing is left.
 figures: setup
 	@$(MAKE) -s --no-print-directory $(filter results/tables/%,$(RESULTS))
-	@set -o pipefail; $(MAKE) --no-print-directory -j2 $(FIGURES) | { grep -v ' is up to date\.$$' || true; }
+	@$(PY) scripts/run_figures.py $$($(MAKE) -n --no-print-directory $(FIGURES) 2>/dev/null | grep -o 'scripts/[A-Za-z0-9_]*\.py')
+	@set -o pipefail; $(MAKE) --no-print-directory $(FIGURES) | { grep -v ' is up to date\.$$' || true; }
 
 test: setup
 	$(PY) -m pytest -q
