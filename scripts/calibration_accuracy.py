@@ -29,8 +29,8 @@ from study.values import write_values
 
 SIGMAS = (0.0, 0.05, 0.1, 0.2, 0.5, 1.0)
 N_VIEWS = (4, 5, 6, 8, 10, 12, 16, 20)
-#: cells (n_views, sigma) where the ML refinement runs (on the first --refine-trials trials)
-REFINE_CELLS = {(12, s) for s in SIGMAS} | {(20, 0.2), (20, 0.5), (20, 1.0)} | {(n, 0.5) for n in (4, 6, 8)}
+#: cells (n_views, sigma) where the ML refinement runs (on the first --refine-trials trials): all of them
+REFINE_CELLS = {(n, s) for n in N_VIEWS for s in SIGMAS}
 #: 6 significant digits: Monte-Carlo statistics need no more, and ill-posed cells (4 views, 0.5 px) differ
 #: between runs at the 1e-7 level (numpy's SIMD sums round differently with memory alignment)
 FMT = "%.6g"
@@ -158,7 +158,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=1000, help="trials per cell for closed forms and bound (>= 200)")
     ap.add_argument("--refine-trials", type=int, default=200, help="trials per refined cell")
-    ap.add_argument("--tilt-refine-trials", type=int, default=100, help="trials per refined cell of the tilt sweep")
+    ap.add_argument("--tilt-refine-trials", type=int, default=200, help="trials per refined cell of the tilt sweep")
     ap.add_argument("--out", default="results/tables")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
