@@ -223,8 +223,9 @@ def fig1_parallels(cam: Camera, corners_w: np.ndarray, title: str = "") -> "plt.
     ax3.set_xlim(lo[0] - 0.1 * span[0], hi[0] + 0.1 * span[0])
     ax3.set_ylim(hi[1] + 0.25 * span[1], lo[1] - 0.25 * span[1])
     for vp, col, txt in ((vh, GROUP_X, "X group: [m'11/m'31, m'21/m'31]"), (vv, GROUP_Y, "Y group: [m'12/m'32, m'22/m'32]")):
-        ax3.annotate(txt, vp, textcoords="offset points", xytext=(0, 8 if vp[1] < (lo[1] + hi[1]) / 2 else -14),
-                     fontsize=7, color=col, ha="center")
+        left = vp[0] < (W - 1) / 2  # write the label away from the image, where the lines are
+        ax3.annotate(txt, vp, textcoords="offset points", xytext=(-6 if left else 6, 8 if vp[1] < (H - 1) / 2 else -14),
+                     fontsize=7, color=col, ha="left" if left else "right")
     ax3.set_title("(c) imaging lines extended to the vanishing points", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
