@@ -1,7 +1,8 @@
 """The paper's quantitative claims (``paper/claims.toml``) and their verdicts against reproduced values.
 
 A claim names a statement of the paper (``section``, ``location``, optional ``equation``, a short quote
-``text``), the paper's value ``paper`` (number, list, bool or string) with its ``unit``, and either a
+``text`` and, where the paper prints no number or we test it a particular way, our ``reading`` of it),
+the paper's value ``paper`` (number, list, bool or string) with its ``unit``, and either a
 ``source = "AREA:VALUE_ID"`` naming the reproduced value in ``results/values/AREA.json`` (see
 :mod:`study.values`) with a ``tolerance``, or ``verdict = "not reproducible in simulation"`` with ``why``.
 
@@ -78,6 +79,7 @@ class Claim:
     why: str = ""
     explanation: str = ""
     baseline: str = ""
+    reading: str = ""
 
 
 @dataclass(frozen=True)
@@ -139,7 +141,7 @@ def parse_claim(d: Any, index: int) -> Claim:
         raise InputError(f"{name}.id: {cid!r} must start with a lower-case letter and hold only letters, digits and '_'")
     name = f"claim {cid!r}"
     known = {"id", "section", "location", "equation", "text", "paper", "unit", "source", "tolerance",
-             "compare", "verdict", "why", "explanation", "baseline"}
+             "compare", "verdict", "why", "explanation", "baseline", "reading"}
     unknown = sorted(set(d) - known)
     if unknown:
         raise InputError(f"{name}: unknown key(s) {', '.join(unknown)}")
@@ -179,7 +181,8 @@ def parse_claim(d: Any, index: int) -> Claim:
                  text=_str(d, "text", name), paper=paper, unit=_str(d, "unit", name, required=False),
                  equation=_str(d, "equation", name, required=False), source=source, tolerance=tol,
                  compare=compare, verdict=verdict, why=why,
-                 explanation=_str(d, "explanation", name, required=False), baseline=baseline)
+                 explanation=_str(d, "explanation", name, required=False), baseline=baseline,
+                 reading=_str(d, "reading", name, required=False))
 
 
 def parse_claims(doc: Any, name: str = "claims") -> list[Claim]:

@@ -220,7 +220,8 @@ def claims_markdown(judgements: list[Judgement]) -> str:
                 tol = "exact" if c.source and c.verdict == "" else "—"
             src = f" `{c.source}`" if c.source else ""
             out.append("| " + " | ".join(md_cell(x) for x in (
-                f"`{c.id}`", _location(j), f"“{c.text}”", paper, rep + src, tol, _verdict_text(j.verdict), j.note)) + " |")
+                f"`{c.id}`", _location(j), f"“{c.text}”" + (f" — *read as: {c.reading}*" if c.reading else ""), paper,
+                rep + src, tol, _verdict_text(j.verdict), j.note)) + " |")
         out.append("")
     return "\n".join(out)
 

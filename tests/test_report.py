@@ -174,7 +174,7 @@ def make_tree(root: Path) -> ReportInputs:
     (root / "paper/claims.toml").write_text(
         '[[claim]]\nid = "k"\nsection = "VI-A"\nlocation = "p"\ntext = "kx = 2499.9"\npaper = 2499.9\n'
         'unit = "px"\nsource = "calibration:c1_kx"\ntolerance = { rel = 0.01, reason = "r" }\n'
-        '[[claim]]\nid = "m"\nsection = "VI-A"\nlocation = "p"\ntext = "five"\npaper = 5\n'
+        '[[claim]]\nid = "m"\nsection = "VI-A"\nlocation = "p"\ntext = "five"\nreading = "our reading"\npaper = 5\n'
         'source = "sensitivity:vib_gain"\ntolerance = { abs = 0, reason = "r" }\n'
         '[[claim]]\nid = "h"\nsection = "VII"\nlocation = "p"\ntext = "UP6"\npaper = "UP6"\n'
         'verdict = "not reproducible in simulation"\nwhy = "hardware"\n', encoding="utf-8")
@@ -197,7 +197,7 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     row = next(line for line in text.splitlines() if line.startswith("| `k` |"))
     assert "2501.2 px" in row and "| reproduced |" in row and "closed form \\| 20 views" in row
     row = next(line for line in text.splitlines() if line.startswith("| `m` |"))
-    assert "**missing**" in row
+    assert "**missing**" in row and "*read as: our reading*" in row
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
     assert "| VI-A | 1 | 0 | 1 | 0 |" in text and "| VII | 0 | 0 | 0 | 1 |" in text  # counts per section
     assert "`calibration:extra`" in text  # a value no claim uses is listed
