@@ -34,7 +34,6 @@ object's corners triangulated at every step, the same ``k_theta``, ``Kp`` and st
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -45,6 +44,7 @@ from scipy.spatial.transform import Rotation
 from study import control as ctl
 from study.camera import Intrinsics, angle_between_deg, look_at, rectangle_corners, rotation_angle_deg
 from study.errors import DegenerateGeometryError, InputError
+from study.io import read_toml
 from study.robot import SimulatedRobot, pose_matrix
 
 #: ``1R_r`` when C1's axes are parallel to W_r's (Sec. V-A): robot x is image right (x_c = x_r), robot z is
@@ -322,13 +322,7 @@ def load_experiment(path_or_number: str | Path | int) -> ExperimentSpec:
         path = Path(__file__).resolve().parent.parent / "scenes" / f"experiment{path_or_number}.toml"
     else:
         path = Path(path_or_number)
-    try:
-        d = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such scene spec") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
-    return parse_spec(d, path.stem)
+    return parse_spec(read_toml(path, "scene spec"), path.stem)
 
 
 # ------------------------------------------------------------------------------------------ run options

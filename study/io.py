@@ -104,6 +104,19 @@ def _parse_int(text: str) -> int | float:
         return -math.inf if text.startswith("-") else math.inf
 
 
+def read_toml(path: str | os.PathLike, what: str = "TOML file") -> dict:
+    """Parse a TOML file; a missing or malformed file raises :class:`InputError` naming it."""
+    import tomllib
+
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such {what}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML ({exc})") from None
+
+
 def as_points(value: Any, name: str, shape: tuple[int | None, ...]) -> np.ndarray:
     """A finite float array of the given shape (``None`` = any length), or :class:`InputError`.
 

@@ -7,7 +7,6 @@ All sweeps are vectorized over trials and geometries.
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,22 +15,13 @@ import pandas as pd
 
 from study.camera import Intrinsics, angle_between_deg, project, rotation_angle_deg
 from study.errors import InputError
+from study.io import read_toml
 from study.pose import interpretation_plane_angle_deg, line_direction, relative_rotation, rotation_from_parallels
 from study.scenes import camera_from_spec
 from study import sensitivity as sens
 
 SEED_OFFSETS = {"lines": 1, "line_noise": 2, "parallels": 3, "parallels_noise": 4, "cross_ratio": 5}
 PLANE_BINS = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 12.0, 20.0)
-
-
-def _load_toml(path: str | Path) -> dict:
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such scene spec") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
 
 
 def _range(d: dict, key: str, default: tuple[float, float], name: str) -> tuple[float, float]:
@@ -99,7 +89,7 @@ class Rig:
 
 
 def load_rig(path: str | Path) -> Rig:
-    d = _load_toml(path)
+    d = read_toml(path, "scene spec")
     name = Path(path).stem
     if d.get("kind") != "pose_two_cameras":
         raise InputError(f"{path}: expected kind = 'pose_two_cameras', got {d.get('kind')!r}")

@@ -22,7 +22,6 @@ Kinds of spec (the ``kind`` key):
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,6 +30,7 @@ import numpy as np
 
 from study.camera import C1, C2, IMAGE_SIZE, Intrinsics, project_world, rectangle_corners
 from study.errors import InputError
+from study.io import read_toml
 
 NAMED_CAMERAS = {"C1": C1, "C2": C2}
 
@@ -187,16 +187,6 @@ def sample_rectangle_views(rng: np.random.Generator, n: int, K: Intrinsics, imag
         raise InputError(f"view sampling: could not place {n} views with all corners inside the image; "
                          "widen distance_mm or shrink the rectangle")
     return np.concatenate(Rs)[:n], np.concatenate(ts)[:n]
-
-
-def _load_toml(path: str | Path) -> dict:
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such scene spec") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
 
 
 def _calibration_sequence(d: dict, name: str) -> CalibrationSequence:
@@ -423,7 +413,7 @@ EXPERIMENT_KINDS = ("experiment1", "experiment2")
 
 def load_spec(path: str | Path) -> Any:
     """Load ``scenes/NAME.toml`` into the spec object its ``kind`` names."""
-    d = _load_toml(path)
+    d = read_toml(path, "scene spec")
     kind = d.get("kind")
     if kind in EXPERIMENT_KINDS:  # Sec. VII set-ups: parsed by the visual-control module
         from study.experiments import load_experiment
