@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from study.errors import InputError
+from study.io import read_toml
 
 REPRODUCED = "reproduced"
 DIFFERS = "differs"
@@ -200,14 +200,7 @@ def parse_claims(doc: Any, name: str = "claims") -> list[Claim]:
 
 def load_claims(path: str | Path) -> list[Claim]:
     """Read and validate ``paper/claims.toml``."""
-    p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such claims file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
-    return parse_claims(doc, str(p))
+    return parse_claims(read_toml(path, "claims file"), str(Path(path)))
 
 
 def _flatten(x: Any) -> list[float]:

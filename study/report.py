@@ -22,7 +22,7 @@ from typing import Any
 
 from study.claims import DIFFERS, MISSING, VERDICTS, Judgement, judge_all, load_claims
 from study.errors import InputError
-from study.io import write_text
+from study.io import read_toml, write_text
 from study.values import read_values
 
 MAX_TABLE_ROWS = 20
@@ -87,12 +87,7 @@ def md_cell(s: str) -> str:
 def load_paper_figures(path: str | Path) -> list[PaperFigure]:
     """Read ``paper/figures.toml`` (``[[figure]]`` tables with number, caption, location, description)."""
     p = Path(path)
-    try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such figure list") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML ({exc})") from None
+    doc = read_toml(p, "figure list")
     out = []
     for i, d in enumerate(doc.get("figure", [])):
         try:
