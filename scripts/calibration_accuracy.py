@@ -23,7 +23,7 @@ from study.calibration_study import (COLUMNS, bound_rows, closed_form_rows, make
 from study.camera import look_at, project_world, rectangle_corners
 from study.errors import DegenerateGeometryError
 from study.io import write_csv
-from study.refine import refine
+from study.refine import cramer_rao_bound, refine
 from study.scenes import load_spec
 from study.values import write_values
 
@@ -70,15 +70,18 @@ def tilt_table(c1, trials: int, refine_trials: int, n: int = 12, sigma: float = 
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
-def one_trial(seq, sigma: float = 0.2, n: int = 20) -> tuple[np.ndarray, np.ndarray, str]:
-    """Closed-form and refined model-4 estimates from the spec's own 20 views, seeded noise."""
+def one_trial(seq, sigma: float = 0.2, n: int = 20) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """Closed-form and refined model-4 estimates from the spec's own 20 views, seeded noise, and the
+    Cramer-Rao standard deviations of kx, ky, u0, v0 for these very views at ``sigma``."""
     R, t = seq.sample(n)
     seed = [seq.seed, 1]
     uv = seq.project(R, t) + np.random.default_rng(seed).normal(0.0, sigma, (n, 4, 2))
     cf = calibrate(uv, 4)
     ml = refine(uv, cf)
+    b = cramer_rao_bound(seq.camera, R, t, seq.a, seq.b, sigma, model=4)
+    sd = np.array([float(b[k]) for k in ("kx", "ky", "u0", "v0")])
     note = f"{n} views of scenes/{seq.name}.toml (seed {seq.seed}), sigma {sigma} px, noise seed {seed}"
-    return cf.array, ml.intrinsics.array, note
+    return cf.array, ml.intrinsics.array, sd, note
 
 
 def minimal_views(seq, seqsq) -> dict:
@@ -173,10 +176,12 @@ def main(argv=None) -> int:
     vals: dict = {}
     est_rows = []
     for tag, seq in (("c1", c1), ("c2", c2)):
-        cf, ml, note = one_trial(seq)
+        cf, ml, sd, note = one_trial(seq)
         for j, k in enumerate(("kx", "ky", "u0", "v0")):
             vals[f"{tag}_{k}"] = {"value": float(cf[j]), "note": "closed form model 4, " + note}
             vals[f"{tag}_{k}_refined"] = {"value": float(ml[j]), "note": "ML refinement, " + note}
+            vals[f"{tag}_{k}_crb_sd"] = {"value": float(sd[j]), "note": "Cramer-Rao standard deviation (px) for "
+                                         "the same views and noise, " + note}
         est_rows += [{"camera": seq.name, "method": m, **dict(zip(("kx", "ky", "u0", "v0"), e)),
                       **{f"true_{k}": v for k, v in seq.camera.as_dict().items()}, "note": note}
                      for m, e in (("closed_form", cf), ("ml_refined", ml))]
