@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -43,11 +43,18 @@ _SOURCE = re.compile(r"^[a-z0-9_]+:[A-Za-z0-9_.\-]+$")
 
 @dataclass(frozen=True)
 class Tolerance:
-    """Allowed deviation ``max(abs, rel * |paper|)`` and the reason for it."""
+    """Allowed deviation ``max(abs, rel * |paper|, k * value(sd))`` and the reason for it.
+
+    ``sd`` optionally names a reproduced value (``AREA:VALUE_ID``) that is a standard deviation of the
+    reproduced quantity (e.g. the Cramer-Rao bound of the very views a single estimate came from), so a
+    single noisy estimate is judged against its own expected spread, ``k`` standard deviations.
+    """
 
     abs: float = 0.0
     rel: float = 0.0
     reason: str = ""
+    sd: str = ""
+    k: float = 3.0
 
     def allowed(self, paper: float) -> float:
         return max(self.abs, self.rel * abs(paper))
@@ -58,6 +65,8 @@ class Tolerance:
             parts.append(f"±{self.abs:g}")
         if self.rel:
             parts.append(f"±{self.rel * 100:g} %")
+        if self.sd:
+            parts.append(f"±{self.k:g} sd ({self.sd})")
         return " or ".join(parts) if parts else "exact"
 
 
@@ -116,7 +125,7 @@ def _str(d: dict, key: str, name: str, required: bool = True) -> str:
 def _tolerance(v: Any, name: str) -> Tolerance:
     if not isinstance(v, dict):
         raise InputError(f"{name}.tolerance: expected a table {{abs = x | rel = x, reason = \"...\"}}")
-    unknown = sorted(set(v) - {"abs", "rel", "reason"})
+    unknown = sorted(set(v) - {"abs", "rel", "reason", "sd", "k"})
     if unknown:
         raise InputError(f"{name}.tolerance: unknown key(s) {', '.join(unknown)}")
     vals = {}
@@ -128,7 +137,13 @@ def _tolerance(v: Any, name: str) -> Tolerance:
     reason = v.get("reason", "")
     if not isinstance(reason, str) or not reason.strip():
         raise InputError(f"{name}.tolerance: give a 'reason' for the tolerance")
-    return Tolerance(vals["abs"], vals["rel"], reason.strip())
+    sd = v.get("sd", "")
+    if sd and (not isinstance(sd, str) or not _SOURCE.match(sd)):
+        raise InputError(f"{name}.tolerance.sd: expected 'AREA:VALUE_ID', got {sd!r}")
+    k = v.get("k", 3.0)
+    if not _is_number(k) or not math.isfinite(k) or k <= 0:
+        raise InputError(f"{name}.tolerance.k: expected a positive number, got {k!r}")
+    return Tolerance(vals["abs"], vals["rel"], reason.strip(), sd, float(k))
 
 
 def parse_claim(d: Any, index: int) -> Claim:
@@ -262,11 +277,20 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         why = "no value" if found is None else "value is null"
         return Judgement(claim, None, MISSING, f"{why} for {claim.source} in results/values/"
                          + (f" ({vnote})" if vnote else ""))
+    tol_note, eff = "", claim  # eff: the claim with the tolerance it is judged by (sd resolved)
+    if claim.tolerance is not None and claim.tolerance.sd:
+        sd = _value_entry(values, claim.tolerance.sd)
+        if sd is None or not _is_number(sd[0]) or not math.isfinite(sd[0]) or sd[0] < 0:
+            return Judgement(claim, reproduced, MISSING,
+                             f"no standard deviation {claim.tolerance.sd} for the tolerance in results/values/")
+        extra = claim.tolerance.k * float(sd[0])
+        eff = replace(claim, tolerance=replace(claim.tolerance, abs=max(claim.tolerance.abs, extra)))
+        tol_note = f"tolerance {claim.tolerance.k:g} sd = {extra:.3g}"
     if claim.baseline:
         base = _value_entry(values, claim.baseline)
         if base is None or base[0] is None:
             return Judgement(claim, reproduced, MISSING, f"no value for the baseline {claim.baseline} in results/values/")
-        ok, detail = _compare_numeric(claim, reproduced, base[0])
+        ok, detail = _compare_numeric(eff, reproduced, base[0])
         rel = {"at_most": "≤", "at_least": "≥"}.get(claim.compare, "≈")
         head = f"{fmt_number(reproduced)} {rel} {fmt_number(base[0])} ({claim.baseline})"
         if ok:
@@ -280,13 +304,13 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         ok = isinstance(reproduced, str) and reproduced.strip().lower() == claim.paper.strip().lower()
         detail = ""
     else:
-        ok, detail = _compare_numeric(claim, reproduced)
+        ok, detail = _compare_numeric(eff, reproduced)
     if ok:
-        return Judgement(claim, reproduced, REPRODUCED, vnote)
+        return Judgement(claim, reproduced, REPRODUCED, "; ".join(x for x in (tol_note, vnote) if x))
     note = claim.explanation or vnote or "no explanation recorded"
     if detail and not detail.startswith("deviation"):
         note = f"{detail}; {note}"
-    return Judgement(claim, reproduced, DIFFERS, note)
+    return Judgement(claim, reproduced, DIFFERS, f"{tol_note}; {note}" if tol_note else note)
 
 
 def fmt_number(x: Any) -> str:

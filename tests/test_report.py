@@ -101,6 +101,19 @@ def test_comparative_claims_use_the_baseline_value():
         claim(baseline="nocolon")
 
 
+def test_tolerance_from_a_standard_deviation_value():
+    c = claim(paper=367.4, tolerance={"abs": 10, "sd": "a:sd", "k": 3, "reason": "3 sd of the views' bound"})
+    vals_ = {"a:x": {"value": 385.0, "note": ""}, "a:sd": {"value": 6.0, "note": ""}}
+    j = judge(c, vals_)  # |385 - 367.4| = 17.6 <= max(10, 18)
+    assert j.verdict == REPRODUCED and "3 sd = 18" in j.note and j.claim.tolerance.abs == 10
+    vals_["a:sd"]["value"] = 2.0  # max(10, 6) = 10 < 17.6
+    assert judge(c, vals_).verdict == DIFFERS
+    del vals_["a:sd"]
+    assert judge(c, vals_).verdict == MISSING
+    with pytest.raises(InputError, match="tolerance.sd"):
+        claim(tolerance={"abs": 1, "sd": "nocolon", "reason": "r"})
+
+
 @pytest.mark.parametrize("bad, msg", [
     ({"id": None}, "missing 'id'"),
     ({"paper": None}, "missing 'paper'"),
