@@ -37,6 +37,18 @@ def main() -> None:
     an, bn = s.line_coefficients(P1 + pat[0], P2 + pat[1], C1, C2)
     Ln = s.line_ratios(an, bn)
     J = ex["jacobian"]
+    # the printed intrinsics are rounded to 0.1 px: how far can that rounding (+-0.05) move Lx?
+    from study.camera import Intrinsics
+
+    def lx_with(k1, k2):
+        return s.line_ratios(*s.line_coefficients(P1, P2, Intrinsics(*k1), Intrinsics(*k2)))[0]
+
+    lx_round = 0.0
+    for cam in (0, 1):
+        for j in range(4):
+            k = [C1.array.copy(), C2.array.copy()]
+            k[cam][j] += 0.05
+            lx_round += abs(lx_with(*k) - ex["Lx"])
     worst = bool(np.all(np.sign(J[0]) == s.CASE2_PATTERN) and np.all(np.sign(J[1]) == -s.CASE2_PATTERN))
 
     base = "(50) with P from (30) (P_z = 1) and 1R2 = I (the text's special case)"
@@ -48,10 +60,11 @@ def main() -> None:
         ("b1", 0.0238, b[0], base + unit.format(bu[0])),
         ("b2", 0.0670, b[1], base + unit.format(bu[1])),
         ("b3", -0.0003, b[2], base + unit.format(bu[2])),
-        ("Lx", 2.2518, ex["Lx"], "(49). NOT reproduced in the 4th digit: 2.2521 from the printed inputs under every "
-         f"assumption tried (unit rays give the same ratio; the printed 4-decimal a,b give {Lr[0]:.4f}); a shift "
-         "of 0.0003 needs a feature-point change of ~0.001 px, so the printed integers cannot explain it. "
-         "Likely an arithmetic/rounding slip: Ly, 1L12 and every later number agree with either value"),
+        ("Lx", 2.2518, ex["Lx"], f"(49). Differs in the 4th digit: {ex['Lx']:.4f} from the printed inputs under every "
+         f"assumption tried (unit rays give the same ratio; the printed 4-decimal a,b give {Lr[0]:.4f}). The printed "
+         f"intrinsics are rounded to 0.1 px, and that rounding alone (+-0.05 px on each of the eight) can move Lx by "
+         f"up to {lx_round:.4f}: the difference {abs(ex['Lx'] - 2.2518):.4f} lies within the rounding of the printed "
+         "inputs (the paper presumably used its unrounded calibration). Ly, 1L12 and every later number agree"),
         ("Ly", -0.8048, ex["Ly"], "(49)"),
         ("L12x", 0.8688, L[0], "(56)"),
         ("L12y", -0.3105, L[1], "(56)"),
