@@ -47,7 +47,9 @@ class Tolerance:
 
     ``sd`` optionally names a reproduced value (``AREA:VALUE_ID``) that is a standard deviation of the
     reproduced quantity (e.g. the Cramer-Rao bound of the very views a single estimate came from), so a
-    single noisy estimate is judged against its own expected spread, ``k`` standard deviations.
+    single noisy estimate is judged against its own expected spread, ``k`` standard deviations. Without
+    that value the fixed part alone (stricter) is used and the note says so; with no fixed part the
+    verdict is "missing".
     """
 
     abs: float = 0.0
@@ -281,11 +283,15 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
     if claim.tolerance is not None and claim.tolerance.sd:
         sd = _value_entry(values, claim.tolerance.sd)
         if sd is None or not _is_number(sd[0]) or not math.isfinite(sd[0]) or sd[0] < 0:
-            return Judgement(claim, reproduced, MISSING,
-                             f"no standard deviation {claim.tolerance.sd} for the tolerance in results/values/")
-        extra = claim.tolerance.k * float(sd[0])
-        eff = replace(claim, tolerance=replace(claim.tolerance, abs=max(claim.tolerance.abs, extra)))
-        tol_note = f"tolerance {claim.tolerance.k:g} sd = {extra:.3g}"
+            if not (claim.tolerance.abs or claim.tolerance.rel):
+                return Judgement(claim, reproduced, MISSING,
+                                 f"no standard deviation {claim.tolerance.sd} for the tolerance in results/values/")
+            # the stricter fixed part alone: a "reproduced" stays one when the sd arrives
+            tol_note = f"no value {claim.tolerance.sd}: judged by the fixed tolerance alone"
+        else:
+            extra = claim.tolerance.k * float(sd[0])
+            eff = replace(claim, tolerance=replace(claim.tolerance, abs=max(claim.tolerance.abs, extra)))
+            tol_note = f"tolerance {claim.tolerance.k:g} sd = {extra:.3g}"
     if claim.baseline:
         base = _value_entry(values, claim.baseline)
         if base is None or base[0] is None:

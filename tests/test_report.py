@@ -109,7 +109,10 @@ def test_tolerance_from_a_standard_deviation_value():
     vals_["a:sd"]["value"] = 2.0  # max(10, 6) = 10 < 17.6
     assert judge(c, vals_).verdict == DIFFERS
     del vals_["a:sd"]
-    assert judge(c, vals_).verdict == MISSING
+    j = judge(c, vals_)  # the fixed 10 alone: 17.6 > 10
+    assert j.verdict == DIFFERS and "fixed tolerance alone" in j.note
+    only_sd = claim(paper=367.4, tolerance={"sd": "a:sd", "reason": "r"})
+    assert judge(only_sd, vals_).verdict == MISSING
     with pytest.raises(InputError, match="tolerance.sd"):
         claim(tolerance={"abs": 1, "sd": "nocolon", "reason": "r"})
 
