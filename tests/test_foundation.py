@@ -36,6 +36,15 @@ def test_atomic_write_leaves_no_partial_file(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["t.json"]
 
 
+def test_atomic_write_gives_ordinary_permissions(tmp_path):
+    old = os.umask(0o022)
+    try:
+        write_json(tmp_path / "p.json", {"a": 1})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "p.json").stat().st_mode & 0o777 == 0o644
+
+
 def test_write_csv_is_byte_stable(tmp_path):
     df = pd.DataFrame({"x": [0.1, 1 / 3], "n": [1, 2]})
     write_csv(tmp_path / "a.csv", df)
