@@ -1,27 +1,9 @@
 #!/usr/bin/env python
 """Figure render_calibration.{png,pdf} from results/tables/render_calibration.csv and render_rotation.csv
 (written by scripts/render_calibration.py)."""
-from __future__ import annotations
-
-import argparse
-from pathlib import Path
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tables", default="results/tables")
-    ap.add_argument("--out", default="results/figures")
-    args = ap.parse_args(argv)
-    import pandas as pd
-
-    from study.figures import save_figure
-    from study.render_figures import calibration_figure
-
-    t = Path(args.tables)
-    fig = calibration_figure(pd.read_csv(t / "render_calibration.csv"), pd.read_csv(t / "render_rotation.csv"))
-    save_figure(fig, Path(args.out) / "render_calibration")
-    return 0
-
+from study.figures import figure_from_tables
+from study.render_figures import calibration_figure
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(figure_from_tables("render_calibration", ["render_calibration.csv", "render_rotation.csv"],
+                                        calibration_figure, __doc__))

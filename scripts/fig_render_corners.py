@@ -1,26 +1,7 @@
 #!/usr/bin/env python
 """Figure render_corners.{png,pdf} from results/tables/render_corners.csv (written by scripts/render_corners.py)."""
-from __future__ import annotations
-
-import argparse
-from pathlib import Path
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--tables", default="results/tables")
-    ap.add_argument("--out", default="results/figures")
-    args = ap.parse_args(argv)
-    import pandas as pd
-
-    from study.figures import save_figure
-    from study.render_figures import corners_figure
-
-    t = Path(args.tables)
-    fig = corners_figure(pd.read_csv(t / "render_corners.csv"))
-    save_figure(fig, Path(args.out) / "render_corners")
-    return 0
-
+from study.figures import figure_from_tables
+from study.render_figures import corners_figure
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(figure_from_tables("render_corners", ["render_corners.csv"], corners_figure, __doc__))

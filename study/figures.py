@@ -1,8 +1,10 @@
 """Deterministic figure output shared by every figure script: PNG and PDF, no timestamps, atomic."""
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
+from typing import Callable, Sequence
 
 import matplotlib
 
@@ -31,3 +33,18 @@ def save_figure(fig: "matplotlib.figure.Figure", stem: str | os.PathLike, format
         out.append(atomic_write(path, _w))
     plt.close(fig)
     return out
+
+
+def figure_from_tables(stem: str, tables: Sequence[str], draw: Callable[..., "matplotlib.figure.Figure"],
+                       doc: str = "", argv: list[str] | None = None) -> int:
+    """The whole body of a thin figure script: read the CSV ``tables`` (names under ``--tables``, default
+    results/tables), ``draw(*dataframes)``, and save it as ``--out/stem.{png,pdf}`` (default results/figures)."""
+    ap = argparse.ArgumentParser(description=(doc or stem).strip().splitlines()[0])
+    ap.add_argument("--tables", default="results/tables")
+    ap.add_argument("--out", default=str(FIGURE_DIR))
+    args = ap.parse_args(argv)
+    import pandas as pd
+
+    t = Path(args.tables)
+    save_figure(draw(*(pd.read_csv(t / name) for name in tables)), Path(args.out) / stem)
+    return 0
