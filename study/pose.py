@@ -247,7 +247,11 @@ def interpretation_plane_angle_deg(points1: ArrayLike, points2: ArrayLike, K1: I
     0 means (32) and (34) are linearly dependent (Sec. VII-B) and the line direction is undetermined.
     A line whose two points coincide in one image gives 0 too.
     """
-    c1, c2 = interpretation_plane_normals(points1, points2, K1, K2, R_12)
+    return _plane_angle_deg(*interpretation_plane_normals(points1, points2, K1, K2, R_12))
+
+
+def _plane_angle_deg(c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
+    """Angle in [0, 90] degrees between planes of normals ``c1``, ``c2`` (0 where a normal vanishes)."""
     n1 = np.linalg.norm(c1, axis=-1)
     n2 = np.linalg.norm(c2, axis=-1)
     s = np.linalg.norm(np.cross(c1, c2), axis=-1)
@@ -280,7 +284,7 @@ def line_direction(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | Arra
         z = np.linalg.norm(c, axis=-1) <= 1e-12
         if np.any(z):
             raise DegenerateGeometryError(f"{nm}{_where(z)}: the two points of the line coincide")
-    ang = interpretation_plane_angle_deg(points1, points2, K1, K2, R_12)
+    ang = _plane_angle_deg(c1, c2)
     bad = ~(ang > min_plane_angle_deg)
     if np.any(bad):
         i = np.argwhere(bad)[0] if bad.ndim else ()
