@@ -465,6 +465,18 @@ def _summary(method: str, rows: list[dict], converged: bool, cfg: RunConfig, obs
             "observer": obs_name, "seed": int(cfg.seed), "noise_px": float(cfg.noise_px), **extra}
 
 
+def _observe_step(robot, observer, last_obj: list) -> tuple[np.ndarray, list[dict], np.ndarray]:
+    """One sampling of the loop: the true pose (for the truth columns only), both cameras' observations,
+    the pose the robot controller reports (40); ``last_obj`` keeps each camera's last seen object corners
+    (the object may be hidden by the tool near the end)."""
+    H_true = robot.true_pose
+    obs = observer.observe(H_true)
+    for j in range(2):
+        if obs[j]["object"] is not None:
+            last_obj[j] = obs[j]["object"]
+    return H_true, obs, robot.measured()
+
+
 def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunResult:
     """The pose-based scheme of Sec. V for Experiment 1 (rectangle tool) or 2 (bar, (71)-(72))."""
     from study.observers import diagonal_centre
@@ -511,12 +523,7 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
         use_i = any(c.Ki) or any(c.Kd)
         degenerate = 0
         for i in range(c.max_steps + 1):
-            H_true = robot.true_pose
-            obs = observer.observe(H_true)
-            H_em = robot.measured()
-            for j in range(2):
-                if obs[j]["object"] is not None:
-                    last_obj[j] = obs[j]["object"]
+            H_true, obs, H_em = _observe_step(robot, observer, last_obj)
             if obs[0]["tool"] is None or obs[1]["tool"] is None:
                 raise DegenerateGeometryError(f"step {i}: the tool is not visible in camera "
                                               f"{1 if obs[0]['tool'] is None else 2}")
@@ -663,12 +670,7 @@ def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> R
         last_obj = [None, None]
         converged = False
         for i in range(c.max_steps + 1):
-            H_true = robot.true_pose
-            obs = observer.observe(H_true)
-            H_em = robot.measured()
-            for j in range(2):
-                if obs[j]["object"] is not None:
-                    last_obj[j] = obs[j]["object"]
+            H_true, obs, H_em = _observe_step(robot, observer, last_obj)
             if last_obj[0] is None or last_obj[1] is None:
                 raise DegenerateGeometryError("position-based: the object is not visible at the start")
             if obs[0]["bar"] is None or obs[1]["bar"] is None:
