@@ -17,22 +17,11 @@ from study.camera import Intrinsics, angle_between_deg, project, rotation_angle_
 from study.errors import InputError
 from study.io import read_toml
 from study.pose import interpretation_plane_angle_deg, line_direction, relative_rotation, rotation_from_parallels
-from study.scenes import camera_from_spec
+from study.scenes import camera_from_spec, spec_range
 from study import sensitivity as sens
 
 SEED_OFFSETS = {"lines": 1, "line_noise": 2, "parallels": 3, "parallels_noise": 4, "cross_ratio": 5}
 PLANE_BINS = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 12.0, 20.0)
-
-
-def _range(d: dict, key: str, default: tuple[float, float], name: str) -> tuple[float, float]:
-    v = d.get(key, default)
-    try:
-        lo, hi = (float(x) for x in v)
-    except (TypeError, ValueError):
-        raise InputError(f"{name}.{key}: expected [low, high]") from None
-    if not (np.isfinite(lo) and np.isfinite(hi)) or lo > hi:
-        raise InputError(f"{name}.{key}: expected finite [low, high] with low <= high, got {v!r}")
-    return lo, hi
 
 
 def aim(eye: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -123,9 +112,9 @@ def sample_lines(rig: Rig, n: int | None = None, rng: np.random.Generator | None
     n = int(s.get("count", 3000)) if n is None else n
     rng = rig.rng("lines") if rng is None else rng
     lo, hi = np.asarray(s["center_min_mm"], float), np.asarray(s["center_max_mm"], float)
-    ln = _range(s, "length_mm", (150.0, 300.0), "lines")
-    s2a = _range(s, "camera2_start", (0.0, 0.3), "lines")
-    s2b = _range(s, "camera2_end", (0.7, 1.0), "lines")
+    ln = spec_range(s, "length_mm", (150.0, 300.0), "lines", allow_scalar=False)
+    s2a = spec_range(s, "camera2_start", (0.0, 0.3), "lines", allow_scalar=False)
+    s2b = spec_range(s, "camera2_end", (0.7, 1.0), "lines", allow_scalar=False)
     out: list[tuple] = []
     got = 0
     for _ in range(100):
@@ -210,7 +199,7 @@ def sample_parallels(rig: Rig, m: int, count: int, rng: np.random.Generator) -> 
     endpoints in camera 1 and camera 2 images ``(count, m, 2, 2)`` and the true R_1w, R_2w."""
     p = rig.parallels
     a, b = float(p["a_mm"]), float(p["b_mm"])
-    tilt_r = _range(p, "tilt_deg", (20.0, 50.0), "parallels")
+    tilt_r = spec_range(p, "tilt_deg", (20.0, 50.0), "parallels", allow_scalar=False)
     marg = float(p.get("azimuth_margin_deg", 15.0))
     jit = np.asarray(p.get("center_jitter_mm", [0.0, 0.0, 0.0]), float)
     ys = np.linspace(-b, b, m) if m > 1 else np.array([0.0])

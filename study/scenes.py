@@ -44,9 +44,12 @@ def camera_from_spec(value: Any, name: str = "camera") -> Intrinsics:
     return Intrinsics.from_mapping(value, name)
 
 
-def _range(d: dict, key: str, default: tuple[float, float], name: str) -> tuple[float, float]:
+def spec_range(d: dict, key: str, default: tuple[float, float], name: str,
+               allow_scalar: bool = True) -> tuple[float, float]:
+    """``d[key]`` (or ``default``) as a finite ``(low, high)`` with ``low <= high``; a single number means
+    ``(x, x)`` when ``allow_scalar``. Raises :class:`InputError` naming ``name.key``."""
     v = d.get(key, default)
-    if isinstance(v, (int, float)) and not isinstance(v, bool):
+    if allow_scalar and isinstance(v, (int, float)) and not isinstance(v, bool):
         v = (v, v)
     try:
         lo, hi = (float(x) for x in v)
@@ -202,10 +205,10 @@ def _calibration_sequence(d: dict, name: str) -> CalibrationSequence:
     dflt = ViewSampling()
     views = ViewSampling(
         count=int(v.get("count", dflt.count)),
-        distance_mm=_range(v, "distance_mm", dflt.distance_mm, f"{name}.views"),
-        tilt_deg=_range(v, "tilt_deg", dflt.tilt_deg, f"{name}.views"),
+        distance_mm=spec_range(v, "distance_mm", dflt.distance_mm, f"{name}.views"),
+        tilt_deg=spec_range(v, "tilt_deg", dflt.tilt_deg, f"{name}.views"),
         azimuth_margin_deg=float(v.get("azimuth_margin_deg", dflt.azimuth_margin_deg)),
-        roll_deg=_range(v, "roll_deg", dflt.roll_deg, f"{name}.views"),
+        roll_deg=spec_range(v, "roll_deg", dflt.roll_deg, f"{name}.views"),
         aim_jitter_px=float(v.get("aim_jitter_px", dflt.aim_jitter_px)),
         margin_px=float(v.get("margin_px", dflt.margin_px)),
         fp_max=float(v.get("fp_max", dflt.fp_max)),
@@ -399,7 +402,7 @@ def _rig(d: dict, name: str) -> Rig:
         count=int(pl.get("count", dp.count)), a=float(pl.get("a", dp.a)), b=float(pl.get("b", dp.b)),
         center_mm=tuple(_vec(pl, "center_mm", f"{name}.placements", 3, dp.center_mm)),
         center_jitter_mm=tuple(_vec(pl, "center_jitter_mm", f"{name}.placements", 3, dp.center_jitter_mm)),
-        tilt_deg=_range(pl, "tilt_deg", dp.tilt_deg, f"{name}.placements"),
+        tilt_deg=spec_range(pl, "tilt_deg", dp.tilt_deg, f"{name}.placements"),
         margin_px=float(pl.get("margin_px", dp.margin_px)))
     if not (placements.a > 0 and placements.b > 0) or placements.count < 0:
         raise InputError(f"{name}.placements: a, b must be positive and count non-negative")
