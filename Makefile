@@ -4,8 +4,10 @@
 #   make bench       benchmark tables under results/bench/
 #   make figures     redraw figures from the cached tables
 #   make references  regenerate the CI accuracy references under results/reference/
-# Results are file targets: only what changed since the last run (a script, a module it uses, a scene
-# spec) is rerun. Each study adds its targets in mk/*.mk.
+# Results are file targets: only what changed since the last run (a script, a module it imports, a scene
+# spec it names) is rerun. Each study adds its targets in mk/*.mk; a rule's module prerequisites come from
+# the script's import closure, generated into mk/deps.mk by mk/deps.py ($(call py,scripts/NAME.py) is the
+# script and every study module and scene spec it depends on).
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
@@ -15,8 +17,6 @@ export PYOPENGL_PLATFORM ?= egl
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-CORE := study/__init__.py study/errors.py study/camera.py study/io.py
-FIG := study/figures.py
 RESULTS :=
 FIGURES :=
 BENCH :=
@@ -34,7 +34,14 @@ sysdeps:
 
 setup: sysdeps $(STAMP)
 
-include $(sort $(wildcard mk/*.mk))
+# the generated module dependencies: rebuilt (and make restarted) whenever a Python file changes
+PY_SOURCES := $(sort $(wildcard study/*.py study/*/*.py scripts/*.py))
+mk/deps.mk: mk/deps.py $(PY_SOURCES)
+	@$(PYTHON) mk/deps.py $@
+include mk/deps.mk
+py = $(1) $(DEPS_$(1))
+
+include $(filter-out mk/deps.mk,$(sort $(wildcard mk/*.mk)))
 
 results: setup $(RESULTS) $(FIGURES)
 

@@ -1,39 +1,37 @@
-# The paper's schematic figures (Figs. 1-5) and paper/REPORT.md (claims, figures, tables): issue 5 (report).
+# The paper's schematic figures (Figs. 1-5) and paper/REPORT.md (claims, figures, tables).
 # The report is built last: it depends on every result and figure the other fragments declare.
-SCHEMATIC := study/schematics.py
 SCHEMATIC_FIGS := fig1_parallels fig2_world_frame fig3_camera_frames fig4_pose_sketch fig5_configuration
 SCHEMATIC_PNG := $(SCHEMATIC_FIGS:%=results/figures/%.png)
 FIGURES += $(SCHEMATIC_PNG)
 
-results/figures/fig1_parallels.png: scripts/fig1_parallels.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/calibration_c1.toml
+results/figures/fig1_parallels.png: $(call py,scripts/fig1_parallels.py)
 	@echo "figure: fig1_parallels"
 	@$(PY) scripts/fig1_parallels.py
 
-results/figures/fig2_world_frame.png: scripts/fig2_world_frame.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/render_rig.toml
+results/figures/fig2_world_frame.png: $(call py,scripts/fig2_world_frame.py)
 	@echo "figure: fig2_world_frame"
 	@$(PY) scripts/fig2_world_frame.py
 
-results/figures/fig3_camera_frames.png: scripts/fig3_camera_frames.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/render_rig.toml
+results/figures/fig3_camera_frames.png: $(call py,scripts/fig3_camera_frames.py)
 	@echo "figure: fig3_camera_frames"
 	@$(PY) scripts/fig3_camera_frames.py
 
-results/figures/fig4_pose_sketch.png: scripts/fig4_pose_sketch.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py scenes/render_rig.toml
+results/figures/fig4_pose_sketch.png: $(call py,scripts/fig4_pose_sketch.py)
 	@echo "figure: fig4_pose_sketch"
 	@$(PY) scripts/fig4_pose_sketch.py
 
-results/figures/fig5_configuration.png: scripts/fig5_configuration.py $(SCHEMATIC) $(CORE) $(FIG) study/scenes.py study/experiments.py study/control.py study/robot.py scenes/experiment1.toml
+results/figures/fig5_configuration.png: $(call py,scripts/fig5_configuration.py)
 	@echo "figure: fig5_configuration"
 	@$(PY) scripts/fig5_configuration.py
 
 # Facts of the experiment runs read off their trajectory tables (largest step, constant steps, ...).
-results/values/derived.json: scripts/report_derived.py study/derived.py study/values.py $(CORE) \
+results/values/derived.json: $(call py,scripts/report_derived.py) \
 		results/tables/exp1_trajectory.csv results/tables/exp2_trajectory.csv scenes/experiment1.toml scenes/experiment2.toml
 	@echo "report: derived values"
 	@$(PY) scripts/report_derived.py
 RESULTS += results/values/derived.json
 
-REPORT_INPUTS := paper/claims.toml paper/figures.toml study/claims.py study/report.py study/values.py study/io.py \
-	scripts/report.py $(wildcard results/values/*.json) $(wildcard results/tables/*.csv) \
+REPORT_INPUTS := paper/claims.toml paper/figures.toml $(call py,scripts/report.py) $(wildcard results/values/*.json) $(wildcard results/tables/*.csv) \
 	$(wildcard results/figures/*.png) $(wildcard scenes/*.toml) $(wildcard results/reference/*.json)
 
 # $$(RESULTS) $$(FIGURES): expanded after every fragment is read (fragments included after this one still count).

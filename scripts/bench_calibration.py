@@ -10,9 +10,9 @@ import time
 import numpy as np
 import pandas as pd
 
-from study.calibration import calibrate
+from study.geometry.calibration import calibrate
 from study.io import write_csv
-from study.scenes import load_spec
+from study.world.specs import load_spec
 
 
 def main(argv=None) -> int:

@@ -12,9 +12,9 @@ def main() -> None:
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
     import pandas as pd
 
-    from study.experiments import RunConfig, load_experiment, run_pose_based, run_position_based, self_calibrate
+    from study.experiments.visual_control import RunConfig, load_experiment, run_pose_based, run_position_based, self_calibrate
     from study.io import write_csv
-    from study.observers import AnalyticObserver, RenderedObserver
+    from study.world.observers import AnalyticObserver, RenderedObserver
 
     s1, s2 = load_experiment(1), load_experiment(2)
     cfg = RunConfig(seed=1, noise_px=0.15)

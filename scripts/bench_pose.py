@@ -11,19 +11,19 @@ def main() -> None:
     args = ap.parse_args()
     import pandas as pd
 
-    from study import sensitivity as sens
+    from study.geometry import sensitivity as sens
     from study.io import write_csv
-    from study.pose import line_direction, rotation_from_parallels
-    from study.pose_study import load_rig, sample_lines, sample_parallels
+    from study.geometry.pose import line_direction, rotation_from_parallels
+    from study.experiments.pose import load_rig, sample_lines, sample_parallels, study_rng
 
     rig = load_rig(args.spec)
     ls = sample_lines(rig, 3000)
-    _, x1, y1, *_ = sample_parallels(rig, 5, 1000, rig.rng("parallels"))
+    _, x1, y1, *_ = sample_parallels(rig, 5, 1000, study_rng(rig, "parallels"))
     cases = {
-        "line_direction": (lambda: line_direction(ls.points1, ls.points2, rig.K1, rig.K2, rig.R_12, 0.0), 3000),
-        "direction_jacobian": (lambda: sens.direction_jacobian(ls.points1, ls.points2, rig.K1, rig.K2, rig.R_12), 3000),
-        "rotation_from_parallels_svd_m5": (lambda: rotation_from_parallels(x1, y1, rig.K1, "svd"), 1000),
-        "rotation_from_parallels_paper_m5": (lambda: rotation_from_parallels(x1, y1, rig.K1, "paper"), 1000),
+        "line_direction": (lambda: line_direction(ls.points1, ls.points2, rig.cameras[0].intrinsics, rig.cameras[1].intrinsics, rig.R_12, 0.0), 3000),
+        "direction_jacobian": (lambda: sens.direction_jacobian(ls.points1, ls.points2, rig.cameras[0].intrinsics, rig.cameras[1].intrinsics, rig.R_12), 3000),
+        "rotation_from_parallels_svd_m5": (lambda: rotation_from_parallels(x1, y1, rig.cameras[0].intrinsics, "svd"), 1000),
+        "rotation_from_parallels_paper_m5": (lambda: rotation_from_parallels(x1, y1, rig.cameras[0].intrinsics, "paper"), 1000),
     }
     rows = []
     for name, (fn, n) in cases.items():

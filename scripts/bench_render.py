@@ -14,11 +14,12 @@ def main() -> None:
     import numpy as np
     import pandas as pd
 
-    from study.camera import rectangle_corners
-    from study.features import detect_bar, detect_rectangle
+    from study.geometry.camera import rectangle_corners
+    from study.world.features import detect_bar, detect_rectangle
     from study.io import write_csv
-    from study.render import Bar, Quad, Renderer, select_platform
-    from study.render_study import calibration_views
+    from study.world.primitives import Bar, Quad
+    from study.world.render import Renderer, select_platform
+    from study.experiments.render import calibration_views
 
     seq, R, t = calibration_views("C1", n=args.frames, spec=args.spec)
     quad = Quad(rectangle_corners(seq.a, seq.b), color=(1.0, 1.0, 1.0))
@@ -45,7 +46,7 @@ def main() -> None:
                                                        blur_sigma=1.0, seed=i), args.frames)
     timed("detect_rectangle", lambda i: detect_rectangle(frames[i]), args.frames)
     timed("detect_rectangle_by_colour", lambda i: detect_rectangle(frames[i], (1.0, 1.0, 1.0)), args.frames)
-    from study.camera import look_at
+    from study.geometry.camera import look_at
 
     Rb, tb = look_at([300.0, -2500.0, 600.0], [0.0, 0.0, 0.0])
     bar = Bar([150.0, -100.0, 200.0], [-60.0, 0.0, -50.0], radius=4.0)

@@ -1,9 +1,12 @@
 """Experiment 2 (Sec. VII-B) in simulation, rendered observer, pose-based against position-based:
-results/tables/exp2_trajectory.csv, results/tables/exp2_summary.json and the exp2_* values."""
+results/tables/exp2_trajectory.csv, results/tables/exp2_summary.json and the exp2_* values of
+results/values/experiments.json."""
 from __future__ import annotations
 
 import argparse
-import os
+
+from study.experiments.visual_control import experiment_values, load_experiment, run_experiment, write_run
+from study.output.values import write_values
 
 
 def main() -> int:
@@ -11,25 +14,10 @@ def main() -> int:
     p.add_argument("--observer", choices=("rendered", "analytic"), default="rendered")
     p.add_argument("--out-dir", default="results/tables")
     args = p.parse_args()
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-    from study.cli_experiment import write_outputs
-    from study.experiments import run_experiment
-    from study.values import write_values
-
-    rows, s = run_experiment(2, observer=args.observer)
-    write_outputs(rows, s, f"{args.out_dir}/exp2_trajectory.csv", f"{args.out_dir}/exp2_summary.json")
-    vals = {}
-    for m in ("pose_based", "position_based"):
-        r = s[m]
-        note = f"Experiment 2 ({m.replace('_', '-')}), {r['observer']} observer, seed {r['seed']}, {r['noise_px']} px"
-        vals[f"exp2_{m}_converged"] = {"value": bool(r["converged"]), "note": note}
-        vals[f"exp2_{m}_steps"] = {"value": int(r["steps"]), "note": note + ": control steps executed"}
-        vals[f"exp2_{m}_final_position_error_mm"] = {"value": round(r["final_position_error_mm"], 3), "note": note}
-        vals[f"exp2_{m}_final_orientation_error_deg"] = {"value": round(r["final_orientation_error_deg"], 3),
-                                                         "note": note + ": angle between tool axis and -normal"}
-    write_values("experiments", vals)
-    for m in ("pose_based", "position_based"):
-        r = s[m]
+    rows, s = run_experiment(2, observer=args.observer, spec=load_experiment(2))
+    write_run(rows, s, f"{args.out_dir}/exp2_trajectory.csv", f"{args.out_dir}/exp2_summary.json")
+    write_values("experiments", experiment_values(s))
+    for m, r in ([("pose_based", s)] if 2 == 1 else [(m, s[m]) for m in ("pose_based", "position_based")]):
         print(f"exp2 {m}: converged={r['converged']} steps={r['steps']} pos={r['final_position_error_mm']:.3f} mm "
               f"ori={r['final_orientation_error_deg']:.3f} deg")
     return 0

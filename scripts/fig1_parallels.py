@@ -10,9 +10,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spec", default="scenes/calibration_c1.toml")
     ap.add_argument("--out", default="results/figures/fig1_parallels")
     args = ap.parse_args(argv)
-    from study.figures import save_figure
-    from study.scenes import load_spec
-    from study.schematics import Camera, fig1_parallels, pick_readable_view
+    from study.output.figures import save_figure
+    from study.world.specs import load_spec
+    from study.geometry.camera import Camera
+    from study.output.schematics import fig1_parallels, pick_readable_view
 
     seq = load_spec(args.spec)
     R, t = seq.sample()

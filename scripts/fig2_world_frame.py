@@ -11,13 +11,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spec", default="scenes/render_rig.toml")
     ap.add_argument("--out", default="results/figures/fig2_world_frame")
     args = ap.parse_args(argv)
-    from study.figures import save_figure
-    from study.scenes import load_spec
-    from study.schematics import fig2_world_frame
+    from study.output.figures import save_figure
+    from study.world.specs import load_spec
+    from study.output.schematics import fig2_world_frame
 
     rig = load_spec(args.spec)
     rect = rig.sample_placements(1)[0]
-    from study.camera import rectangle_corners
+    from study.geometry.camera import rectangle_corners
 
     fig = fig2_world_frame(rectangle_corners(rect.a, rect.b),
                            title=f"world frame W of two groups of parallels ({args.spec}: a = {rect.a:g} mm, "

@@ -11,9 +11,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spec", default="scenes/render_rig.toml")
     ap.add_argument("--out", default="results/figures/fig4_pose_sketch")
     args = ap.parse_args(argv)
-    from study.figures import save_figure
-    from study.scenes import load_spec
-    from study.schematics import fig4_pose_sketch, rig_cameras
+    from study.output.figures import save_figure
+    from study.world.specs import load_spec
+    from study.output.schematics import fig4_pose_sketch, rig_cameras
 
     rig = load_spec(args.spec)
     c = rig.sample_placements(1)[0].corners_w

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fig. 5 (configuration of the visual control), redrawn from scenes/experiment1.toml (study.experiments)."""
+"""Fig. 5 (configuration of the visual control), redrawn from scenes/experiment1.toml."""
 from __future__ import annotations
 
 import argparse
@@ -10,11 +10,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spec", default="scenes/experiment1.toml")
     ap.add_argument("--out", default="results/figures/fig5_configuration")
     args = ap.parse_args(argv)
-    from study.experiments import load_experiment
-    from study.figures import save_figure
-    from study.schematics import experiment_cameras, fig5_configuration
+    from study.world.specs import load_spec
+    from study.output.figures import save_figure
+    from study.output.schematics import experiment_cameras, fig5_configuration
 
-    spec = load_experiment(args.spec)
+    spec = load_spec(args.spec)
     sc, H = spec.scene, spec.start_H
     tool = sc.tool_corners(H) if sc.tool_kind == "rectangle" else None
     fig = fig5_configuration(experiment_cameras(spec), sc.object_corners, tool, H[:3, 3], H[:3, :3],

@@ -1,53 +1,14 @@
-"""Calibration-accuracy figures from the cached tables (results/tables/calibration_accuracy.csv,
-calibration_tilt.csv): RMS error against pixel noise, against the number of views, and against the views'
-tilt, for the closed forms, the ML refinement and the Cramer-Rao bound.
-
-Figures: results/figures/calibration_noise.{png,pdf}, calibration_views.{png,pdf}, calibration_tilt.{png,pdf}.
-"""
+"""Calibration-accuracy figures from the cached tables (:func:`study.output.calibration_figures.calibration_figures`):
+results/figures/calibration_noise.{png,pdf}, calibration_views.{png,pdf}, calibration_tilt.{png,pdf}."""
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import pandas as pd
 
-from study.figures import save_figure
-
-PANELS = (("rms_rel_kx", "RMS relative error of kx"), ("rms_rel_ky", "RMS relative error of ky"),
-          ("rms_u0_px", "RMS error of u0 (px)"), ("rms_v0_px", "RMS error of v0 (px)"))
-#: (camera, method, model) -> label, style
-CURVES = {("calibration_c1", "closed_form", 4): ("closed form, model 4 (17)+(15)", dict(color="C0", marker="o")),
-          ("calibration_c1", "ml_refined", 4): ("ML refinement, model 4", dict(color="C3", marker="s")),
-          ("calibration_c1", "crb", 4): ("Cramer-Rao bound, model 4", dict(color="k", ls="--")),
-          ("calibration_c1_square", "closed_form", 3): ("closed form, model 3 (21)+(19), square-pixel C1",
-                                                        dict(color="C2", marker="^", ms=4)),
-          ("calibration_c1_square", "crb", 3): ("bound, model 3, square-pixel C1", dict(color="C2", ls=":")),
-          ("calibration_c1_square", "closed_form", 1): ("closed form, model 1 (19), square-pixel C1, known (u0, v0)",
-                                                        dict(color="C1", marker="v", ms=4)),
-          ("calibration_c1_square", "crb", 1): ("bound, model 1, square-pixel C1", dict(color="C1", ls=":"))}
-
-
-def _plot(df: pd.DataFrame, x: str, title: str, stem: Path, logx: bool, xlabel: str, curves=CURVES) -> None:
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5), sharex=True)
-    for ax, (col, ylabel) in zip(axes.ravel(), PANELS):
-        for (cam, meth, model), (label, style) in curves.items():
-            if col in ("rms_u0_px", "rms_v0_px") and model == 1:
-                continue  # model 1 is given the principal point
-            d = df[(df.camera == cam) & (df.method == meth) & (df.model == model)].sort_values(x)
-            if d.empty:
-                continue
-            ax.plot(d[x], d[col], label=label, **style)
-        ax.set_yscale("log")
-        if logx:
-            ax.set_xscale("log")
-        ax.set_ylabel(ylabel)
-    for ax in axes[1]:
-        ax.set_xlabel(xlabel)
-    axes[0, 0].legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    save_figure(fig, stem)
+from study.output.calibration_figures import calibration_figures
+from study.output.figures import save_figure
 
 
 def main(argv=None) -> int:
@@ -55,21 +16,10 @@ def main(argv=None) -> int:
     ap.add_argument("--tables", default="results/tables")
     ap.add_argument("--out", default="results/figures")
     args = ap.parse_args(argv)
-    acc = pd.read_csv(Path(args.tables) / "calibration_accuracy.csv")
-    tilt = pd.read_csv(Path(args.tables) / "calibration_tilt.csv")
-    out = Path(args.out)
-    noisy = acc[(acc.n_views == 12) & (acc.sigma_px > 0)]
-    _plot(noisy, "sigma_px", "Calibration error against corner noise (12 views of C1; bound = sqrt(mean CRB variance))",
-          out / "calibration_noise", True, "pixel noise sigma (px)")
-    views = acc[acc.sigma_px == 0.5]
-    _plot(views, "n_views", "Calibration error against the number of views (sigma = 0.5 px)",
-          out / "calibration_views", False, "number of views")
-    tilt = tilt.assign(tilt_mid=tilt.tilt_deg.map(lambda s: sum(float(x) for x in s.split("-")) / 2))
-    sigma = tilt.sigma_px.iloc[0]
-    n = tilt.n_views.iloc[0]
-    _plot(tilt, "tilt_mid", f"Calibration error against the views' tilt from fronto-parallel ({n} views of C1, "
-          f"sigma = {sigma:g} px)", out / "calibration_tilt", False, "tilt of the optical axis from the rectangle's "
-          "normal (deg, bin centre)", {k: v for k, v in CURVES.items() if k[0] == "calibration_c1"})
+    t = Path(args.tables)
+    figs = calibration_figures(pd.read_csv(t / "calibration_accuracy.csv"), pd.read_csv(t / "calibration_tilt.csv"))
+    for stem, fig in figs.items():
+        save_figure(fig, Path(args.out) / stem)
     return 0
 
 

@@ -1,15 +1,15 @@
 """CI accuracy regression reference of the calibration study: results/reference/calibration.json.
 
-A reduced run (study.calibration_study.REFERENCE: 8 views of C1 at sigma 0.5 px, 200 closed-form and bound
+A reduced run (study.experiments.calibration.REFERENCE: 8 views of C1 at sigma 0.5 px, 200 closed-form and bound
 trials; 10 refined trials of 12 views at 0.2 px; fixed seeds) through the same study code; tests/test_reference_calibration.py
 recomputes it and compares every metric within its tolerance."""
 from __future__ import annotations
 
 import argparse
 
-from study.calibration_study import REFERENCE, reference_metrics
+from study.experiments.calibration import REFERENCE, reference_metrics
 from study.io import write_json
-from study.scenes import load_spec
+from study.world.specs import load_spec
 
 
 def tolerances(metrics: dict) -> dict:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 def main() -> int:
     from study.io import write_json
-    from study.robustness import REFERENCE_SEEDS, reference_metrics
+    from study.experiments.robustness import REFERENCE_SEEDS, reference_metrics
 
     m = reference_metrics()
     tol = {}
@@ -21,7 +21,7 @@ def main() -> int:
             tol[k] = {"abs": 0.0}
     write_json("results/reference/experiments.json", {
         "metrics": m, "tolerances": tol, "seeds": list(REFERENCE_SEEDS),
-        "note": "study.robustness.reference_metrics(): means over the seeds of the final position/orientation "
+        "note": "study.experiments.robustness.reference_metrics(): means over the seeds of the final position/orientation "
                 "errors, steps and converged fraction; analytic observer at the specs' noise_px. The loops "
                 "are deterministic; tolerances allow a different branch at a threshold on another BLAS."})
     print(m)

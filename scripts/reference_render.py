@@ -11,13 +11,13 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
     from study.io import write_json
-    from study.render_study import REFERENCE, reference_metrics
+    from study.experiments.render import REFERENCE, reference_metrics
 
     metrics, tol = reference_metrics(args.calib_spec, args.rig_spec)
     write_json("results/reference/render.json", {
         "metrics": metrics, "tolerances": tol,
         "seeds": {"calib_spec": args.calib_spec, "rig_spec": args.rig_spec, **REFERENCE},
-        "note": "study.render_study.reference_metrics: 8 clean + 8 blurred/noisy renders of C1's calibration views, "
+        "note": "study.experiments.render.reference_metrics: 8 clean + 8 blurred/noisy renders of C1's calibration views, "
                 "8 square-pixel renders (model 1), 4 rig placements (1R2); tolerances cover Mesa anti-aliasing "
                 "and BLAS differences, a half-pixel or ordering error moves the corner metrics by >= 0.5 px",
     })

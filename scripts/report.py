@@ -13,7 +13,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="paper/REPORT.md", help="output, relative to --root")
     args = ap.parse_args(argv)
     from study.errors import StudyError
-    from study.report import ReportInputs, write_report
+    from study.output.report import ReportInputs, write_report
 
     try:
         path = write_report(ReportInputs(root=Path(args.root), out=args.out))

@@ -16,7 +16,7 @@ def _init() -> None:
     global _BASE
     import matplotlib
 
-    import study.figures  # noqa: F401  (sets the Agg backend and the house rcParams)
+    import study.output.figures  # noqa: F401  (sets the Agg backend and the house rcParams)
 
     _BASE = dict(matplotlib.rcParams)
 

@@ -4,18 +4,54 @@ Pure numpy functions of measured quantities: no rendering, no files, no state. F
 W_r the robot frame, C_1 camera 1 (its axes parallel to W_r's, so ``1R_r`` is known by construction),
 E the end effector (origin = the tool's end point, z axis ``a`` = the tool's pointing direction), W_o the
 object. ``aRb`` maps vectors written in b into a. Lengths in mm, angles in radians unless named ``_deg``.
+Rotations (``Rot(f, theta)`` of (38)) come from :mod:`study.geometry.so3`, the cross-ratio distance (43)-(44)
+from :mod:`study.geometry.cross_ratio`.
 """
 from __future__ import annotations
 
-import numpy as np
-from scipy.spatial.transform import Rotation
+from dataclasses import dataclass
 
+import numpy as np
 from study.errors import DegenerateGeometryError, InputError
+from study.geometry.camera import back_project
+from study.geometry.so3 import axis_angle, rot
+
+#: ``1R_r`` when C1's axes are parallel to W_r's (Sec. V-A): robot x is image right (x_c = x_r), robot z is
+#: image up (y_c = -z_r), so C1 looks along robot +y (z_c = y_r). Columns: W_r's axes written in C1.
+R_1R_ALIGNED = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 #: Desired end-effector orientation relative to the object for Experiment 1 (``oR_ed``): the tool's z axis
 #: along the opposite of the object's normal ("approaches ... along the opposite direction of the surface
 #: normal"), its x axis along the object's x axis (P2 -> P1), so its y axis is the object's -y.
 R_OE_DESIRED = np.diag([1.0, -1.0, -1.0])
+
+
+@dataclass(frozen=True)
+class ControlSettings:
+    """Parameters of the control law (the ``[control]`` table of ``scenes/experiment{1,2}.toml``).
+
+    The paper's (Sec. VII-A): ``k_theta`` of (39), ``k_s_mm`` of (42) (a constant step length, READING-NOTES),
+    ``constant_steps``, the PID gains ``Kp, Ki, Kd`` of (46) (diagonals) and the 25 mm ``step_limit_mm``. Ours,
+    where the text is silent (documented in :mod:`study.experiments.visual_control`): the low-pass filter
+    ``low_pass_alpha``/``filter_moved``, the "zero image motion" threshold ``r_zero_px``, the reach rule
+    ``reach_px``, ``dir_min_px``, the stop tolerances ``theta_tol_deg``/``position_tol_mm`` and ``max_steps``.
+    """
+
+    k_theta: float = 0.4
+    k_s_mm: float = 25.0
+    constant_steps: int = 3
+    Kp: tuple[float, float, float] = (0.3, 0.5, 0.5)
+    Ki: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    Kd: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    step_limit_mm: float = 25.0
+    low_pass_alpha: float = 0.5
+    filter_moved: bool = True
+    r_zero_px: float = 0.5
+    reach_px: float = 1.0
+    dir_min_px: float = 0.0
+    theta_tol_deg: float = 0.5
+    position_tol_mm: float = 1.0
+    max_steps: int = 80
 
 
 def _unit(v: np.ndarray, name: str) -> np.ndarray:
@@ -44,31 +80,6 @@ def pose_error(R_1r: np.ndarray, R_1ed: np.ndarray, R_rem: np.ndarray) -> np.nda
     """
     R_1r, R_1ed, R_rem = _rot(R_1r, "1R_r"), _rot(R_1ed, "1R_ed"), _rot(R_rem, "rR_em")
     return np.swapaxes(R_1r, -1, -2) @ R_1ed @ np.swapaxes(R_rem, -1, -2)
-
-
-def axis_angle(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(f, theta)`` with ``R = Rot(f, theta)``, eq. (38): unit axis ``(..., 3)``, angle in [0, pi] ``(...)``.
-
-    For ``theta = 0`` the axis is undefined and ``[0, 0, 1]`` is returned (any axis gives the identity).
-    """
-    R = _rot(R, "R")
-    lead = R.shape[:-2]
-    rv = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(lead + (3,))
-    theta = np.linalg.norm(rv, axis=-1)
-    safe = np.where(theta > 1e-15, theta, 1.0)[..., None]
-    f = np.where(theta[..., None] > 1e-15, rv / safe, np.array([0.0, 0.0, 1.0]))
-    return f, theta
-
-
-def rot(f: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """``Rot(f, theta)``: rotation by ``theta`` (rad) about the unit axis ``f`` (Rodrigues), batched, eq. (38)."""
-    f = _unit(f, "rotation axis f")
-    theta = np.asarray(theta, dtype=float)
-    if not np.all(np.isfinite(theta)):
-        raise InputError("rotation angle theta: contains a non-finite number")
-    rv = f * theta[..., None]
-    lead = rv.shape[:-1]
-    return Rotation.from_rotvec(rv.reshape(-1, 3)).as_matrix().reshape(lead + (3, 3))
 
 
 def step_rotation(R_rea: np.ndarray, k_theta: float) -> np.ndarray:
@@ -136,7 +147,7 @@ def alignment_pose_error(R_1r: np.ndarray, a_em_1: np.ndarray, a_r_1: np.ndarray
 def offset_compensation(R_rec: np.ndarray, T_rem: np.ndarray) -> np.ndarray:
     """Translation ``rT_e1`` that keeps the end effector's position fixed under the rotation ``rR_ec``, eq. (41).
 
-    The command (47) acts in W_r by left multiplication (:class:`study.robot.SimulatedRobot`): the new
+    The command (47) acts in W_r by left multiplication (:class:`study.world.robot.SimulatedRobot`): the new
     position is ``rR_ec rT_em + rT_e1 + rT_e2``. "The position of the end effector is assumed to be fixed
     during the pose adjustment", so with ``rT_e2 = 0`` it must equal ``rT_em``, which gives
     ``rT_e1 = rT_em - rR_ec rT_em``. The printed (41), ``-rR_ec rT_em``, is this expression without the
@@ -159,55 +170,6 @@ def constant_step(R_1r: np.ndarray, P_oe_1: np.ndarray, k_s: float) -> np.ndarra
         raise InputError(f"k_s: expected a positive step length (mm), got {k_s!r}")
     u = _unit(P_oe_1, "1P'_oe")
     return k_s * np.einsum("...ji,...j->...i", _rot(R_1r, "1R_r"), u)
-
-
-def image_distances(uv_e_prev2: np.ndarray, uv_e_prev: np.ndarray, uv_e: np.ndarray,
-                    uv_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(r_e^{i-1}, r_e^i, r_de^i)`` of eq. (44) for one camera: image distances moved by the tool point
-    between samples i-2 -> i-1 and i-1 -> i, and from the tool point to the target point at sample i."""
-    pts = [np.asarray(p, dtype=float) for p in (uv_e_prev2, uv_e_prev, uv_e, uv_d)]
-    for p, nm in zip(pts, ("uv_e^{i-2}", "uv_e^{i-1}", "uv_e^i", "uv_d")):
-        if p.shape[-1:] != (2,) or not np.all(np.isfinite(p)):
-            raise InputError(f"{nm}: expected finite image points (..., 2)")
-    a, b, c, d = pts
-    return (np.linalg.norm(b - a, axis=-1), np.linalg.norm(c - b, axis=-1), np.linalg.norm(d - c, axis=-1))
-
-
-def cross_ratio_solve(d_em_prev: np.ndarray, d_em: np.ndarray, r_e_prev: np.ndarray, r_e: np.ndarray,
-                      r_de: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Solve eq. (43) (READING-NOTES: second row's numerator is ``r_e2^{i-1} + r_e2^i``) for ``d_ed``.
-
-    Four collinear points, the tool at samples i-2, i-1, i and the target, have the cross ratio
-    ``(AC/BC) / (AD/BD)`` with ``AC = d^{i-1} + d^i``, ``BC = d^i``, ``AD = d^{i-1} + d^i + d_ed``,
-    ``BD = d^i + d_ed``; it equals the image cross ratio ``Cr`` built from ``r`` the same way. With
-    ``A = (d^{i-1} + d^i) / d^i``, ``A (d^i + d_ed) = Cr (d^{i-1} + d^i + d_ed)`` gives the closed form
-    ``d_ed = (d^{i-1} + d^i) (Cr - 1) / (A - Cr)``, where ``Cr - 1 = r^{i-1} r_de / (r^i (r^{i-1} + r^i + r_de))``.
-    Returns ``(d_ed, valid)``; an estimate is invalid (and set to 0) when a moved distance is zero (the text's
-    "cannot be estimated") or ``A <= Cr`` (the image puts the target at or beyond the vanishing point).
-    """
-    d1, d2, r1, r2, rd = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (d_em_prev, d_em, r_e_prev, r_e, r_de)))
-    if not all(np.all(np.isfinite(x)) for x in (d1, d2, r1, r2, rd)):
-        raise InputError("cross ratio: distances contain a non-finite number")
-    if np.any((d1 < 0) | (d2 < 0) | (r1 < 0) | (r2 < 0) | (rd < 0)):
-        raise InputError("cross ratio: distances must be non-negative")
-    ok = (d1 > 0) & (d2 > 0) & (r1 > 0) & (r2 > 0)
-    r2s = np.where(ok, r2, 1.0)
-    d2s = np.where(ok, d2, 1.0)
-    cr_minus_1 = r1 * rd / (r2s * (r1 + r2s + rd))
-    A_minus_cr = (d1 + d2s) / d2s - 1.0 - cr_minus_1
-    ok &= A_minus_cr > 1e-12 * (d1 + d2s) / d2s
-    d = np.where(ok, (d1 + d2s) * cr_minus_1 / np.where(ok, A_minus_cr, 1.0), 0.0)
-    return d, ok
-
-
-def cross_ratio_distance(d_em_prev: float, d_em: float, r_e_prev: float, r_e: float, r_de: float) -> np.ndarray:
-    """Tool-to-target distance ``d_ed`` from eq. (43) (see :func:`cross_ratio_solve`); raises
-    :class:`DegenerateGeometryError` where it cannot be estimated."""
-    d, ok = cross_ratio_solve(d_em_prev, d_em, r_e_prev, r_e, r_de)
-    if not np.all(ok):
-        raise DegenerateGeometryError("cross ratio: a moved distance is zero or the target lies at the "
-                                      "vanishing point; the distance cannot be estimated")
-    return d
 
 
 def scale_distance(r_de: np.ndarray, r_e: np.ndarray, d_em: np.ndarray) -> np.ndarray:
@@ -331,8 +293,6 @@ def triangulate(uv1: np.ndarray, uv2: np.ndarray, K1: np.ndarray, K2: np.ndarray
     Points ``(..., 2)`` in each image give ``(..., 3)`` in the common frame; rays closer than
     ``min_angle_deg`` to parallel raise :class:`DegenerateGeometryError`.
     """
-    from study.camera import back_project
-
     sys_A = 0.0
     sys_b = 0.0
     dirs = []

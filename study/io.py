@@ -63,6 +63,19 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+def finite_or_null(x: Any) -> Any:
+    """``x`` with every non-finite float replaced by None (JSON null): an output never holds NaN/Infinity."""
+    if isinstance(x, dict):
+        return {k: finite_or_null(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [finite_or_null(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return finite_or_null(x.tolist())
+    if isinstance(x, (float, np.floating)) and not math.isfinite(float(x)):
+        return None
+    return x
+
+
 def dumps(obj: Any) -> str:
     """JSON text of ``obj`` (numpy arrays and scalars allowed; NaN/inf refused)."""
     return json.dumps(_jsonable(obj), indent=2, sort_keys=False) + "\n"

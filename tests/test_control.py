@@ -5,9 +5,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from study import control as ctl
-from study.camera import C1, C2, look_at, project_world
+from study.geometry.camera import C1, C2, look_at, project_world
 from study.errors import DegenerateGeometryError, InputError
-from study.robot import SimulatedRobot, pose_matrix
+from study.world.robot import SimulatedRobot, pose_matrix
+from study.geometry.cross_ratio import cross_ratio_distance, cross_ratio_solve, image_distances
+from study.geometry.so3 import axis_angle, rotation_about
 
 R_1R = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
 
@@ -19,12 +21,12 @@ def _rand_rot(rng, n=None):
 def test_axis_angle_round_trip_batched():
     rng = np.random.default_rng(0)
     R = _rand_rot(rng, 50)
-    f, th = ctl.axis_angle(R)
+    f, th = axis_angle(R)
     assert np.allclose(np.linalg.norm(f, axis=-1), 1.0)
     assert np.all((th >= 0) & (th <= np.pi))
-    assert np.allclose(ctl.rot(f, th), R, atol=1e-12)
-    f0, th0 = ctl.axis_angle(np.eye(3))
-    assert th0 == 0.0 and np.allclose(ctl.rot(f0, th0), np.eye(3))
+    assert np.allclose(rotation_about(f, th), R, atol=1e-12)
+    f0, th0 = axis_angle(np.eye(3))
+    assert th0 == 0.0 and np.allclose(rotation_about(f0, th0), np.eye(3))
 
 
 def test_pose_error_full_step_reaches_desired_pose_and_keeps_position():
@@ -43,8 +45,8 @@ def test_pose_error_full_step_reaches_desired_pose_and_keeps_position():
 
 
 def test_step_rotation_takes_k_theta_of_the_angle():
-    R = ctl.rot(np.array([0.0, 0.6, 0.8]), np.radians(40.0))
-    f, th = ctl.axis_angle(ctl.step_rotation(R, 0.4))
+    R = rotation_about(np.array([0.0, 0.6, 0.8]), np.radians(40.0))
+    f, th = axis_angle(ctl.step_rotation(R, 0.4))
     assert np.degrees(th) == pytest.approx(16.0, abs=1e-9)
     assert f == pytest.approx([0.0, 0.6, 0.8], abs=1e-12)
 
@@ -66,7 +68,7 @@ def test_offset_compensation_with_approach_step():
 def _collinear_setup(rng, K, R, t, start, direction, d1, d2, x):
     pts = np.array([start, start + d1 * direction, start + (d1 + d2) * direction, start + (d1 + d2 + x) * direction])
     uv = project_world(pts, R, t, K)
-    return ctl.image_distances(uv[0], uv[1], uv[2], uv[3])
+    return image_distances(uv[0], uv[1], uv[2], uv[3])
 
 
 @pytest.mark.parametrize("K", [C1, C2])
@@ -79,21 +81,21 @@ def test_cross_ratio_recovers_exact_distance_under_perspective(K):
         u /= np.linalg.norm(u)
         d1, d2, x = rng.uniform(5, 40), rng.uniform(5, 40), rng.uniform(10, 500)
         r1, r2, rde = _collinear_setup(rng, K, R, t, start, u, d1, d2, x)
-        d = ctl.cross_ratio_distance(d1, d2, r1, r2, rde)
+        d = cross_ratio_distance(d1, d2, r1, r2, rde)
         assert d == pytest.approx(x, rel=1e-7)
         # the ratio of image distances alone (an affine assumption) is measurably off under perspective
         assert abs(rde / r2 * d2 - x) > 1e-6 * x
 
 
 def test_cross_ratio_batched_and_invalid_cases():
-    d, ok = ctl.cross_ratio_solve([10, 10, 10], [10, 0, 10], [5, 5, 0], [5, 5, 5], [50, 50, 50])
+    d, ok = cross_ratio_solve([10, 10, 10], [10, 0, 10], [5, 5, 0], [5, 5, 5], [50, 50, 50])
     assert ok.tolist() == [True, False, False] and d[1] == 0.0 and d[2] == 0.0
     # equal image and space steps with no perspective: a ratio of lengths
     assert d[0] == pytest.approx(100.0)
     with pytest.raises(DegenerateGeometryError, match="cannot be estimated"):
-        ctl.cross_ratio_distance(10.0, 10.0, 5.0, 0.0, 40.0)
+        cross_ratio_distance(10.0, 10.0, 5.0, 0.0, 40.0)
     with pytest.raises(InputError, match="non-negative"):
-        ctl.cross_ratio_solve(10.0, -1.0, 5.0, 5.0, 40.0)
+        cross_ratio_solve(10.0, -1.0, 5.0, 5.0, 40.0)
 
 
 def test_fuse_distances_fall_backs():
@@ -143,7 +145,7 @@ def test_direction_alignment_and_experiment2_pose_error():
         a_em_r /= np.linalg.norm(a_em_r)
         a_r_r /= np.linalg.norm(a_r_r)
         f, th = ctl.direction_alignment(a_em_r, a_r_r)
-        assert ctl.rot(f, th) @ a_em_r == pytest.approx(a_r_r, abs=1e-12)
+        assert rotation_about(f, th) @ a_em_r == pytest.approx(a_r_r, abs=1e-12)
         # (72) applied to (37): the error in W_r turns the tool axis (known in W_r) onto the desired one
         R_rea = ctl.alignment_pose_error(R_1R, R_1R @ a_em_r, R_1R @ a_r_r)
         assert R_rea @ a_em_r == pytest.approx(a_r_r, abs=1e-12)
@@ -197,7 +199,7 @@ def test_bad_inputs_raise_clear_errors():
     with pytest.raises(InputError, match="k_theta"):
         ctl.step_rotation(np.eye(3), 1.5)
     with pytest.raises(DegenerateGeometryError, match="zero-length"):
-        ctl.rot([0.0, 0.0, 0.0], 1.0)
+        rotation_about([0.0, 0.0, 0.0], 1.0)
     with pytest.raises(InputError, match="step limit"):
         ctl.limit_step([1.0, 0, 0], 0.0)
     with pytest.raises(InputError, match="errors"):
@@ -242,6 +244,6 @@ def test_scale_distance_is_the_affine_limit_of_the_cross_ratio():
     u = np.array([0.6, 0.0, 0.8])
     r1, r2, rde = _collinear_setup(None, C1, R, t, np.zeros(3), u, 20.0, 15.0, 60.0)
     assert ctl.scale_distance(rde, r2, 15.0) == pytest.approx(60.0, rel=1e-4)
-    assert ctl.cross_ratio_distance(20.0, 15.0, r1, r2, rde) == pytest.approx(60.0, rel=1e-4)
+    assert cross_ratio_distance(20.0, 15.0, r1, r2, rde) == pytest.approx(60.0, rel=1e-4)
     with pytest.raises(InputError, match="r_e > 0"):
         ctl.scale_distance(5.0, 0.0, 1.0)

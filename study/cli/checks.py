@@ -1,0 +1,87 @@
+"""Input checks shared by the ``study`` sub-commands (the error contract of study.cli).
+
+Each check raises :class:`study.errors.InputError` with one line naming the input and the problem.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from study.errors import InputError
+
+
+def quad_order_problem(c: np.ndarray) -> str | None:
+    """Why corners P1..P4 (4, 2) cannot be a rectangle's image in the order of Fig. 1, or None.
+
+    The image of a rectangle in front of a camera is a convex quadrilateral, so walking P1 -> P2 -> P3 -> P4
+    turns the same way at every corner (clockwise seen from the front, anticlockwise from the back). Mixed
+    turns mean a self-intersecting ("bow-tie") or re-entrant quadrilateral: corners out of order or not a
+    rectangle. Collinear or coincident corners (zero turns) are left to the estimators, which name them.
+    """
+    c = np.asarray(c, dtype=float)
+    scale = float(np.max(np.abs(c)))
+    if not (np.isfinite(scale) and scale > 0):
+        return None
+    c = c / scale  # |c| <= 1: no overflow below, the turn signs are unchanged
+    e = np.roll(c, -1, axis=0) - c
+    f = np.roll(e, -1, axis=0)
+    z = e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0]
+    tol = 1e-12
+    if np.any(z > tol) and np.any(z < -tol):
+        return "P1..P4 are not a convex quadrilateral (self-intersecting or out of order; expected the order of Fig. 1)"
+    return None
+
+
+def check_quad(c: np.ndarray, name: str) -> None:
+    problem = quad_order_problem(c)
+    if problem:
+        raise InputError(f"{name}: {problem}")
+
+
+def image_size(value: Any, name: str) -> tuple[int, int]:
+    """``[W, H]``: two positive integers (``768.0`` is accepted, ``768.5``, ``true`` and ``"768"`` are not)."""
+    ok = isinstance(value, list) and len(value) == 2 and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x == int(x) and x >= 1
+        for x in value)
+    if not ok:
+        raise InputError(f"{name}: expected [W, H], two positive integers, got {value!r}")
+    return int(value[0]), int(value[1])
+
+
+def check_in_image(c: np.ndarray, size: tuple[int, int], name: str) -> None:
+    """Every point ``[u, v]`` inside the image ``[-0.5, W - 0.5] x [-0.5, H - 0.5]`` (pixel centres at integers)."""
+    W, H = size
+    out = (c[..., 0] < -0.5) | (c[..., 0] > W - 0.5) | (c[..., 1] < -0.5) | (c[..., 1] > H - 0.5)
+    if np.any(out):
+        i = int(np.argwhere(out.reshape(-1))[0][0])
+        u, v = c.reshape(-1, 2)[i]
+        raise InputError(f"{name}: P{i + 1} = ({u:.6g}, {v:.6g}) is outside the {W}x{H} image")
+
+
+def output_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
+    """Create the output folder ``path`` (or accept an existing one); refuse a file or an unwritable place."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{flag} {out}: exists and is not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{flag} {out}: cannot create the directory ({exc.strerror or exc})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {out}: not writable")
+    return out
+
+
+def emit(obj: Any, what: str) -> str:
+    """JSON text of a command's result; a non-finite number in it is degenerate input, not NaN on stdout."""
+    from study.errors import DegenerateGeometryError
+    from study.io import dumps
+
+    try:
+        return dumps(obj)
+    except ValueError:
+        raise DegenerateGeometryError(f"{what}: the result is not finite (degenerate input)") from None

@@ -1,0 +1,163 @@
+"""Robustness of the pose-based scheme and the position-based baseline (Experiment 2's geometry, analytic
+observer): final position and orientation errors against pixel noise and calibration error.
+
+Axes (each cell: ``seeds`` seeded runs of both methods; one seed fixes the pixel noise, the calibration
+views, the calibration-error draws and the robot's execution noise of a run):
+
+* ``noise``: feature noise ``sigma`` px; the pose-based loop self-calibrates at the same noise, the baseline
+  has the spec's nominal calibration errors.
+* ``intrinsic``: both methods use the true intrinsics with relative error ``e``
+  (:func:`study.experiments.visual_control.perturb_intrinsics`), noise at the spec's ``noise_px``.
+* ``extrinsic``: the baseline's camera rotations are off by ``d`` degrees and their centres by
+  ``EXTRINSIC_MM_PER_DEG * d`` mm; the pose-based method needs no extrinsics but assumes C1's axes parallel
+  to W_r, so its C1 is physically rotated by the same ``d`` degrees (self-calibrated, nominal noise).
+
+A run that raises a :class:`StudyError` (a failed calibration, a degenerate measurement) counts as failed.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from study.errors import StudyError
+from study.experiments.visual_control import RunConfig, load_experiment, run_pose_based, run_position_based
+from study.world.workcell import ExperimentSpec
+
+EXTRINSIC_MM_PER_DEG = 5.0
+LEVELS = {"noise": (0.0, 0.1, 0.2, 0.5, 1.0), "intrinsic": (0.0, 0.005, 0.01, 0.02, 0.05),
+          "extrinsic": (0.0, 0.25, 0.5, 1.0, 2.0)}
+UNITS = {"noise": "px", "intrinsic": "relative", "extrinsic": "deg"}
+
+
+def run_config(spec: ExperimentSpec, axis: str, level: float, seed: int) -> RunConfig:
+    """The :class:`RunConfig` of one run of a cell."""
+    if axis == "noise":
+        return RunConfig(seed=seed, noise_px=level)
+    if axis == "intrinsic":
+        return RunConfig(seed=seed, noise_px=spec.noise_px, intrinsic_error=level, baseline_intrinsic_error=level)
+    if axis == "extrinsic":
+        return RunConfig(seed=seed, noise_px=spec.noise_px, extrinsic_deg=level,
+                         extrinsic_mm=EXTRINSIC_MM_PER_DEG * level, c1_misalignment_deg=level)
+    raise ValueError(f"unknown axis {axis!r}")
+
+
+def run_cell(spec: ExperimentSpec, axis: str, level: float, seeds: list[int], method: str) -> list[dict]:
+    """One row per seed: ``converged, steps, final_position_error_mm, final_orientation_error_deg, failed``."""
+    fn = run_pose_based if method == "pose_based" else run_position_based
+    out = []
+    for s in seeds:
+        cfg = run_config(spec, axis, level, s)
+        try:
+            r = fn(spec, cfg).summary
+            out.append({"seed": s, "failed": False, "converged": r["converged"], "steps": r["steps"],
+                        "pos": r["final_position_error_mm"], "ori": r["final_orientation_error_deg"]})
+        except StudyError as exc:
+            out.append({"seed": s, "failed": True, "converged": False, "steps": 0, "pos": np.nan, "ori": np.nan,
+                        "error": str(exc).splitlines()[0]})
+    return out
+
+
+def cell_stats(runs: list[dict], pos_tol: float = 2.0, ori_tol: float = 1.0) -> dict:
+    """Summary of a cell: success fractions and error quantiles over the runs that completed."""
+    ok = [r for r in runs if not r["failed"]]
+    pos = np.array([r["pos"] for r in ok]) if ok else np.zeros(0)
+    ori = np.array([r["ori"] for r in ok]) if ok else np.zeros(0)
+
+    def q(x: np.ndarray, p: float) -> float:
+        return float(np.percentile(x, p)) if x.size else np.nan
+
+    acc = [r for r in ok if r["converged"] and r["pos"] <= pos_tol and r["ori"] <= ori_tol]
+    return {"seeds": len(runs), "completed": len(ok),
+            "converged_frac": sum(r["converged"] for r in ok) / len(runs),
+            "accept_frac": len(acc) / len(runs),
+            "pos_median_mm": q(pos, 50), "pos_p10_mm": q(pos, 10), "pos_p90_mm": q(pos, 90),
+            "pos_max_mm": float(pos.max()) if pos.size else np.nan,
+            "ori_median_deg": q(ori, 50), "ori_p10_deg": q(ori, 10), "ori_p90_deg": q(ori, 90),
+            "ori_max_deg": float(ori.max()) if ori.size else np.nan,
+            "steps_median": q(np.array([r["steps"] for r in ok], dtype=float), 50) if ok else np.nan}
+
+
+def sweep(spec: ExperimentSpec, n_seeds: int, base_seed: int, axes: dict[str, tuple[float, ...]] | None = None,
+          methods: tuple[str, ...] = ("pose_based", "position_based"),
+          progress: Callable[[str], None] | None = None) -> list[dict]:
+    """Rows ``{experiment, axis, level, unit, method, observer, ...cell_stats}`` for every cell;
+    ``progress`` (e.g. ``print``) is told of each finished cell."""
+    axes = LEVELS if axes is None else axes
+    seeds = [base_seed + k for k in range(n_seeds)]
+    rows = []
+    for axis, levels in axes.items():
+        for level in levels:
+            for m in methods:
+                st = cell_stats(run_cell(spec, axis, level, seeds, m))
+                rows.append({"experiment": spec.number, "axis": axis, "level": level, "unit": UNITS[axis],
+                             "method": m, "observer": "analytic", **st})
+                if progress is not None:
+                    progress(f"  robustness: experiment {spec.number}, {axis} {level:g}, {m}: "
+                             f"accept {st['accept_frac']:.2f}")
+    return rows
+
+
+def robustness_study(n_seeds: int = 50, base_seed: int = 5000,
+                     progress: Callable[[str], None] | None = None) -> tuple[pd.DataFrame, dict]:
+    """The robustness sweep: Experiment 2's geometry for both methods on every axis of :data:`LEVELS`, and
+    Experiment 1 (pose-based) at 0.1/0.2 px and with C1 misaligned by 1 and 2 deg; ``n_seeds`` runs per cell with
+    the seeds ``base_seed .. base_seed + n_seeds - 1``. Returns ``(table, values)``."""
+    rows = sweep(load_experiment(2), n_seeds, base_seed, progress=progress)
+    rows += sweep(load_experiment(1), n_seeds, base_seed,
+                  axes={"noise": (0.1, 0.2), "extrinsic": (1.0, 2.0)}, methods=("pose_based",), progress=progress)
+    df = pd.DataFrame(rows)
+
+    def cell(exp: int, axis: str, level: float, method: str) -> pd.Series:
+        return df[(df.experiment == exp) & (df.axis == axis) & (df.level == level) & (df.method == method)].iloc[0]
+
+    vals = {}
+    n = n_seeds
+    for method in ("pose_based", "position_based"):
+        for axis, level, tag in (("noise", 0.2, "noise_0p2px"), ("noise", 1.0, "noise_1px"),
+                                 ("intrinsic", 0.01, "intrinsic_1pct"), ("extrinsic", 1.0, "extrinsic_1deg")):
+            c = cell(2, axis, level, method)
+            base = f"Experiment 2 geometry, analytic observer, {n} seeds, {axis} = {level} {c.unit}, {method}"
+            vals[f"robust_{tag}_{method}_pos_median_mm"] = {"value": round(float(c.pos_median_mm), 3), "note": base}
+            vals[f"robust_{tag}_{method}_ori_median_deg"] = {"value": round(float(c.ori_median_deg), 3), "note": base}
+            vals[f"robust_{tag}_{method}_accept_frac"] = {"value": round(float(c.accept_frac), 3),
+                                                         "note": base + ": fraction converged with <= 2 mm and <= 1 deg"}
+    for level, tag in ((0.1, "0p1px"), (0.2, "0p2px")):
+        c = cell(1, "noise", level, "pose_based")
+        base = f"Experiment 1, pose-based, analytic observer, {n} seeds, {level} px"
+        vals[f"robust_exp1_{tag}_accept_frac"] = {"value": round(float(c.accept_frac), 3),
+                                                  "note": base + ": fraction converged with <= 2 mm and <= 1 deg"}
+        vals[f"robust_exp1_{tag}_pos_p90_mm"] = {"value": round(float(c.pos_p90_mm), 3), "note": base}
+        vals[f"robust_exp1_{tag}_ori_p90_deg"] = {"value": round(float(c.ori_p90_deg), 3), "note": base}
+    c = cell(1, "extrinsic", 2.0, "pose_based")
+    vals["robust_exp1_c1_misaligned_2deg_ori_median_deg"] = {
+        "value": round(float(c.ori_median_deg), 3),
+        "note": f"Experiment 1, pose-based, C1 rotated 2 deg from W_r's axes (1R_r assumed aligned), {n} seeds"}
+    vals["robust_seeds_per_cell"] = {"value": n, "note": "seeds per robustness cell"}
+    return df, vals
+
+
+__all__ = ["EXTRINSIC_MM_PER_DEG", "LEVELS", "run_config", "run_cell", "cell_stats", "sweep", "robustness_study",
+           "reference_metrics"]
+
+
+#: The reduced run of the CI accuracy regression (scripts/reference_experiments.py, tests/test_reference_experiments.py).
+REFERENCE_SEEDS = (11, 12, 13)
+
+
+def reference_metrics(seeds: tuple[int, ...] = REFERENCE_SEEDS) -> dict[str, float]:
+    """Mean final errors and steps of Experiment 1 (pose-based) and Experiment 2 (both methods), analytic
+    observer at the specs' noise, fixed seeds (a few seconds)."""
+    out: dict[str, float] = {}
+    for number, methods in ((1, ("pose_based",)), (2, ("pose_based", "position_based"))):
+        spec = load_experiment(number)
+        for m in methods:
+            fn = run_pose_based if m == "pose_based" else run_position_based
+            rs = [fn(spec, RunConfig(seed=s, noise_px=spec.noise_px)).summary for s in seeds]
+            key = f"exp{number}_{m}"
+            out[f"{key}_pos_mean_mm"] = float(np.mean([r["final_position_error_mm"] for r in rs]))
+            out[f"{key}_ori_mean_deg"] = float(np.mean([r["final_orientation_error_deg"] for r in rs]))
+            out[f"{key}_steps_mean"] = float(np.mean([r["steps"] for r in rs]))
+            out[f"{key}_converged_frac"] = float(np.mean([r["converged"] for r in rs]))
+    return out

@@ -1,0 +1,122 @@
+"""Seeded camera poses around a rectangle: the calibration sequences of Sec. III.
+
+Every random draw comes from ``numpy.random.default_rng(seed)`` with the seed written in the scene spec
+(``scenes/calibration_*.toml``, parsed by :mod:`study.world.specs`), so a spec names one set of views exactly.
+Poses follow eq. (2), ``x_c = R x_w + t``; the rectangle lies in the world plane z = 0 with corners P1..P4 of
+Fig. 1 (:func:`study.geometry.camera.rectangle_corners`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from study.errors import InputError
+from study.geometry.calibration import parallelism_index
+from study.geometry.camera import Intrinsics, project_world, rectangle_corners
+from study.geometry.so3 import rotation_about
+
+
+@dataclass(frozen=True)
+class ViewSampling:
+    """How camera poses around a rectangle are drawn (see :func:`sample_rectangle_views`)."""
+
+    count: int = 12
+    distance_mm: tuple[float, float] = (2500.0, 4000.0)
+    tilt_deg: tuple[float, float] = (25.0, 55.0)
+    azimuth_margin_deg: float = 15.0
+    roll_deg: tuple[float, float] = (-20.0, 20.0)
+    aim_jitter_px: float = 60.0
+    margin_px: float = 20.0
+    fp_max: float = 1.0 - 1e-6  # reject views whose imaged parallel sides have F_p (18) >= fp_max
+
+
+@dataclass(frozen=True)
+class CalibrationSequence:
+    """A rectangle of half-sides ``a, b`` (mm) seen from sampled poses by a camera of intrinsics ``camera``."""
+
+    name: str
+    seed: int
+    camera: Intrinsics
+    image_size: tuple[int, int]
+    a: float
+    b: float
+    views: ViewSampling = field(default_factory=ViewSampling)
+
+    @property
+    def corners_w(self) -> np.ndarray:
+        return rectangle_corners(self.a, self.b)
+
+    def sample(self, n_views: int | None = None, rng: np.random.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Poses ``(R (n,3,3), t (n,3))`` drawn from the spec's seed (or from ``rng``)."""
+        rng = np.random.default_rng(self.seed) if rng is None else rng
+        return sample_rectangle_views(rng, self.views.count if n_views is None else n_views, self.camera,
+                                      self.image_size, self.a, self.b, self.views)
+
+    def project(self, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Exact corner projections ``(n, 4, 2)`` of the rectangle in each view."""
+        return project_world(self.corners_w, R, t, self.camera)
+
+
+def sample_rectangle_views(rng: np.random.Generator, n: int, K: Intrinsics, image_size: tuple[int, int],
+                           a: float, b: float, s: ViewSampling) -> tuple[np.ndarray, np.ndarray]:
+    """Draw ``n`` camera poses looking at the rectangle P1..P4 (half-sides a, b, plane z = 0).
+
+    Each camera sits at distance ``d ~ U(distance_mm)`` from the rectangle's centre, on the +z side, its
+    optical axis tilted from the rectangle's normal by ``tilt ~ U(tilt_deg)`` toward an azimuth kept at least
+    ``azimuth_margin_deg`` away from the rectangle's axes (an azimuth on an axis makes n_z or o_z vanish:
+    a group of sides stays parallel in the image, Sec. III "Discussions"). The image is rolled by
+    ``roll ~ U(roll_deg)`` about the optical axis, the aim point jittered by ``aim_jitter_px`` in the image,
+    and a view is kept only if all four corners are at least ``margin_px`` inside the image and both groups
+    of parallel sides pass the parallelism check (18), ``F_p < fp_max``.
+    """
+    if n < 0:
+        raise InputError(f"n_views: expected a non-negative count, got {n}")
+    W, H = image_size
+    Rs, ts = [], []
+    got = 0
+    for _ in range(200):
+        m = max(4 * (n - got), 16)
+        d = rng.uniform(*s.distance_mm, m)
+        tilt = np.radians(rng.uniform(*s.tilt_deg, m))
+        quad = rng.integers(0, 4, m)
+        az = np.radians(rng.uniform(s.azimuth_margin_deg, 90.0 - s.azimuth_margin_deg, m) + 90.0 * quad)
+        roll = np.radians(rng.uniform(*s.roll_deg, m))
+        jit = rng.normal(0.0, s.aim_jitter_px, (m, 2))
+        # optical axis (camera z, in world) points from the camera toward the rectangle
+        dirn = np.stack([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)], -1)
+        eye = d[:, None] * dirn
+        z = -dirn
+        ref = np.broadcast_to([0.0, 0.0, 1.0], z.shape).copy()
+        flat = np.abs(np.sin(tilt)) < 1e-3
+        ref[flat] = [0.0, 1.0, 0.0]
+        x = np.cross(z, ref)  # horizontal image axis, level when roll = 0
+        x /= np.linalg.norm(x, axis=-1, keepdims=True)
+        y = np.cross(z, x)
+        Rcw = np.stack([x, y, z], axis=-2)  # rows = camera axes in world
+        Rroll = rotation_about(np.broadcast_to([0.0, 0.0, 1.0], (m, 3)), roll)
+        Rcw = Rroll @ Rcw
+        # jitter the aim: rotate the camera by small angles so the centre lands off the principal point
+        yaw = np.arctan(jit[:, 0] / K.kx)
+        pitch = np.arctan(jit[:, 1] / K.ky)
+        Rj = rotation_about(np.broadcast_to([0.0, 1.0, 0.0], (m, 3)), -yaw) @ rotation_about(
+            np.broadcast_to([1.0, 0.0, 0.0], (m, 3)), pitch)
+        Rcw = Rj @ Rcw
+        t = -np.einsum("nij,nj->ni", Rcw, eye)
+        pc = np.einsum("nij,kj->nki", Rcw, rectangle_corners(a, b)) + t[:, None, :]
+        ok = np.all(pc[..., 2] > 0, axis=1)
+        uv = np.zeros((m, 4, 2))
+        uv[ok] = project_world(rectangle_corners(a, b), Rcw[ok], t[ok], K)
+        ok &= np.all((uv[..., 0] >= s.margin_px) & (uv[..., 0] <= W - 1 - s.margin_px)
+                     & (uv[..., 1] >= s.margin_px) & (uv[..., 1] <= H - 1 - s.margin_px), axis=1)
+        ok &= np.all(parallelism_index(uv) < s.fp_max, axis=-1)
+        take = np.flatnonzero(ok)[: n - got]
+        Rs.append(Rcw[take])
+        ts.append(t[take])
+        got += take.size
+        if got >= n:
+            break
+    if got < n:
+        raise InputError(f"view sampling: could not place {n} views with all corners inside the image; "
+                         "widen distance_mm or shrink the rectangle")
+    return np.concatenate(Rs)[:n], np.concatenate(ts)[:n]
