@@ -9,7 +9,7 @@ from study.geometry.camera import C1, C2, look_at, project_world
 from study.errors import DegenerateGeometryError, InputError
 from study.world.robot import SimulatedRobot, pose_matrix
 from study.geometry.cross_ratio import cross_ratio_distance, cross_ratio_solve, image_distances
-from study.geometry.so3 import axis_angle, rotation_about
+from study.geometry.so3 import axis_angle, rot
 
 R_1R = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
 
@@ -24,9 +24,9 @@ def test_axis_angle_round_trip_batched():
     f, th = axis_angle(R)
     assert np.allclose(np.linalg.norm(f, axis=-1), 1.0)
     assert np.all((th >= 0) & (th <= np.pi))
-    assert np.allclose(rotation_about(f, th), R, atol=1e-12)
+    assert np.allclose(rot(f, th), R, atol=1e-12)
     f0, th0 = axis_angle(np.eye(3))
-    assert th0 == 0.0 and np.allclose(rotation_about(f0, th0), np.eye(3))
+    assert th0 == 0.0 and np.allclose(rot(f0, th0), np.eye(3))
 
 
 def test_pose_error_full_step_reaches_desired_pose_and_keeps_position():
@@ -45,7 +45,7 @@ def test_pose_error_full_step_reaches_desired_pose_and_keeps_position():
 
 
 def test_step_rotation_takes_k_theta_of_the_angle():
-    R = rotation_about(np.array([0.0, 0.6, 0.8]), np.radians(40.0))
+    R = rot(np.array([0.0, 0.6, 0.8]), np.radians(40.0))
     f, th = axis_angle(ctl.step_rotation(R, 0.4))
     assert np.degrees(th) == pytest.approx(16.0, abs=1e-9)
     assert f == pytest.approx([0.0, 0.6, 0.8], abs=1e-12)
@@ -145,7 +145,7 @@ def test_direction_alignment_and_experiment2_pose_error():
         a_em_r /= np.linalg.norm(a_em_r)
         a_r_r /= np.linalg.norm(a_r_r)
         f, th = ctl.direction_alignment(a_em_r, a_r_r)
-        assert rotation_about(f, th) @ a_em_r == pytest.approx(a_r_r, abs=1e-12)
+        assert rot(f, th) @ a_em_r == pytest.approx(a_r_r, abs=1e-12)
         # (72) applied to (37): the error in W_r turns the tool axis (known in W_r) onto the desired one
         R_rea = ctl.alignment_pose_error(R_1R, R_1R @ a_em_r, R_1R @ a_r_r)
         assert R_rea @ a_em_r == pytest.approx(a_r_r, abs=1e-12)
@@ -199,7 +199,7 @@ def test_bad_inputs_raise_clear_errors():
     with pytest.raises(InputError, match="k_theta"):
         ctl.step_rotation(np.eye(3), 1.5)
     with pytest.raises(DegenerateGeometryError, match="zero-length"):
-        rotation_about([0.0, 0.0, 0.0], 1.0)
+        rot([0.0, 0.0, 0.0], 1.0)
     with pytest.raises(InputError, match="step limit"):
         ctl.limit_step([1.0, 0, 0], 0.0)
     with pytest.raises(InputError, match="errors"):

@@ -15,10 +15,10 @@ import pandas as pd
 
 from study.errors import DegenerateGeometryError, InputError, StudyError
 from study.geometry import sensitivity as sens
-from study.geometry.cross_ratio import image_distances
+from study.geometry.cross_ratio import cross_ratio_distance, cross_ratio_solve, image_distances
 from study.geometry.pose import (MIN_PLANE_ANGLE_DEG, cuboid_rotation, interpretation_plane_angle_deg, line_direction,
                                  plane_normal_from_points, relative_rotation, rotation_from_parallels)
-from study.geometry.so3 import angle_between_deg, angle_deg, magnitude_deg, rotation_about
+from study.geometry.so3 import angle_between_deg, angle_deg, magnitude_deg, rot
 from study.world.rig import Rig
 from study.world.specs import load_spec, spec_range
 
@@ -164,7 +164,7 @@ def sample_parallels(rig: Rig, m: int, count: int, rng: np.random.Generator) -> 
         nrm = np.stack([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)], -1)
         ref = np.cross(nrm, [0.0, 1.0, 0.0])
         ref /= np.linalg.norm(ref, axis=-1, keepdims=True)
-        Rw = np.stack([ref, np.cross(nrm, ref), nrm], -1) @ rotation_about(np.broadcast_to([0.0, 0, 1], (k, 3)), spin)
+        Rw = np.stack([ref, np.cross(nrm, ref), nrm], -1) @ rot(np.broadcast_to([0.0, 0, 1], (k, 3)), spin)
         c = rig.target + rng.uniform(-1, 1, (k, 3)) * jit
         Xx = np.einsum("kij,mpj->kmpi", Rw, LX) + c[:, None, None, :]
         Xy = np.einsum("kij,mpj->kmpi", Rw, LY) + c[:, None, None, :]
@@ -233,12 +233,12 @@ def cross_ratio_study(rig: Rig, sigmas: list[float], distances_mm: list[float], 
             grad = sens.cross_ratio_gradient(step_mm, step_mm, r1, r, rd)
             Jr = sens.image_distance_jacobian(*uv)                  # (3, 8)
             g67 = np.array([grad["r_prev"], grad["r"], grad["r_de"]]) @ Jr
-            d_true = sens.cross_ratio_distance(step_mm, step_mm, r1, r, rd)
+            d_true = cross_ratio_distance(step_mm, step_mm, r1, r, rd)
             g69 = d_true * rd / (r + r1) * np.array([1 / r1, -1 / r, 0.0]) @ Jr
             for s in sigmas:
                 noisy = uv[None] + rng.normal(0.0, s, (trials, 4, 2))
                 R1, Rr, Rd = image_distances(*np.moveaxis(noisy, 1, 0))
-                est, good = sens.cross_ratio_solution(step_mm, step_mm, R1, Rr, Rd)
+                est, good = cross_ratio_solve(step_mm, step_mm, R1, Rr, Rd)
                 rel = (est[good] - D) / D
                 rows.append({"distance_mm": D, "direction": j, "sigma_px": s, "r_prev_px": r1, "r_px": r, "r_de_px": rd,
                              "trials": trials, "failed": int((~good).sum()),
@@ -278,7 +278,7 @@ def line_direction_results(rig: Rig, trials: int = 100, n_lines: int | None = No
     except DegenerateGeometryError:
         detected = bool(flat.any())
     # Sec. IV-B2 counts: a plane from three points (two independent vectors), a cuboid from three edges
-    Rp = rotation_about(np.array([1.0, 0.0, 0.0]), np.radians(35.0)) @ rotation_about(np.array([0.0, 1.0, 0.0]), np.radians(-25.0))
+    Rp = rot(np.array([1.0, 0.0, 0.0]), np.radians(35.0)) @ rot(np.array([0.0, 1.0, 0.0]), np.radians(-25.0))
     P = np.array([[0, 0, 0], [150, 0, 0], [20, 110, 0]], float) @ Rp.T + rig.target
     q1, _ = rig.view(P, 1)
     q2, _ = rig.view(P, 2)

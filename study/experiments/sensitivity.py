@@ -13,6 +13,7 @@ import pandas as pd
 from study.experiments.pose import cross_ratio_study, line_direction_study, sample_lines
 from study.geometry import sensitivity as s
 from study.geometry.camera import C1, C2, Intrinsics
+from study.geometry.cross_ratio import cross_ratio_distance
 from study.world.rig import Rig
 
 
@@ -91,7 +92,7 @@ def worked_examples(rig: Rig) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     r_de = 50.0
     d_em = 25.0
     gain = float(s.cross_ratio_gain(r_prev, r, r_de))
-    d = float(s.cross_ratio_distance(d_em, d_em, r_prev, r, r_de))
+    d = float(cross_ratio_distance(d_em, d_em, r_prev, r, r_de))
     g = s.cross_ratio_gradient(d_em, d_em, r_prev, r, r_de)
     gp, gc = float(g["r_prev"] * r_prev / d), float(g["r"] * r / d)
     e68p = float(s.cross_ratio_error_eq68(d_em, d, r, r_prev, r_de, {"r_prev": 1.0}) * r_prev / d)

@@ -32,6 +32,7 @@ import numpy as np
 
 from study.errors import DegenerateGeometryError, InputError
 from study.geometry.camera import C1, C2, ArrayLike, Intrinsics, as_k
+from study.geometry.cross_ratio import cross_ratio_distance
 from study.geometry.pose import rays
 
 #: |D| = |a1 b2 - a2 b1| below this (relative to |a||b|) makes (49) singular.
@@ -269,37 +270,6 @@ def cross_ratio_F(d_em_prev: ArrayLike, d_em: ArrayLike, d_ed: ArrayLike, r_prev
     ``rd = r_de1^i``. Zero when the cross ratio (43) holds."""
     dm1, dm, dd, r1, r, rd = _cr(d_em_prev, d_em, d_ed, r_prev, r, r_de)
     return (dm1 + dm) * (dm + dd) * (r1 + r + rd) * r - (dm1 + dm + dd) * dm * (r1 + r) * (r + rd)
-
-
-def cross_ratio_solution(d_em_prev: ArrayLike, d_em: ArrayLike, r_prev: ArrayLike, r: ArrayLike,
-                         r_de: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """``(d_ed, ok)``: the closed-form solution of (60) where it exists (``ok``) and 0 elsewhere, for
-    sweeps that count failures; :func:`cross_ratio_distance` is the raising form."""
-    dm1, dm, r1, r, rd = _cr(d_em_prev, d_em, r_prev, r, r_de)
-    den = dm1 * r * (r1 + r + rd) - dm * r1 * rd
-    num = (dm1 + dm) * dm * r1 * rd
-    ok = (den > 0) & (r > 0) & (r1 > 0) & (num > 0)
-    return np.where(ok, num / np.where(ok, den, 1.0), 0.0), ok
-
-
-def cross_ratio_distance(d_em_prev: ArrayLike, d_em: ArrayLike, r_prev: ArrayLike, r: ArrayLike,
-                         r_de: ArrayLike) -> np.ndarray:
-    """Estimated distance ``d_ed1^i`` solving (43)/(60) in closed form.
-
-    ``F = dd * dF/ddd + F(dd = 0)`` with ``F(dd=0) = -(dm' + dm) dm r' rd`` and ``dF/ddd`` of (61), so
-    ``dd = (dm' + dm) dm r' rd / (dm' r (r' + r + rd) - dm r' rd)``. Raises when an image step is zero
-    (Sec. V-B: d_ed cannot be estimated) or when the denominator is not positive (no finite, positive
-    solution: the image steps are inconsistent with the moved distances).
-    """
-    dm1, dm, r1, r, rd = _cr(d_em_prev, d_em, r_prev, r, r_de)
-    if np.any(~(r > 0)) or np.any(~(r1 > 0)):
-        raise DegenerateGeometryError("cross ratio: the image step r_e^i or r_e^{i-1} is zero; d_ed cannot be "
-                                      "estimated (Sec. V-B)")
-    d, ok = cross_ratio_solution(dm1, dm, r1, r, rd)
-    if np.any(~ok):
-        raise DegenerateGeometryError("cross ratio: (60) has no positive solution for these distances "
-                                      "(denominator of d_ed <= 0)")
-    return d
 
 
 def cross_ratio_partials(d_em_prev: ArrayLike, d_em: ArrayLike, d_ed: ArrayLike, r_prev: ArrayLike,

@@ -29,40 +29,18 @@ def skew(w: ArrayLike) -> np.ndarray:
     return S
 
 
-def rotation_about(axis: ArrayLike, angle: ArrayLike) -> np.ndarray:
-    """``Rot(f, theta)`` (..., 3, 3) of eq. (38) by Rodrigues' formula.
-
-    Parameters
-    ----------
-    axis : (..., 3) array
-        Rotation axes; normalised here (a zero axis raises :class:`DegenerateGeometryError`).
-    angle : (...) array
-        Angles in radians.
-    """
-    f = np.asarray(axis, dtype=float)
-    theta = np.asarray(angle, dtype=float)
-    if f.shape[-1:] != (3,) or not np.all(np.isfinite(f)):
-        raise InputError(f"rotation axis: expected finite vectors (..., 3), got shape {list(f.shape)}")
-    if not np.all(np.isfinite(theta)):
-        raise InputError("rotation angle theta: contains a non-finite number")
-    n = np.linalg.norm(f, axis=-1, keepdims=True)
-    if np.any(n < 1e-12):
-        raise DegenerateGeometryError("rotation axis f: zero-length vector has no direction")
-    f = f / np.where(np.abs(n - 1.0) < 1e-15, 1.0, n)
-    K = skew(f)
-    s, c = np.sin(theta)[..., None, None], np.cos(theta)[..., None, None]
-    return np.eye(3) + s * K + (1 - c) * (K @ K)
-
-
 def exp(w: ArrayLike) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of rotation vectors ``w = theta f`` (..., 3); ``exp(0) = I`` (scipy)."""
+    """Rotation matrices (..., 3, 3) of rotation vectors ``w = theta f`` (..., 3) by Rodrigues' formula;
+    ``exp(0) = I`` (the rotation part of :func:`exp_and_left_jacobian`)."""
     w = np.asarray(w, dtype=float)
-    lead = w.shape[:-1]
-    return Rotation.from_rotvec(w.reshape(-1, 3)).as_matrix().reshape(lead + (3, 3))
+    if w.shape[-1:] != (3,) or not np.all(np.isfinite(w)):
+        raise InputError(f"rotation vector: expected finite vectors (..., 3), got shape {list(w.shape)}")
+    return exp_and_left_jacobian(w)[0]
 
 
 def rot(f: ArrayLike, theta: ArrayLike) -> np.ndarray:
-    """``Rot(f, theta)`` of eq. (38): rotation by ``theta`` (rad) about the axis ``f`` (normalised here), batched."""
+    """``Rot(f, theta)`` of eq. (38): rotation by ``theta`` (rad) about the axis ``f`` (normalised here), batched:
+    ``exp(theta f / |f|)``."""
     f = np.asarray(f, dtype=float)
     theta = np.asarray(theta, dtype=float)
     if f.shape[-1:] != (3,) or not np.all(np.isfinite(f)):

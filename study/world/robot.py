@@ -15,8 +15,6 @@ the measured pose read back (``measured``) is exact (joint encoders), or noisy w
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from study.errors import InputError
 from study.geometry import so3
 
@@ -77,7 +75,7 @@ class SimulatedRobot:
         """Execute one command ``rH_ec`` (47): ``rH_e <- rH_ec rH_e`` (plus execution noise); returns the new pose."""
         H_ec = _check_pose(H_ec, "command rH_ec")
         H = H_ec @ self._H
-        H[:3, :3] = Rotation.from_matrix(H[:3, :3]).as_matrix()  # re-orthonormalise against round-off drift (scipy)
+        H[:3, :3] = so3.project(H[:3, :3])  # re-orthonormalise against round-off drift
         self._H = self._perturb(H, *self.exec_noise)
         self.moves += 1
         return self._H.copy()

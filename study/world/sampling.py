@@ -14,7 +14,7 @@ import numpy as np
 from study.errors import InputError
 from study.geometry.calibration import parallelism_index
 from study.geometry.camera import Intrinsics, project_world, rectangle_corners
-from study.geometry.so3 import rotation_about
+from study.geometry.so3 import rot
 
 
 @dataclass(frozen=True)
@@ -94,12 +94,12 @@ def sample_rectangle_views(rng: np.random.Generator, n: int, K: Intrinsics, imag
         x /= np.linalg.norm(x, axis=-1, keepdims=True)
         y = np.cross(z, x)
         Rcw = np.stack([x, y, z], axis=-2)  # rows = camera axes in world
-        Rroll = rotation_about(np.broadcast_to([0.0, 0.0, 1.0], (m, 3)), roll)
+        Rroll = rot(np.broadcast_to([0.0, 0.0, 1.0], (m, 3)), roll)
         Rcw = Rroll @ Rcw
         # jitter the aim: rotate the camera by small angles so the centre lands off the principal point
         yaw = np.arctan(jit[:, 0] / K.kx)
         pitch = np.arctan(jit[:, 1] / K.ky)
-        Rj = rotation_about(np.broadcast_to([0.0, 1.0, 0.0], (m, 3)), -yaw) @ rotation_about(
+        Rj = rot(np.broadcast_to([0.0, 1.0, 0.0], (m, 3)), -yaw) @ rot(
             np.broadcast_to([1.0, 0.0, 0.0], (m, 3)), pitch)
         Rcw = Rj @ Rcw
         t = -np.einsum("nij,nj->ni", Rcw, eye)

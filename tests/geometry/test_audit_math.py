@@ -10,7 +10,7 @@ from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corn
 from study.errors import DegenerateGeometryError, InputError
 from study.geometry.pose import line_direction, rotation_from_rectangle
 from study.world.sampling import ViewSampling, sample_rectangle_views
-from study.geometry.so3 import rotation_about
+from study.geometry.so3 import rot
 
 A, B = 300.0, 200.0
 SAMPLING = ViewSampling(count=20, distance_mm=(2600.0, 4200.0), roll_deg=(-180.0, 180.0))
@@ -90,7 +90,7 @@ def test_control_helpers_reject_non_finite_values_instead_of_passing_nan():
     with pytest.raises(InputError, match="d_ed"):
         ctl.position_error(np.nan, np.eye(3), [1.0, 0.0, 0.0])
     with pytest.raises(InputError, match="theta"):
-        rotation_about([0.0, 0.0, 1.0], np.nan)
+        rot([0.0, 0.0, 1.0], np.nan)
     assert ctl.position_error(2.0, np.eye(3), [0.0, 3.0, 4.0]) == pytest.approx([0.0, 1.2, 1.6])
 
 
