@@ -8,13 +8,13 @@ FIGURES += results/figures/fig6_scenes.png results/figures/fig7a_trajectory.png 
 	results/figures/fig8b_tool_directions.png results/figures/fig8c_distances.png results/figures/fig9_end_scenes.png \
 	results/figures/robustness.png
 
-results/tables/exp1_trajectory.csv results/tables/exp1_summary.json &: $(call py,scripts/experiment1.py)
+results/tables/exp1_trajectory.csv results/tables/exp1_summary.json &: $(call py,scripts/experiment.py)
 	@echo "study: experiment 1 (rendered)"
-	@nice $(PY) scripts/experiment1.py
+	@nice $(PY) scripts/experiment.py --number 1
 
-results/tables/exp2_trajectory.csv results/tables/exp2_summary.json &: $(call py,scripts/experiment2.py)
+results/tables/exp2_trajectory.csv results/tables/exp2_summary.json &: $(call py,scripts/experiment.py)
 	@echo "study: experiment 2 (rendered)"
-	@nice $(PY) scripts/experiment2.py
+	@nice $(PY) scripts/experiment.py --number 2
 
 results/tables/robustness.csv: $(call py,scripts/robustness.py)
 	@echo "study: robustness sweep (analytic observer)"
