@@ -83,10 +83,30 @@ class RunConfig:
     extrinsic_mm: float | None = None
     c1_misalignment_deg: float = 0.0  # pose-based: C1 rotated by this from W_r's axes (1R_r assumed aligned)
     record_images: bool = False
+    #: point-correspondence error (px): every camera-2 point is moved along its own image line by N(0, this) (a
+    #: point of the same line, not the same point). The pose-based loop uses such points only as points on lines
+    #: (30)-(35); the baseline triangulates them as matched points (object corners along an edge, bar ends along the bar)
+    match_error_px: float = 0.0
 
 
 def _rng(seed: int, stream: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), int(stream)])
+
+
+def along_lines(segments: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Image segments ``(n, 2, 2)`` with each end point moved along its segment's line by ``N(0, sigma)`` px."""
+    s = np.asarray(segments, dtype=float)
+    d = s[:, 1] - s[:, 0]
+    u = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
+    return s + rng.normal(0.0, sigma, s.shape[:2])[..., None] * u[:, None, :]
+
+
+def along_edges(corners: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Quadrilateral corners ``(4, 2)``, corner i moved along the edge to corner i+1 by ``N(0, sigma)`` px."""
+    c = np.asarray(corners, dtype=float)
+    d = np.roll(c, -1, axis=0) - c
+    u = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
+    return c + rng.normal(0.0, sigma, 4)[:, None] * u
 
 
 def perturb_intrinsics(K: Intrinsics, rel: float, rng: np.random.Generator) -> Intrinsics:
@@ -249,6 +269,7 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
         Kp, Ki, Kd = (np.diag(np.asarray(k, dtype=float)) for k in (c.Kp, c.Ki, c.Kd))
         use_i = any(c.Ki) or any(c.Kd)
         degenerate = 0
+        match_rng = _rng(cfg.seed, 60)
         for i in range(c.max_steps + 1):
             H_true, obs, H_em = _observe_step(robot, observer, last_obj)
             if obs[0]["tool"] is None or obs[1]["tool"] is None:
@@ -267,6 +288,8 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
                 pts1.append(obs[0]["bar"][None])
                 pts2.append(obs[1]["bar"][None])
             P1, P2 = np.concatenate(pts1), np.concatenate(pts2)
+            if cfg.match_error_px > 0:
+                P2 = along_lines(P2, cfg.match_error_px, match_rng)
             try:
                 dirs = line_direction(P1, P2, K1, K2, R_12)
             except DegenerateGeometryError:  # find which ones: keep the previous value of those
@@ -396,14 +419,19 @@ def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> R
         rows: list[dict] = []
         last_obj = [None, None]
         converged = False
+        match_rng = _rng(cfg.seed, 60)
         for i in range(c.max_steps + 1):
             H_true, obs, H_em = _observe_step(robot, observer, last_obj)
             if last_obj[0] is None or last_obj[1] is None:
                 raise DegenerateGeometryError("position-based: the object is not visible at the start")
             if obs[0]["bar"] is None or obs[1]["bar"] is None:
                 raise DegenerateGeometryError(f"step {i}: the bar is not visible")
-            P = ctl.triangulate(last_obj[0], last_obj[1], K1, K2, R1, t1, R2, t2)
-            bar = ctl.triangulate(obs[0]["bar"], obs[1]["bar"], K1, K2, R1, t1, R2, t2)
+            obj2, bar2 = last_obj[1], obs[1]["bar"]
+            if cfg.match_error_px > 0:  # a point of the same edge / bar in camera 2, not the same point
+                obj2 = along_edges(obj2, cfg.match_error_px, match_rng)
+                bar2 = along_lines(bar2[None], cfg.match_error_px, match_rng)[0]
+            P = ctl.triangulate(last_obj[0], obj2, K1, K2, R1, t1, R2, t2)
+            bar = ctl.triangulate(obs[0]["bar"], bar2, K1, K2, R1, t1, R2, t2)
             normal = np.cross(P[0] - P[1], P[0] - P[3])
             centre = P.mean(axis=0)
             H, info = ctl.position_based_step(bar[1], bar[0], centre, normal, H_em[:3, 3], c.k_theta,

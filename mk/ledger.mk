@@ -1,0 +1,23 @@
+# The ledger's own checks of the paper's statements (issue 9): study/experiments/claims_*.py, values of area
+# `claims` (results/values/claims.json), read by paper/claims.toml. Whole fragment: ~45 s on the 2-core machine
+# (claims_control ~40 s: 21 cells x 32 analytic runs; claims_calibration ~3 s with one rendered box view;
+# claims_pose ~2 s).
+LEDGER_TABLES := results/tables/claims_minimal_views.csv results/tables/claims_parallelism.csv \
+	results/tables/claims_box_one_view.csv results/tables/claims_lines_per_group.csv \
+	results/tables/claims_moving_camera.csv results/tables/claims_control.csv results/tables/claims_control_summary.csv
+RESULTS += $(LEDGER_TABLES)
+
+# The three scripts each merge their ids into results/values/claims.json: one at a time (the tables rule of
+# `make figures` runs results in order; a parallel make must not interleave them), hence the chain of order-only
+# prerequisites.
+results/tables/claims_minimal_views.csv results/tables/claims_parallelism.csv results/tables/claims_box_one_view.csv &: $(call py,scripts/claims_calibration.py)
+	@echo "study: claims, calibration (guard-free view counts, Fp, metric-free, one box view)"
+	@nice $(PY) scripts/claims_calibration.py
+
+results/tables/claims_lines_per_group.csv results/tables/claims_moving_camera.csv &: $(call py,scripts/claims_pose.py) | results/tables/claims_minimal_views.csv
+	@echo "study: claims, pose (lines per group, plane/cuboid chain, Case 2, (58)/(59), moving camera, (41))"
+	@nice $(PY) scripts/claims_pose.py
+
+results/tables/claims_control.csv results/tables/claims_control_summary.csv &: $(call py,scripts/claims_control.py) | results/tables/claims_lines_per_group.csv
+	@echo "study: claims, control runs (about 40 s)"
+	@nice $(PY) scripts/claims_control.py
