@@ -250,6 +250,7 @@ def calibration_study(df: pd.DataFrame, rig_spec: str = "scenes/render_rig.toml"
                         "err_deg_analytic": e_exact, "err_deg_noise_median": np.median(e_mc, axis=0),
                         "err_deg_noise_p95": np.percentile(e_mc, 95, axis=0)})
     rot.insert(0, "sigma_px", sig)
+    rot.insert(1, "noise_seeds", f"{rng_seed}/{rng_seed + 1}")
     values.update({
         "rot12_err_deg_rendered_median": {"value": round(float(np.median(e_true)), 5),
                                           "note": "1R2 error (deg) per rendered placement, true intrinsics: median"},
@@ -259,6 +260,8 @@ def calibration_study(df: pd.DataFrame, rig_spec: str = "scenes/render_rig.toml"
         "rot12_err_deg_noise_median": {"value": round(float(np.median(e_mc)), 5),
                                        "note": "1R2 error (deg), analytic corners + matching noise: median over placements and trials"},
         "rot12_placements": {"value": int(ok.sum()), "note": "rectangle placements seen by both rig cameras"},
+        "rot12_noise_seeds": {"value": [rng_seed, rng_seed + 1], "note": "default_rng seeds of the matching noise of "
+                              "the 1R2 study's cameras 1 and 2 (analytic corners + noise)"},
     })
     return cal, rot, values
 

@@ -135,6 +135,8 @@ def robustness_study(n_seeds: int = 50, base_seed: int = 5000,
         "value": round(float(c.ori_median_deg), 3),
         "note": f"Experiment 1, pose-based, C1 rotated 2 deg from W_r's axes (1R_r assumed aligned), {n} seeds"}
     vals["robust_seeds_per_cell"] = {"value": n, "note": "seeds per robustness cell"}
+    vals["robust_base_seed"] = {"value": int(base_seed), "note": f"the robustness runs use the seeds {base_seed} .. "
+                                f"{base_seed + n - 1} in every cell (RunConfig.seed)"}
     return df, vals
 
 
