@@ -24,15 +24,19 @@ results/figures/fig5_configuration.png: $(call py,scripts/fig5_configuration.py)
 	@echo "figure: fig5_configuration"
 	@$(PY) scripts/fig5_configuration.py
 
-# Facts of the experiment runs read off their trajectory tables (largest step, constant steps, ...).
+# Facts read off other studies' tables (largest step, constant steps, relative distance errors, the slope of the
+# line-pose error against noise, the cross-ratio exponents, ...): study/output/derived.py.
 results/values/derived.json: $(call py,scripts/report_derived.py) \
-		results/tables/exp1_trajectory.csv results/tables/exp2_trajectory.csv scenes/experiment1.toml scenes/experiment2.toml
+		results/tables/exp1_trajectory.csv results/tables/exp2_trajectory.csv scenes/experiment1.toml scenes/experiment2.toml \
+		results/tables/pose_line_direction_noise.csv results/tables/pose_relative_rotation.csv \
+		results/tables/sensitivity_linearization_cross_ratio.csv results/tables/robustness.csv
 	@echo "report: derived values"
 	@$(PY) scripts/report_derived.py
 RESULTS += results/values/derived.json
 
-REPORT_INPUTS := paper/claims.toml paper/figures.toml $(call py,scripts/report.py) $(wildcard results/values/*.json) $(wildcard results/tables/*.csv) \
-	$(wildcard results/figures/*.png) $(wildcard scenes/*.toml) $(wildcard results/reference/*.json)
+REPORT_INPUTS := paper/claims.toml paper/figures.toml paper/report.toml $(call py,scripts/report.py) \
+	$(wildcard results/values/*.json) $(wildcard results/tables/*.csv) $(wildcard results/figures/*.png) \
+	$(wildcard scenes/*.toml) $(wildcard results/reference/*.json) requirements.lock $(wildcard results/runtime.json)
 
 # $$(RESULTS) $$(FIGURES): expanded after every fragment is read (fragments included after this one still count).
 .SECONDEXPANSION:
@@ -41,3 +45,13 @@ paper/REPORT.md: $(REPORT_INPUTS) $$(RESULTS) $$(FIGURES)
 	@$(PY) scripts/report.py
 
 report: paper/REPORT.md
+
+# The report's environment section reads the machine and the run time of a full reproduce from
+# results/runtime.json, which only this target writes (so `make reproduce` and `make report` stay byte-identical
+# reruns): it removes the cached results, times `make results report` from scratch, records the time and the
+# machine (scripts/record_runtime.py) and rebuilds the report. ~5-8 min on the 2-core machine.
+runtime: setup
+	@start=$$(date +%s); \
+	$(MAKE) --no-print-directory clean-results && $(MAKE) --no-print-directory results report && \
+	$(PY) mk/record_runtime.py --seconds $$(( $$(date +%s) - start )) --out results/runtime.json && \
+	$(MAKE) --no-print-directory report

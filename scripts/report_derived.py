@@ -1,6 +1,8 @@
-"""Facts of the Experiment 1/2 runs read off their trajectory tables and specs, as results/values/derived.json
-(:func:`study.output.derived.derived_values`): the claims about step sizes, constant steps, the first distance
-estimate, Ki/Kd."""
+"""Facts read off other studies' tables and the experiment specs, as results/values/derived.json
+(:func:`study.output.derived.derived_values`): step sizes, constant steps, the first distance estimate, relative
+distance errors, the settings, the slope of the line-pose error against noise, the cross-ratio exponents, where
+(69) stops holding, the robustness sweep's Experiment 1 cells. The only writer of area ``derived``: it rewrites the
+whole file."""
 from __future__ import annotations
 
 import argparse
@@ -20,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     except StudyError as exc:
         sys.stderr.write(f"report_derived: error: {str(exc).splitlines()[0]}\n")
         return 2
-    write_values("derived", vals)
+    write_values("derived", vals, replace=True)
     return 0
 
 

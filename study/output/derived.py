@@ -1,12 +1,14 @@
-"""Values the report reads off other studies' published outputs (trajectory tables, experiment specs).
+"""Values the report reads off other studies' published outputs (trajectory tables, sweep tables, experiment specs).
 
-Where a claim is a plain fact of a run (the largest step, how many constant steps, when the first
-cross-ratio distance appears) and the study that made the run does not write it as a value, it is read
-here from the table the study wrote, so the claim gets a computed verdict instead of "missing". Pure
-functions of the tables; the thin script ``scripts/report_derived.py`` writes them as area ``derived``.
+Where a claim is a fact of a run or of a sweep (the largest step, how many constant steps, the relative error of
+the distance estimate early and late, the slope of the line-pose error against the feature noise) and the study
+that made it does not write it as a value, it is read here from the table the study wrote, so the claim gets a
+computed verdict instead of "missing". Pure functions of the tables; the thin script ``scripts/report_derived.py``
+writes them as area ``derived``.
 """
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -19,12 +21,18 @@ from study.io import read_toml
 TRAJECTORY_COLUMNS = ("step", "method", "phase", "step_mm", "true_distance_mm", "est_distance_mm", "raw_distance_mm")
 
 
-def _check(df: pd.DataFrame, name: str) -> None:
-    missing = [c for c in TRAJECTORY_COLUMNS if c not in df.columns]
+def _check(df: pd.DataFrame, name: str, columns=TRAJECTORY_COLUMNS) -> None:
+    missing = [c for c in columns if c not in df.columns]
     if missing:
         raise InputError(f"{name}: missing column(s) {', '.join(missing)}")
     if df.empty:
         raise InputError(f"{name}: no rows")
+
+
+def _early_end(x: np.ndarray) -> tuple[float, float]:
+    """Medians over the first two thirds and the last third of ``x`` (at least 3 entries)."""
+    cut = int(math.ceil(2 * x.size / 3))
+    return float(np.median(x[:cut])), float(np.median(x[cut:]))
 
 
 def trajectory_facts(df: pd.DataFrame, method: str, name: str = "trajectory") -> dict[str, float]:
@@ -34,7 +42,11 @@ def trajectory_facts(df: pd.DataFrame, method: str, name: str = "trajectory") ->
     constant-step start of (42)); ``moves_before_distance``: moves made before the first cross-ratio
     distance (43) exists (the first row with a raw distance, rows counted from 0 = start);
     ``distance_abs_err_early_mm`` / ``_end_mm``: median |estimated - true| tool-object distance over the
-    first two thirds / the last third of the rows with an estimate; ``end_more_precise``: end < early.
+    first two thirds / the last third of the rows with an estimate; ``distance_rel_err_early`` / ``_end``: the same
+    for |estimated - true| / true (the relative error of Sec. VI-B); ``_gt5`` variants leave out the rows closer
+    than 5 mm; ``end_more_precise``: relative end < early; ``raw_rel_err_median``: median relative error of the raw
+    (unfiltered) estimate over the rows farther than 5 mm; ``max_orientation_increase_deg``: the largest increase
+    of the true orientation error from one step to the next.
     """
     _check(df, name)
     g = df[df["method"] == method].sort_values("step")
@@ -45,45 +57,165 @@ def trajectory_facts(df: pd.DataFrame, method: str, name: str = "trajectory") ->
     has = np.flatnonzero(np.isfinite(raw))
     est = g["est_distance_mm"].to_numpy(float)
     true = g["true_distance_mm"].to_numpy(float)
-    ok = np.isfinite(est) & np.isfinite(true)
+    ok = np.isfinite(est) & np.isfinite(true) & (true > 0)
     err = np.abs(est - true)[ok]
     if err.size < 3:
         raise InputError(f"{name}: fewer than 3 rows with an estimated distance for {method!r}")
-    cut = int(math.ceil(2 * err.size / 3))
-    early, end = float(np.median(err[:cut])), float(np.median(err[cut:]))
-    return {"max_step_mm": float(np.nanmax(step)), "constant_steps": int((g["phase"] == "constant").sum()),
-            "moves_before_distance": int(has[0]) if has.size else -1,
-            "distance_abs_err_early_mm": early, "distance_abs_err_end_mm": end, "end_more_precise": bool(end < early)}
+    early, end = _early_end(err)
+    rel_early, rel_end = _early_end(err / true[ok])
+    ok5 = ok & (true > 5.0)
+    r5 = np.abs(est - true)[ok5] / true[ok5]
+    rel5 = _early_end(r5) if r5.size >= 3 else (float("nan"), float("nan"))
+    okr = np.isfinite(raw) & (true > 5.0)
+    out = {"max_step_mm": float(np.nanmax(step)), "constant_steps": int((g["phase"] == "constant").sum()),
+           "moves_before_distance": int(has[0]) if has.size else -1,
+           "distance_abs_err_early_mm": early, "distance_abs_err_end_mm": end,
+           "distance_rel_err_early": rel_early, "distance_rel_err_end": rel_end,
+           "distance_rel_err_early_gt5": rel5[0], "distance_rel_err_end_gt5": rel5[1],
+           "end_more_precise": bool(rel_end < rel_early),
+           "raw_rel_err_median": float(np.median(np.abs(raw[okr] - true[okr]) / true[okr])) if okr.any() else float("nan")}
+    if "orientation_error_deg" in g.columns:
+        out["max_orientation_increase_deg"] = float(np.max(np.diff(g["orientation_error_deg"].to_numpy(float)))) \
+            if len(g) > 1 else 0.0
+    return out
 
 
-def derived_values(tables: str | Path = "results/tables",
-                   specs: dict[int, str | Path] | None = None) -> dict:
-    """The facts of the Experiment 1/2 runs (:func:`trajectory_facts` of every method of
-    ``tables/exp{1,2}_trajectory.csv``) and the largest |Ki|, |Kd| of the experiment specs, as values."""
-    specs = {1: "scenes/experiment1.toml", 2: "scenes/experiment2.toml"} if specs is None else specs
+def _spec_control(spec: Path) -> dict:
+    return read_toml(spec, "scene spec").get("control", {})
+
+
+def trajectory_values(tables: Path, specs: dict[int, Path]) -> dict:
+    """The facts of the Experiment 1/2 runs (:func:`trajectory_facts` of every method of ``exp{1,2}_trajectory.csv``),
+    the start-up 1R2 error of Experiment 2 (its summary) and the settings of the experiment specs."""
     vals: dict = {}
     for n in (1, 2):
         path = Path(tables) / f"exp{n}_trajectory.csv"
         if not path.exists():
             continue
         df = pd.read_csv(path)
+        facts = {}
         for method in sorted(df["method"].unique()):
             f = trajectory_facts(df, method, str(path))
-            src = f"from {path} ({method})"
+            facts[method] = f
+            src = f"from {path.as_posix()} ({method})"
             vals[f"exp{n}_{method}_max_step_mm"] = {"value": f["max_step_mm"], "note": f"largest step_mm, {src}"}
             if method == "pose_based":  # the constant start (42) and the cross ratio (43) are the pose-based scheme's
                 vals[f"exp{n}_{method}_constant_steps"] = {"value": f["constant_steps"],
                                                            "note": f"rows of phase 'constant', {src}"}
                 vals[f"exp{n}_{method}_moves_before_distance"] = {
                     "value": f["moves_before_distance"], "note": f"moves before the first cross-ratio distance (43), {src}"}
-            vals[f"exp{n}_{method}_distance_end_more_precise"] = {
-                "value": f["end_more_precise"],
-                "note": f"median |estimated - true| distance: {f['distance_abs_err_end_mm']:.3g} mm over the last third of "
-                        f"the steps vs {f['distance_abs_err_early_mm']:.3g} mm before, {src}"}
+                vals[f"exp{n}_{method}_max_orientation_increase_deg"] = {
+                    "value": round(f["max_orientation_increase_deg"], 4),
+                    "note": f"largest increase of the true orientation error from one step to the next, {src}"}
+                vals[f"exp{n}_{method}_raw_distance_rel_err"] = {
+                    "value": round(f["raw_rel_err_median"], 4),
+                    "note": f"median |raw cross-ratio distance - true| / true over the steps farther than 5 mm, {src}"}
+            vals[f"exp{n}_{method}_distance_end_early_ratio"] = {
+                "value": round(f["distance_rel_err_end"] / f["distance_rel_err_early"], 4),
+                "note": f"median relative distance error |estimated - true| / true over the last third of the steps "
+                        f"({100 * f['distance_rel_err_end']:.1f} %) over that before ({100 * f['distance_rel_err_early']:.1f} %); "
+                        f"leaving out the steps closer than 5 mm: {100 * f['distance_rel_err_end_gt5']:.1f} % vs "
+                        f"{100 * f['distance_rel_err_early_gt5']:.1f} %; absolute: {f['distance_abs_err_end_mm']:.3g} mm vs "
+                        f"{f['distance_abs_err_early_mm']:.3g} mm, {src}"}
+        if n == 2 and {"pose_based", "position_based"} <= set(facts):
+            a, b = facts["pose_based"]["raw_rel_err_median"], facts["position_based"]["raw_rel_err_median"]
+            vals["exp2_cross_ratio_over_stereo_rel_err"] = {
+                "value": round(a / b, 3),
+                "note": f"median relative error of the raw cross-ratio distance ({100 * a:.1f} %) over that of the stereo "
+                        f"distance of the position-based run ({100 * b:.2f} %), steps farther than 5 mm, {path.as_posix()}"}
+        summ = Path(tables) / f"exp{n}_summary.json"
+        if n == 2 and summ.exists():
+            s = json.loads(summ.read_text(encoding="utf-8"))
+            r12 = s.get("pose_based", {}).get("R_12_error_deg")
+            if r12 is not None:
+                vals["exp2_R12_error_deg"] = {"value": round(float(r12), 3),
+                                              "note": f"1R2 from the object's parallels at start-up vs truth, {summ.as_posix()}"}
     for n in (1, 2):
         spec = Path(specs[n])
-        ctl = read_toml(spec, "scene spec").get("control", {})
+        ctl = _spec_control(spec)
         if "Ki" in ctl and "Kd" in ctl:
             vals[f"exp{n}_Ki_Kd"] = {"value": [float(np.max(np.abs(ctl["Ki"]))), float(np.max(np.abs(ctl["Kd"])))],
-                                     "note": f"largest |Ki|, |Kd| of {spec} [control]"}
+                                     "note": f"largest |Ki|, |Kd| of {spec.as_posix()} [control]"}
+        for key, vid in (("step_limit_mm", "step_limit_mm"), ("constant_steps", "constant_steps_setting"),
+                         ("k_s_mm", "k_s_mm"), ("k_theta", "k_theta"), ("Kp", "Kp")):
+            if key in ctl:
+                v = ctl[key]
+                vals[f"exp{n}_{vid}"] = {"value": [float(x) for x in v] if isinstance(v, list) else float(v),
+                                         "note": f"{key} of {spec.as_posix()} [control]"}
+    return vals
+
+
+def sweep_values(tables: Path) -> dict:
+    """Facts of the sweep tables: the slope of the line-pose error against the feature noise, the effect of more
+    lines per group on 1R2, the dependence of the cross-ratio error on r_de and r, where (69) stops matching the
+    Monte Carlo, and the robustness sweep's extrinsic cells of Experiment 1."""
+    vals: dict = {}
+    t = Path(tables)
+    p = t / "pose_line_direction_noise.csv"
+    if p.exists():
+        df = pd.read_csv(p)
+        _check(df, str(p), ("sigma_px", "median_deg"))
+        x, y = np.log(df.sigma_px.to_numpy(float)), np.log(df.median_deg.to_numpy(float))
+        slope = float(np.polyfit(x, y, 1)[0])
+        vals["line_error_noise_slope"] = {
+            "value": round(slope, 4),
+            "note": f"slope of log(median line-direction error) against log(feature noise) over sigma = "
+                    f"{', '.join(f'{s:g}' for s in df.sigma_px)} px ({p.as_posix()}): 1 = proportional"}
+    p = t / "pose_relative_rotation.csv"
+    if p.exists():
+        df = pd.read_csv(p)
+        _check(df, str(p), ("lines_per_group", "sigma_px", "method", "R12_median_deg"))
+        d = df[(df.sigma_px == 0.5) & (df.method == "paper")].sort_values("lines_per_group")
+        if len(d) >= 2:
+            lo, hi = d.iloc[0], d.iloc[-1]
+            vals["R12_more_lines_ratio"] = {
+                "value": round(float(hi.R12_median_deg / lo.R12_median_deg), 4),
+                "note": f"median 1R2 error with {int(hi.lines_per_group)} lines per group ({hi.R12_median_deg:.3g} deg) over "
+                        f"that with {int(lo.lines_per_group)} ({lo.R12_median_deg:.3g} deg), (28)-(29), 0.5 px; all: "
+                        + ", ".join(f"{int(r.lines_per_group)}: {r.R12_median_deg:.3g}" for r in d.itertuples())
+                        + f" ({p.as_posix()})"}
+    p = t / "sensitivity_linearization_cross_ratio.csv"
+    if p.exists():
+        df = pd.read_csv(p)
+        _check(df, str(p), ("failed", "pred67_rms_rel", "mc_rms_rel", "sigma_px", "r_px", "r_prev_px", "r_de_px", "mc_over_pred69"))
+        d = df[(df.failed == 0) & (df.pred67_rms_rel < 0.05) & (df.mc_rms_rel > 0)]
+        A = np.stack([np.ones(len(d)), np.log(d.r_de_px), np.log(0.5 * (d.r_px + d.r_prev_px))], -1)
+        coef = np.linalg.lstsq(A, np.log(d.mc_rms_rel / d.sigma_px), rcond=None)[0]
+        vals["cr_error_exponents"] = {
+            "value": [round(float(coef[1]), 4), round(float(-coef[2]), 4)],
+            "note": f"least-squares exponents of the Monte-Carlo relative distance error per px of noise, err ~ r_de^b r^c, "
+                    f"over the {len(d)} geometries where (67) predicts < 5 % ({p.as_posix()}): [b, -c] = "
+                    f"[{coef[1]:.2f}, {-coef[2]:.2f}]; (69) gives [1, 2]: reducing r_de or increasing r reduces the error"}
+        d = df[(df.failed == 0) & (df.pred67_rms_rel < 0.05)].copy()
+        d["q"] = d.r_px / d.r_de_px
+        edges = [0.0, 0.05, 0.1, 0.2, 0.3, 0.5, np.inf]
+        med = []
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            s = d[(d.q >= lo) & (d.q < hi)]
+            if len(s):
+                med.append((lo, hi, float(np.median(s.mc_over_pred69)), len(s)))
+        breaks = [m for m in med if abs(m[2] - 1) > 0.2]
+        vals["eq69_break_r_over_rde"] = {
+            "value": float(breaks[0][0]) if breaks else float("nan"),
+            "note": "smallest r/r_de (bin lower edge) at which the median Monte-Carlo / (69) ratio leaves [0.8, 1.2]; by "
+                    "bin: " + ", ".join(f"[{lo:g}, {hi:g}): {r:.2f} (n={k})" for lo, hi, r, k in med) + f" ({p.as_posix()})"}
+    p = t / "robustness.csv"
+    if p.exists():
+        df = pd.read_csv(p)
+        _check(df, str(p), ("experiment", "axis", "level", "method", "accept_frac"))
+        for lev in (1.0, 2.0):
+            c = df[(df.experiment == 1) & (df.axis == "extrinsic") & (df.level == lev) & (df.method == "pose_based")]
+            if len(c):
+                vals[f"robust_exp1_extrinsic_{lev:g}deg_accept_frac"] = {
+                    "value": float(c.accept_frac.iloc[0]),
+                    "note": f"Experiment 1, pose-based, C1 misaligned {lev:g} deg from W_r (1R_r assumed aligned), "
+                            f"{int(c.seeds.iloc[0])} seeds: fraction within 2 mm and 1 deg ({p.as_posix()})"}
+    return vals
+
+
+def derived_values(tables: str | Path = "results/tables", specs: dict[int, str | Path] | None = None) -> dict:
+    """Everything of this module as values (``{id: {"value", "note"}}``)."""
+    specs = {1: "scenes/experiment1.toml", 2: "scenes/experiment2.toml"} if specs is None else specs
+    vals = trajectory_values(Path(tables), {k: Path(v) for k, v in specs.items()})
+    vals.update(sweep_values(Path(tables)))
     return vals

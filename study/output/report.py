@@ -1,10 +1,18 @@
-"""``paper/REPORT.md``: the paper's claims against the reproduced values, its figures beside ours, our tables.
+"""``paper/REPORT.md``: the reproduction report in ReScience C form, generated from the claims and the results.
+
+First page: title and original, a short summary, the scope (which of the paper's statements the ledger covers),
+the verdict counts per category, every difference with a one-line reason, the headline results, the departures
+from the paper, how to rerun, the environment. Then the claims per section (each linked to the tables and figures
+behind it), our own additions ("beyond the paper"), the paper's figures beside ours, the studies' figures (all
+captioned), the table rows the claims use, the seeds, and the values no claim uses.
 
 Inputs, all relative to the repository root (so the report holds no absolute path): ``paper/claims.toml``
-(:mod:`study.output.claims`), ``paper/figures.toml`` (the paper's caption and description of each figure),
+(:mod:`study.output.claims`), ``paper/figures.toml`` (the paper's caption and description of each figure, and
+captions of the studies' figures), ``paper/report.toml`` (summary, headlines, departures, scope),
 ``results/values/*.json`` (:mod:`study.output.values`), ``results/tables/*.csv``, ``results/figures/*.png``,
-``scenes/*.toml`` and ``results/reference/*.json`` (for the seeds). The output depends only on their
-contents: no timestamp, no host name, files in sorted order, numbers in a fixed format.
+``scenes/*.toml`` and ``results/reference/*.json`` (seeds), ``requirements.lock`` (package versions) and
+``results/runtime.json`` (machine and run time, written only by ``make runtime``). The output depends only on their
+contents: no timestamp of the build, no host name, files in sorted order, numbers in a fixed format.
 """
 from __future__ import annotations
 
@@ -20,13 +28,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from study.output.claims import DIFFERS, MISSING, VERDICTS, Judgement, judge_all, load_claims
 from study.errors import InputError
 from study.io import read_toml, write_text
+from study.output.claims import (BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
+                                 VERDICTS, Judgement, fill, judge_all, load_claims, one_line_reason)
 from study.output.values import read_values
 
-MAX_TABLE_ROWS = 20
 MAX_TABLE_COLS = 14
+#: a table referred to without a row filter is shown whole up to this many rows (else only linked)
+MAX_WHOLE_ROWS = 24
+BEYOND_WORDS = {REPRODUCED: "holds", DIFFERS: "does not hold", SHOWN: "shown", MISSING: "missing"}
 
 
 @dataclass(frozen=True)
@@ -47,11 +58,14 @@ class ReportInputs:
     root: Path = Path(".")
     claims: str = "paper/claims.toml"
     figures_toml: str = "paper/figures.toml"
+    report_toml: str = "paper/report.toml"
     values: str = "results/values"
     tables: str = "results/tables"
     figures: str = "results/figures"
     scenes: str = "scenes"
     reference: str = "results/reference"
+    lock: str = "requirements.lock"
+    runtime: str = "results/runtime.json"
     out: str = "paper/REPORT.md"
 
     def path(self, rel: str) -> Path:
@@ -84,8 +98,14 @@ def md_cell(s: str) -> str:
     return str(s).replace("\\", "\\\\").replace("|", "\\|").replace("\r", " ").replace("\n", " ").strip()
 
 
-def load_paper_figures(path: str | Path) -> list[PaperFigure]:
-    """Read ``paper/figures.toml`` (``[[figure]]`` tables with number, caption, location, description)."""
+def _para(s: str) -> str:
+    return " ".join(str(s).split())
+
+
+# ------------------------------------------------------------------------------------------------ inputs
+def load_paper_figures(path: str | Path) -> tuple[list[PaperFigure], dict[str, str]]:
+    """Read ``paper/figures.toml``: the paper's figures (``[[figure]]``) and the captions of the studies' figures
+    (``[[study_figure]]``: stem -> caption)."""
     p = Path(path)
     doc = read_toml(p, "figure list")
     out = []
@@ -98,7 +118,28 @@ def load_paper_figures(path: str | Path) -> list[PaperFigure]:
     numbers = [f.number for f in out]
     if len(set(numbers)) != len(numbers):
         raise InputError(f"{p}: a figure number is listed twice")
-    return sorted(out, key=lambda f: f.number)
+    captions: dict[str, str] = {}
+    for i, d in enumerate(doc.get("study_figure", [])):
+        if not isinstance(d, dict) or not isinstance(d.get("stem"), str) or not isinstance(d.get("caption"), str):
+            raise InputError(f"{p}: study_figure[{i}] needs a 'stem' and a 'caption'")
+        if d["stem"] in captions:
+            raise InputError(f"{p}: study_figure {d['stem']!r} is listed twice")
+        captions[d["stem"]] = _para(d["caption"])
+    return sorted(out, key=lambda f: f.number), captions
+
+
+def load_report_text(path: str | Path) -> dict:
+    """``paper/report.toml``: title, original, summary, scope, headlines, departures (all optional but title)."""
+    p = Path(path)
+    if not p.exists():
+        return {"title": "Reproduction report", "original": "", "summary": "", "scope": "", "headlines": [], "departures": []}
+    doc = read_toml(p, "report text")
+    for key in ("headlines", "departures"):
+        if not isinstance(doc.get(key, []), list) or not all(isinstance(x, str) for x in doc.get(key, [])):
+            raise InputError(f"{p}: {key} must be a list of strings")
+    return {"title": str(doc.get("title", "Reproduction report")), "original": str(doc.get("original", "")),
+            "summary": _para(doc.get("summary", "")), "scope": _para(doc.get("scope", "")),
+            "headlines": [_para(x) for x in doc.get("headlines", [])], "departures": [_para(x) for x in doc.get("departures", [])]}
 
 
 def figure_stems(figure_dir: Path, number: int | None = None) -> list[str]:
@@ -115,7 +156,7 @@ def _seed_items(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
     if isinstance(obj, dict):
         for k in sorted(obj):
             key = f"{prefix}.{k}" if prefix else str(k)
-            if str(k).lower().endswith(("seed", "seeds")):
+            if str(k).lower().endswith(("seed", "seeds", "seed0")):
                 out.append((key, obj[k]))
             else:
                 out.extend(_seed_items(obj[k], key))
@@ -125,8 +166,9 @@ def _seed_items(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
     return out
 
 
-def collect_seeds(inp: ReportInputs) -> list[tuple[str, str, str]]:
-    """(file, key, value) of every seed in the scene specs and the CI reference files, sorted."""
+def collect_seeds(inp: ReportInputs, values: dict[str, Any] | None = None) -> list[tuple[str, str, str]]:
+    """(file, key, value) of every seed in the scene specs, the CI reference files, the values (ids ending in
+    ``seed``, ``seeds`` or ``seed0``) and the ``seed`` columns of the tables (distinct values), sorted."""
     rows = []
     for p in sorted(inp.path(inp.scenes).glob("*.toml")):
         try:
@@ -142,9 +184,40 @@ def collect_seeds(inp: ReportInputs) -> list[tuple[str, str, str]]:
             rows.append((f"{inp.reference}/{p.name}", "(unreadable JSON)", "—"))
             continue
         rows += [(f"{inp.reference}/{p.name}", k, json.dumps(v, sort_keys=True)) for k, v in _seed_items(doc)]
+    for key in sorted(values or {}):
+        area, vid = key.split(":", 1)
+        if vid.lower().endswith(("seed", "seeds", "seed0")):
+            v = values[key]
+            val = v.get("value") if isinstance(v, dict) else v
+            rows.append((f"{inp.values}/{area}.json", vid, json.dumps(val, sort_keys=True)))
+    for p in sorted(inp.path(inp.tables).glob("*.csv")):
+        head, body = _read_csv(p)
+        if "seed" in head:
+            j = head.index("seed")
+            seen = sorted({r[j] for r in body if j < len(r) and r[j] != ""}, key=lambda s: (len(s), s))
+            if seen:
+                shown = ", ".join(seen[:4]) + (f", ... ({len(seen)} distinct)" if len(seen) > 4 else "")
+                rows.append((f"{inp.tables}/{p.name}", "seed column", shown))
     return rows
 
 
+def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
+    with open(path, newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    return (rows[0], rows[1:]) if rows else ([], [])
+
+
+def read_lock(path: Path) -> tuple[str, list[tuple[str, str]]]:
+    """(python version the lock is for, [(package, version)]) of ``requirements.lock`` (empty when absent)."""
+    if not path.exists():
+        return "", []
+    text = path.read_text(encoding="utf-8")
+    py = re.search(r"Python (\d+\.\d+)", text)
+    pkgs = sorted({(m.group(1).lower(), m.group(2)) for m in re.finditer(r"^([A-Za-z0-9_.\-]+)==([^\s\\;]+)", text, re.M)})
+    return (py.group(1) if py else ""), pkgs
+
+
+# ------------------------------------------------------------------------------------------------ tables
 def _fmt_csv_cell(s: str) -> str:
     try:
         x = float(s)
@@ -155,28 +228,64 @@ def _fmt_csv_cell(s: str) -> str:
     return f"{x:.5g}" if math.isfinite(x) else s.strip()
 
 
-def table_markdown(path: Path, max_rows: int = MAX_TABLE_ROWS, max_cols: int = MAX_TABLE_COLS) -> tuple[str, int, int]:
-    """A CSV file as a Markdown table (first ``max_rows`` rows, ``max_cols`` columns): (text, rows, cols)."""
-    with open(path, newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    if not rows:
-        return "_(empty table)_\n", 0, 0
-    head, body = rows[0], rows[1:]
-    ncol = len(head)
-    cols = min(ncol, max_cols)
+def parse_evidence(ev: str) -> tuple[str, list[tuple[str, str]]]:
+    """``"results/tables/t.csv?col=v&c2=w"`` -> (path, [(col, v), (c2, w)])."""
+    path, _, q = ev.partition("?")
+    return path, [tuple(kv.split("=", 1)) for kv in q.split("&")] if q else []
+
+
+def _cell_eq(cell: str, want: str) -> bool:
+    if cell == want:
+        return True
+    try:
+        return float(cell) == float(want)
+    except ValueError:
+        return False
+
+
+def select_rows(head: list[str], body: list[list[str]], filters: list[tuple[str, str]]) -> list[int]:
+    """Indices of the rows matching every ``(column, value)`` (numbers compared as numbers); unknown column: none."""
+    idx = []
+    for i, r in enumerate(body):
+        ok = True
+        for col, want in filters:
+            if col not in head:
+                return []
+            j = head.index(col)
+            ok &= j < len(r) and _cell_eq(r[j], want)
+        if ok:
+            idx.append(i)
+    return idx
+
+
+def rows_markdown(head: list[str], body: list[list[str]], rows: list[int], max_cols: int = MAX_TABLE_COLS) -> str:
+    cols = min(len(head), max_cols)
     lines = ["| " + " | ".join(md_cell(h) for h in head[:cols]) + " |", "|" + "---|" * cols]
-    for r in body[:max_rows]:
-        r = (r + [""] * cols)[:cols]
+    for i in rows:
+        r = (body[i] + [""] * cols)[:cols]
         lines.append("| " + " | ".join(_fmt_csv_cell(c) for c in r) + " |")
-    return "\n".join(lines) + "\n", len(body), ncol
+    return "\n".join(lines) + "\n"
 
 
-def _rel(target: Path, inp: ReportInputs) -> str:
-    """Link from the report's folder to ``target`` (both relative to root), POSIX style."""
+def table_markdown(path: Path, max_rows: int = MAX_WHOLE_ROWS, max_cols: int = MAX_TABLE_COLS) -> tuple[str, int, int]:
+    """A CSV file as a Markdown table (first ``max_rows`` rows, ``max_cols`` columns): (text, rows, cols)."""
+    head, body = _read_csv(path)
+    if not head:
+        return "_(empty table)_\n", 0, 0
+    return rows_markdown(head, body, list(range(min(len(body), max_rows))), max_cols), len(body), len(head)
+
+
+def _rel(target: Path | str, inp: ReportInputs) -> str:
+    """Link from the report's folder to ``target`` (relative to root), POSIX style."""
     out_dir = Path(inp.out).parent
     return Path(os.path.relpath(Path(target), out_dir)).as_posix()
 
 
+def _anchor(kind: str, name: str) -> str:
+    return f"{kind}-" + re.sub(r"[^a-z0-9]+", "-", name.lower()).strip("-")
+
+
+# ------------------------------------------------------------------------------------------------ claims
 def _location(j: Judgement) -> str:
     c = j.claim
     loc = c.location
@@ -185,11 +294,66 @@ def _location(j: Judgement) -> str:
     return loc
 
 
-def _verdict_text(v: str) -> str:
-    return f"**{v}**" if v in (DIFFERS, MISSING) else v
+def _verdict_text(j: Judgement) -> str:
+    v = BEYOND_WORDS.get(j.verdict, j.verdict) if j.claim.kind == "beyond" else j.verdict
+    return f"**{v}**" if j.verdict in (DIFFERS, MISSING) else v
 
 
-def claims_markdown(judgements: list[Judgement]) -> str:
+def _evidence_links(j: Judgement, inp: ReportInputs) -> str:
+    out = []
+    for ev in j.claim.evidence:
+        path, filters = parse_evidence(ev)
+        name = Path(path).name
+        link = f"[{name}]({_rel(path, inp)})"
+        if path.startswith(inp.tables) and path.endswith(".csv"):
+            link += f" ([rows](#{_anchor('table', Path(path).stem)}))" if filters else ""
+            if filters:
+                link += " " + ", ".join(f"{k}={v}" for k, v in filters)
+        out.append(link)
+    return "; ".join(out) if out else "—"
+
+
+def _tolerance_text(j: Judgement) -> str:
+    c = j.claim
+    if c.kind in ("by construction", "not reproducible"):
+        return "—"
+    if c.tolerance is None:
+        return "exact" if c.source and c.kind != "beyond" else "—"
+    ref = "baseline" if c.baseline else "paper"
+    cmp = c.compare if isinstance(c.compare, str) else ("per element: " + ", ".join(c.compare))
+    bound = {"at_most": f"≤ {ref}", "at_least": f"≥ {ref}"}.get(cmp, cmp if cmp.startswith("per") else (ref if c.baseline else ""))
+    amount = c.tolerance.describe()
+    if bound:
+        amount = bound if amount == "exact" else f"{bound} {amount}"
+    return f"{amount}: {c.tolerance.reason}"
+
+
+def _quote(c) -> str:
+    q = f"“{c.text}”"
+    if c.also:
+        q += " — *also:* " + "; ".join(c.also)
+    if c.reading:
+        q += f" — *read as: {c.reading}*"
+    return q
+
+
+def claim_rows(js: list[Judgement], inp: ReportInputs, beyond: bool = False) -> list[str]:
+    head = ("| id | location | the paper says | " + ("threshold" if beyond else "paper") +
+            " | reproduced | tolerance | verdict | evidence | note |")
+    out = [head, "|---|---|---|---|---|---|---|---|---|"]
+    for j in js:
+        c = j.claim
+        unit = f" {c.unit}" if c.unit else ""
+        paper = fmt_value(c.paper) + unit
+        rep = (fmt_value(j.reproduced) + unit) if j.reproduced is not None else "—"
+        src = " " + ", ".join(f"`{s}`" for s in c.source) if c.source else ""
+        out.append("| " + " | ".join(md_cell(x) for x in (
+            f'<a id="{_anchor("claim", c.id)}"></a>`{c.id}`', _location(j), _quote(c), paper, rep + src,
+            _tolerance_text(j), _verdict_text(j), _evidence_links(j, inp), j.note)) + " |")
+    return out
+
+
+def claims_markdown(judgements: list[Judgement], inp: ReportInputs = ReportInputs()) -> str:
     """The claims tables, one per paper section, in the claims file's (the paper's) order."""
     sections: dict[str, list[Judgement]] = {}
     for j in judgements:
@@ -197,26 +361,7 @@ def claims_markdown(judgements: list[Judgement]) -> str:
     out = []
     for sec, js in sections.items():
         out.append(f"### {sec}\n")
-        out.append("| id | location | the paper says | paper | reproduced | tolerance | verdict | note |")
-        out.append("|---|---|---|---|---|---|---|---|")
-        for j in js:
-            c = j.claim
-            unit = f" {c.unit}" if c.unit else ""
-            paper = fmt_value(c.paper) + unit
-            rep = (fmt_value(j.reproduced) + unit) if j.reproduced is not None else "—"
-            if c.tolerance is not None:
-                ref = "baseline" if c.baseline else "paper"
-                bound = {"at_most": f"≤ {ref}", "at_least": f"≥ {ref}"}.get(c.compare, f"{ref}" if c.baseline else "")
-                amount = c.tolerance.describe()
-                if bound:
-                    amount = bound if amount == "exact" else f"{bound} {amount}"
-                tol = f"{amount}: {c.tolerance.reason}"
-            else:
-                tol = "exact" if c.source and c.verdict == "" else "—"
-            src = f" `{c.source}`" if c.source else ""
-            out.append("| " + " | ".join(md_cell(x) for x in (
-                f"`{c.id}`", _location(j), f"“{c.text}”" + (f" — *read as: {c.reading}*" if c.reading else ""), paper,
-                rep + src, tol, _verdict_text(j.verdict), j.note)) + " |")
+        out += claim_rows(js, inp)
         out.append("")
     return "\n".join(out)
 
@@ -226,11 +371,13 @@ def section_summary_markdown(judgements: list[Judgement]) -> str:
     sections: dict[str, Counter] = {}
     for j in judgements:
         sections.setdefault(j.claim.section, Counter())[j.verdict] += 1
-    head = "| section | " + " | ".join(VERDICTS) + " |\n|---|" + "---|" * len(VERDICTS)
-    rows = [f"| {md_cell(sec)} | " + " | ".join(str(c.get(v, 0)) for v in VERDICTS) + " |" for sec, c in sections.items()]
+    head = "| section | " + " | ".join(VERDICTS) + " | total |\n|---|" + "---|" * (len(VERDICTS) + 1)
+    rows = [f"| {md_cell(sec)} | " + " | ".join(str(c.get(v, 0)) for v in VERDICTS) + f" | {sum(c.values())} |"
+            for sec, c in sections.items()]
     return head + "\n" + "\n".join(rows) + "\n"
 
 
+# ------------------------------------------------------------------------------------------------ figures
 def figures_markdown(inp: ReportInputs, figures: list[PaperFigure]) -> tuple[str, set[str]]:
     """One section per paper figure: ours (image links) beside the paper's caption and description."""
     fig_dir = inp.path(inp.figures)
@@ -258,52 +405,106 @@ def figures_markdown(inp: ReportInputs, figures: list[PaperFigure]) -> tuple[str
     return "\n".join(out), used
 
 
-def other_figures_markdown(inp: ReportInputs, used: set[str]) -> str:
+def other_figures_markdown(inp: ReportInputs, used: set[str], captions: dict[str, str]) -> str:
     stems = [s for s in figure_stems(inp.path(inp.figures)) if s not in used]
     if not stems:
         return "_(none)_\n"
     out = []
     for s in stems:
+        cap = captions.get(s, "**no caption** (add a [[study_figure]] to paper/figures.toml)")
         out.append(f"#### {s}\n")
         out.append(f'<img src="{_rel(Path(inp.figures) / (s + ".png"), inp)}" width="520" alt="{s}">\n')
+        out.append(f"*Figure {s}.* {cap}\n")
     return "\n".join(out)
 
 
-def tables_markdown(inp: ReportInputs) -> str:
-    paths = sorted(inp.path(inp.tables).glob("*.csv"))
-    if not paths:
-        return "_(no tables were produced)_\n"
+def tables_markdown(inp: ReportInputs, judgements: list[Judgement]) -> str:
+    """For every table a claim names: the rows the claims use (their evidence filters), or the whole table when it
+    is small and named without a filter; larger tables named without a filter are linked with their size."""
+    wanted: dict[str, dict] = {}
+    for j in judgements:
+        for ev in j.claim.evidence:
+            path, filters = parse_evidence(ev)
+            if not (path.startswith(inp.tables + "/") and path.endswith(".csv")):
+                continue
+            w = wanted.setdefault(path, {"filters": [], "whole": False, "claims": []})
+            if filters:
+                w["filters"].append(filters)
+            else:
+                w["whole"] = True
+            if j.claim.id not in w["claims"]:
+                w["claims"].append(j.claim.id)
+    if not wanted:
+        return "_(no claim names a table)_\n"
     out = []
-    for p in paths:
-        text, nrows, ncols = table_markdown(p)
-        rel = f"{inp.tables}/{p.name}"
-        shown = f"first {MAX_TABLE_ROWS} of {nrows} rows" if nrows > MAX_TABLE_ROWS else f"{nrows} rows"
-        if ncols > MAX_TABLE_COLS:
-            shown += f", first {MAX_TABLE_COLS} of {ncols} columns"
-        out.append(f"### {p.stem}\n")
-        out.append(f"[`{rel}`]({_rel(Path(rel), inp)}) ({shown}).\n")
-        out.append(text)
+    for path in sorted(wanted):
+        w = wanted[path]
+        p = inp.path(path)
+        stem = Path(path).stem
+        out.append(f'<a id="{_anchor("table", stem)}"></a>\n\n### {stem}\n')
+        cited = ", ".join(f"[`{c}`](#{_anchor('claim', c)})" for c in w["claims"])
+        if not p.exists():
+            out.append(f"**missing**: `{path}` was not produced (claims {cited}).\n")
+            continue
+        head, body = _read_csv(p)
+        rows: list[int] = []
+        for f in w["filters"]:
+            rows += [i for i in select_rows(head, body, f) if i not in rows]
+        rows.sort()
+        whole = w["whole"] and len(body) <= MAX_WHOLE_ROWS
+        if whole:
+            rows = list(range(len(body)))
+        extra = f", first {MAX_TABLE_COLS} of {len(head)} columns" if len(head) > MAX_TABLE_COLS else ""
+        what = ("all rows" if whole else f"the {len(rows)} rows the claims use") if rows else "no rows shown"
+        out.append(f"[`{path}`]({_rel(path, inp)}): {len(body)} rows, {what}{extra}; used by {cited}.\n")
+        if rows:
+            out.append(rows_markdown(head, body, rows))
+        else:
+            out.append("Columns: " + ", ".join(f"`{h}`" for h in head) + ".\n")
     return "\n".join(out)
 
 
-HEADER = """# Reproduction report: Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006
+# ------------------------------------------------------------------------------------------------ first page
+def environment_markdown(inp: ReportInputs) -> str:
+    py, pkgs = read_lock(inp.path(inp.lock))
+    out = []
+    if pkgs:
+        out.append(f"The environment is pinned by [`{inp.lock}`]({_rel(inp.lock, inp)}) (exact versions and sha256 hashes "
+                   f"of every distribution; `make reproduce` and `make test` install it with `pip --require-hashes`, "
+                   f"`make lock` regenerates it from `pyproject.toml`): Python {py or '(not stated)'}, "
+                   + ", ".join(f"{n} {v}" for n, v in pkgs) + ".")
+    else:
+        out.append(f"**No lock file** (`{inp.lock}`): the package versions are not pinned.")
+    rt = inp.path(inp.runtime)
+    if rt.exists():
+        try:
+            r = json.loads(rt.read_text(encoding="utf-8"))
+        except json.JSONDecodeError:
+            r = {}
+        m = r.get("machine", {})
+        bits = []
+        if m:
+            bits.append(", ".join(f"{k}: {v}" for k, v in sorted(m.items())))
+        if "reproduce_seconds" in r:
+            bits.append(f"a full `make reproduce` from clean results took {int(r['reproduce_seconds'])} s"
+                        + (f" (measured {r['date']}" + (f", Python {r['python']})" if r.get("python") else ")")
+                           if r.get("date") else ""))
+        out.append("Machine and run time (recorded by `make runtime`, the only target that writes "
+                   f"[`{inp.runtime}`]({_rel(inp.runtime, inp)})): " + "; ".join(bits) + ".")
+    else:
+        out.append(f"Machine and run time: not recorded (`make runtime` times a full reproduce and writes `{inp.runtime}`).")
+    out.append("The renderer needs Debian's Mesa (`libegl1 libegl-mesa0 libgl1-mesa-dri`; `make` checks them); the "
+               "system packages are not pinned.")
+    return "\n\n".join(out) + "\n"
 
-*New Pose-Detection Method for Self-Calibrated Cameras Based on Parallel Lines and Its Application in
-Visual Control System* (doi 10.1109/TSMCB.2006.874134), reproduced in simulation.
 
-This file is generated: `make reproduce` runs every study (results under `results/`) and then
-`scripts/report.py`, which reads `paper/claims.toml` (every quantitative statement of the paper, with its
-location, the paper's value, the id of the reproduced value and a tolerance with its reason),
-`paper/figures.toml` (the paper's figure captions and descriptions), `results/values/*.json` (the reproduced
-values each study wrote), `results/tables/*.csv` and `results/figures/*.png`. Do not edit it by hand; a
-rerun with the same seeds regenerates it byte for byte.
+RERUN = """```bash
+make reproduce   # set up (pinned venv, system libraries), then regenerate every table, figure and this report
+make test        # set up, then run the test suite (the verdict tests included)
+```
 
-Verdicts: **reproduced** = the reproduced value is within the stated tolerance of the paper's;
-**differs** = it is not (the note says why); **missing** = no reproduced value was found (a study did not
-run or did not write it); **not reproducible in simulation** = a statement about the authors' hardware or
-judgement that a simulation cannot test (the note says why, and shows a related simulated value if any).
-The paper's own calibrated intrinsics (Sec. VI-A) serve as the ground truth of the simulated cameras C1
-and C2, so the calibration claims test whether the method recovers them.
+Results are file targets: a second `make reproduce` reruns only what changed. `make report` rebuilds this file alone
+from the cached results; with the same inputs it is byte-identical.
 """
 
 
@@ -312,35 +513,89 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
     claims = load_claims(inp.path(inp.claims))
     values = read_values(inp.path(inp.values)) if inp.path(inp.values).is_dir() else {}
     judgements = judge_all(claims, values)
-    figures = load_paper_figures(inp.path(inp.figures_toml))
-    counts = Counter(j.verdict for j in judgements)
-    parts = [HEADER]
-    parts.append("## Seeds\n")
-    seeds = collect_seeds(inp)
-    if seeds:
-        parts.append("Every random draw of the studies comes from one of these seeds (scene specs and CI "
-                     "reference runs); other seeds are recorded in the tables that use them.\n")
-        parts.append("| file | key | seed |\n|---|---|---|")
-        parts.append("\n".join(f"| `{a}` | `{md_cell(b)}` | {md_cell(c)} |" for a, b, c in seeds) + "\n")
-    else:
-        parts.append("_(no seeds found)_\n")
-    parts.append("## Summary\n")
-    parts.append("| verdict | claims |\n|---|---|")
+    figures, captions = load_paper_figures(inp.path(inp.figures_toml))
+    text = load_report_text(inp.path(inp.report_toml))
+    paper_js = [j for j in judgements if j.claim.kind != "beyond"]
+    beyond_js = [j for j in judgements if j.claim.kind == "beyond"]
+    counts = Counter(j.verdict for j in paper_js)
+    parts = [f"# {text['title']}\n"]
+    if text["original"]:
+        parts.append(f"**Reproduction of:** {text['original']}.\n")
+    parts.append("*A reproduction report in the form of ReScience C, generated by `scripts/report.py` from "
+                 "`paper/claims.toml`, `paper/report.toml`, `paper/figures.toml` and the results under `results/`; "
+                 "do not edit by hand.*\n")
+    if text["summary"]:
+        parts.append(f"**Summary.** {text['summary']}\n")
+    also = sum(1 for j in paper_js if j.claim.also)
+    scope = (f"**Scope.** {text['scope']} " if text["scope"] else "**Scope.** ") + (
+        f"In numbers: {len(paper_js)} statements of the paper, {also} of them repeated elsewhere in it, and "
+        f"{len(beyond_js)} additions of ours in a separate section.")
+    parts.append(scope + "\n")
+    parts.append("## Verdicts\n")
+    parts.append("**reproduced** / **differs**: a value computed by the reproduction, which could have come out "
+                 "otherwise, within / outside the stated tolerance of the paper's; **setting**: a parameter or rule "
+                 "the paper sets and the reproduction uses (a departure is a *differs*); **by construction**: true by "
+                 "definition or arithmetic; **missing**: no reproduced value; **not reproducible in simulation**: "
+                 "about the authors' hardware or judgement. Every *reproduced* value is moved just outside its "
+                 "tolerance by `tests/output/test_claims_flip.py`, which asserts the verdict flips.\n")
+    parts.append("| verdict | statements |\n|---|---|")
     parts.append("\n".join(f"| {v} | {counts.get(v, 0)} |" for v in VERDICTS))
-    parts.append(f"| **total** | **{len(judgements)}** |\n")
-    parts.append(section_summary_markdown(judgements))
+    parts.append(f"| **total** | **{len(paper_js)}** |\n")
+    bc = Counter(j.verdict for j in beyond_js)
+    parts.append(f"Beyond the paper (not counted above): {len(beyond_js)} additions of ours; {bc.get(REPRODUCED, 0)} meet "
+                 f"our threshold, {bc.get(DIFFERS, 0)} do not, {bc.get(SHOWN, 0)} shown without one"
+                 + (f", {bc.get(MISSING, 0)} missing" if bc.get(MISSING) else "") + ".\n")
+    diffs = [j for j in paper_js if j.verdict == DIFFERS]
+    parts.append(f"### Every difference ({len(diffs)})\n")
+    if diffs:
+        parts.append("\n".join(f"- [`{j.claim.id}`](#{_anchor('claim', j.claim.id)}) ({md_cell(j.claim.section)}, "
+                               f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in diffs) + "\n")
+    else:
+        parts.append("_(none)_\n")
+    missing = [j for j in judgements if j.verdict == MISSING]
+    if missing:
+        parts.append("**Missing values:** " + ", ".join(f"`{j.claim.id}`" for j in missing) + ".\n")
+    if text["headlines"]:
+        parts.append("## Headline results\n")
+        parts.append("\n".join(f"- {fill(h, values)}" for h in text["headlines"]) + "\n")
+    if text["departures"]:
+        parts.append("## Departures from the paper\n")
+        parts.append("\n".join(f"- {d}" for d in text["departures"]) + "\n")
+    parts.append("## How to rerun\n")
+    parts.append(RERUN)
+    parts.append("## Environment\n")
+    parts.append(environment_markdown(inp))
+    parts.append("## Verdicts per section\n")
+    parts.append(section_summary_markdown(paper_js))
     parts.append("## Claims\n")
-    parts.append(claims_markdown(judgements))
+    parts.append(claims_markdown(paper_js, inp))
+    parts.append("## Beyond the paper\n")
+    parts.append("Our own additions: refined estimates, bounds, rendered end-to-end chains and robustness sweeps, each "
+                 "judged against a threshold of ours (the *threshold* column) and not counted with the paper's "
+                 "statements.\n")
+    parts += claim_rows(beyond_js, inp, beyond=True) if beyond_js else ["_(none)_"]
+    parts.append("")
     parts.append("## Figures of the paper\n")
     parts.append("Each of the paper's figures beside ours. The paper's figures themselves are not reproduced "
                  "here (the OCR'd text has none); the quotes are the paper's caption and its description.\n")
     figs_md, used = figures_markdown(inp, figures)
     parts.append(figs_md)
     parts.append("## Further figures of the studies\n")
-    parts.append(other_figures_markdown(inp, used))
-    parts.append("## Tables of the studies\n")
-    parts.append(tables_markdown(inp))
-    cited = {j.claim.source for j in judgements if j.claim.source}
+    parts.append(other_figures_markdown(inp, used, captions))
+    parts.append("## Tables behind the claims\n")
+    parts.append(tables_markdown(inp, judgements))
+    parts.append("## Seeds\n")
+    seeds = collect_seeds(inp, values)
+    if seeds:
+        parts.append("Every random draw of the studies comes from one of these seeds (scene specs, CI reference runs, "
+                     "the studies' own recorded seeds and the tables' seed columns).\n")
+        parts.append("| file | key | seed |\n|---|---|---|")
+        parts.append("\n".join(f"| `{a}` | `{md_cell(b)}` | {md_cell(c)} |" for a, b, c in seeds) + "\n")
+    else:
+        parts.append("_(no seeds found)_\n")
+    cited = {s for j in judgements for s in j.claim.source + j.claim.baseline + j.claim.context}
+    cited |= {s for j in judgements if j.claim.tolerance is not None
+              for s in (j.claim.tolerance.sd if isinstance(j.claim.tolerance.sd, tuple) else (j.claim.tolerance.sd,)) if s}
     unclaimed = sorted(k for k in values if k not in cited)
     parts.append("## Reproduced values not tied to a claim\n")
     if unclaimed:
@@ -358,3 +613,8 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
 def write_report(inp: ReportInputs = ReportInputs()) -> Path:
     """Build the report and write it atomically to ``inp.out``; returns the path."""
     return write_text(inp.path(inp.out), build_report(inp))
+
+
+__all__ = ["ReportInputs", "PaperFigure", "build_report", "write_report", "fmt_value", "md_cell", "claims_markdown",
+           "section_summary_markdown", "tables_markdown", "collect_seeds", "read_lock", "load_paper_figures",
+           "load_report_text", "select_rows", "parse_evidence", "BY_CONSTRUCTION", "NOT_REPRODUCIBLE", "SETTING"]

@@ -15,10 +15,11 @@ from study.io import write_json
 VALUES_DIR = Path("results/values")
 
 
-def write_values(area: str, values: dict[str, Any], directory: Path = VALUES_DIR) -> Path:
-    """Merge ``{id: value | {"value", "note"}}`` into ``directory/area.json`` (atomic)."""
+def write_values(area: str, values: dict[str, Any], directory: Path = VALUES_DIR, replace: bool = False) -> Path:
+    """Merge ``{id: value | {"value", "note"}}`` into ``directory/area.json`` (atomic); with ``replace`` the file
+    holds exactly ``values`` (for an area with a single writer, so ids it no longer writes do not linger)."""
     path = Path(directory) / f"{area}.json"
-    old = json.loads(path.read_text()) if path.exists() else {}
+    old = json.loads(path.read_text()) if path.exists() and not replace else {}
     for k, v in values.items():
         old[k] = v if isinstance(v, dict) else {"value": v, "note": ""}
     return write_json(path, dict(sorted(old.items())))

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
-from study.output.claims import (DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, judge, load_claims, parse_claim,
-                          parse_claims)
+from study.output.claims import (BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
+                                 fill, judge, load_claims, parse_claim, parse_claims)
 from study.errors import DegenerateGeometryError, InputError
 from study.output.report import ReportInputs, build_report, fmt_value
 from study.output.values import write_values
@@ -25,7 +25,7 @@ PAPER = (Path("/work/shared/seed/000_e0461ae09f154913.txt"))
 
 def claim(**kw):
     base = {"id": "x", "section": "S", "location": "L", "text": "t", "paper": 1.0, "source": "a:x",
-            "tolerance": {"abs": 0.1, "reason": "r"}}
+            "tolerance": {"abs": 0.1, "reason": "r"}, "evidence": ["results/tables/t.csv"]}
     base.update(kw)
     return parse_claim({k: v for k, v in base.items() if v is not None}, 0)
 
@@ -59,11 +59,52 @@ def test_missing_value_is_never_reproduced():
 
 
 def test_not_reproducible_is_kept_even_with_a_value():
-    c = claim(source=None, tolerance=None, paper="UP6 robot", verdict=NOT_REPRODUCIBLE, why="hardware")
+    c = claim(source=None, tolerance=None, evidence=None, paper="UP6 robot", kind="not reproducible", why="hardware")
     assert judge(c, {}).verdict == NOT_REPRODUCIBLE and judge(c, {}).note == "hardware"
-    c2 = claim(verdict=NOT_REPRODUCIBLE, why="no paper value")
+    c2 = claim(kind="not reproducible", why="no paper value")
     j = judge(c2, vals(7.0, "ours"))
     assert j.verdict == NOT_REPRODUCIBLE and j.reproduced == 7.0
+
+
+def test_settings_by_construction_and_beyond():
+    s = claim(kind="setting", paper=25.0, tolerance={"abs": 0, "reason": "setting"})
+    assert judge(s, vals(25.0)).verdict == SETTING
+    assert judge(s, vals(20.0)).verdict == DIFFERS  # a departure from the paper's setting is a difference
+    b = claim(kind="by construction", why="arithmetic: 50 / (5 + 5)", tolerance=None)
+    j = judge(b, vals(5.0))
+    assert j.verdict == BY_CONSTRUCTION and j.reproduced == 5.0 and "arithmetic" in j.note
+    assert judge(b, {}).verdict == MISSING
+    shown = claim(kind="beyond", paper="no paper value", tolerance=None)
+    assert judge(shown, vals(21)).verdict == SHOWN
+    beyond = claim(kind="beyond")
+    assert judge(beyond, vals(1.05)).verdict == REPRODUCED and judge(beyond, vals(1.5)).verdict == DIFFERS
+
+
+def test_multi_source_claims_judge_every_element():
+    c = claim(source=["a:x", "a:y"], paper=[2.0, 1.0], compare="at_most",
+              tolerance={"abs": [0.0, 0.5], "reason": "r"}, context=["a:z"])
+    v = {"a:x": {"value": 1.5, "note": "n"}, "a:y": {"value": 1.4, "note": "n"}, "a:z": {"value": 3, "note": ""}}
+    j = judge(c, v)
+    assert j.verdict == REPRODUCED and j.reproduced == [1.5, 1.4] and "z = 3" in j.note
+    v["a:y"]["value"] = 1.6  # 1.6 > 1.0 + 0.5
+    assert judge(c, v).verdict == DIFFERS
+    del v["a:y"]
+    assert judge(c, v).verdict == MISSING
+    per = claim(source=["a:x", "a:y"], paper=[1.0, 1.0], compare=["at_most", "at_least"],
+                tolerance={"abs": 0, "reason": "r"})
+    assert judge(per, {"a:x": {"value": 0.5}, "a:y": {"value": 1.5}}).verdict == REPRODUCED
+    assert judge(per, {"a:x": {"value": 1.5}, "a:y": {"value": 1.5}}).verdict == DIFFERS
+    with pytest.raises(InputError, match="2 paper values"):
+        claim(source=["a:x", "a:y"], paper=1.0)
+    with pytest.raises(InputError, match="one per element"):
+        claim(source=["a:x", "a:y"], paper=[1.0, 2.0], tolerance={"abs": [1, 2, 3], "reason": "r"})
+
+
+def test_placeholders_are_filled_from_the_values():
+    v = {"a:x": {"value": 0.01234, "note": ""}, "a:l": {"value": [1.5, -2.25]}}
+    assert fill("{a:x|pct} and {a:x|.3f}; {a:l[1]|abs,.1f}; {a:l}; {a:none}", v) == "1.2 % and 0.012; 2.2; [1.5, -2.25]; —"
+    c = claim(explanation="it is {a:x|.2g}")
+    assert judge(c, vals(5.0)).note == "it is 5"
 
 
 def test_lists_bools_strings_and_bounds():
@@ -125,8 +166,12 @@ def test_tolerance_from_a_standard_deviation_value():
     ({"tolerance": None}, "needs a 'tolerance'"),
     ({"tolerance": {"abs": 0.1}}, "reason"),
     ({"tolerance": {"abs": -1, "reason": "r"}}, "non-negative"),
-    ({"verdict": "reproduced"}, "only"),
-    ({"verdict": NOT_REPRODUCIBLE}, "needs a 'why'"),
+    ({"kind": "reproduced"}, "kind"),
+    ({"kind": "not reproducible"}, "needs a 'why'"),
+    ({"verdict": "reproduced"}, "unknown key"),
+    ({"evidence": None}, "evidence"),
+    ({"evidence": ["paper/x.md"]}, "evidence"),
+    ({"range": [1, 0]}, "range"),
     ({"compare": "about"}, "compare"),
     ({"colour": "red"}, "unknown key"),
     ({"paper": {"a": 1}}, "paper"),
@@ -138,7 +183,8 @@ def test_malformed_claims_are_named(bad, msg):
 
 
 def test_duplicate_ids_and_empty_files_are_rejected(tmp_path):
-    one = {"id": "x", "section": "S", "location": "L", "text": "t", "paper": True, "source": "a:x"}
+    one = {"id": "x", "section": "S", "location": "L", "text": "t", "paper": True, "source": "a:x",
+           "evidence": "results/values/a.json"}
     with pytest.raises(InputError, match="used twice"):
         parse_claims({"claim": [one, dict(one)]})
     with pytest.raises(InputError, match=r"\[\[claim\]\]"):
@@ -151,8 +197,8 @@ def test_duplicate_ids_and_empty_files_are_rejected(tmp_path):
 # ---------------------------------------------------------------------------- the real claims.toml
 def test_claims_toml_is_well_formed_and_covers_the_worked_example():
     claims = load_claims(ROOT / "paper/claims.toml")  # validates every entry, unique ids
-    assert len(claims) >= 50
-    by_source = {c.source: c for c in claims if c.source}
+    assert len(claims) >= 80
+    by_source = {s: c for c in claims for s in c.source}
     printed = {"a1": 0.0224, "a2": 0.0676, "a3": -0.0039, "b1": 0.0238, "b2": 0.0670, "b3": -0.0003,
                "Lx": 2.2518, "Ly": -0.8048, "L12x": 0.8688, "L12y": -0.3105, "L12z": 0.3858, "dLx": 0.3064,
                "dLy": -0.1053, "dL12x": 0.0180, "dL12y": -0.0048, "dL12z": -0.0445}
@@ -162,11 +208,41 @@ def test_claims_toml_is_well_formed_and_covers_the_worked_example():
     for cam, truth in (("c1", C1), ("c2", C2)):
         for k, v in truth.as_dict().items():
             assert by_source[f"calibration:{cam}_{k}"].paper == pytest.approx(v)
-    assert by_source["experiments:k_theta"].paper == 0.4
-    assert by_source["experiments:Kp"].paper == [0.3, 0.5, 0.5]
-    assert by_source["sensitivity:eq58_dL"].paper == 0.001
-    assert by_source["sensitivity:vib_gain"].paper == 5
-    assert all(c.why for c in claims if c.verdict == NOT_REPRODUCIBLE)
+    assert by_source["derived:exp1_k_theta"].paper == 0.4 and by_source["derived:exp1_k_theta"].kind == "setting"
+    assert by_source["derived:exp1_Kp"].paper == [0.3, 0.5, 0.5]
+    assert by_source["claims:eq58_exact_dL"].paper == [0.001, 0.001]
+    assert all(c.why for c in claims if c.fixed)
+    # each paper statement once: no source judges two of the paper's statements, except k_s, which two statements
+    # contradict ((42): 0 < k_s < 1; VII-A: k_s = 25 mm), both judged against the one value used
+    from collections import Counter
+    twice = {s for s, n in Counter(s for c in claims if c.kind != "beyond" for s in c.source).items() if n > 1}
+    assert twice <= {"derived:exp1_k_s_mm"}, f"sources counted twice: {sorted(twice)}"
+    # every claim names its evidence, and a difference has a one-line reason or an explanation
+    assert all(c.evidence for c in claims if c.source and not c.fixed)
+    assert all(c.section == "Beyond the paper" for c in claims if c.kind == "beyond")
+
+
+def test_claims_name_existing_evidence_and_the_report_text_resolves():
+    """The evidence files exist in the committed results (tables of areas not yet run are skipped), and every
+    placeholder of paper/report.toml names a value that exists wherever its area file does."""
+    from study.output.report import load_report_text, parse_evidence
+    from study.output.values import read_values
+
+    claims = load_claims(ROOT / "paper/claims.toml")
+    for c in claims:
+        for ev in c.evidence:
+            path, _ = parse_evidence(ev)
+            stem = Path(path).stem
+            if stem.startswith("claims") and not (ROOT / path).exists():
+                continue  # the ledger's own study, regenerated by make reproduce
+            assert (ROOT / path).exists(), f"{c.id}: evidence {path} does not exist"
+    values = read_values(ROOT / "results/values")
+    text = load_report_text(ROOT / "paper/report.toml")
+    for h in text["headlines"]:
+        for key in re.findall(r"\{([a-z0-9_]+:[A-Za-z0-9_.\-]+?)(?:\[\d+\])?(?:\|[^}]*)?\}", h):
+            area = key.split(":")[0]
+            if (ROOT / "results/values" / f"{area}.json").exists():
+                assert key in values, f"headline placeholder {key} has no value"
 
 
 @pytest.mark.skipif(not PAPER.exists(), reason="paper text not available")
@@ -190,14 +266,20 @@ def make_tree(root: Path) -> ReportInputs:
     (root / "paper/claims.toml").write_text(
         '[[claim]]\nid = "k"\nsection = "VI-A"\nlocation = "p"\ntext = "kx = 2499.9"\npaper = 2499.9\n'
         'unit = "px"\nsource = "calibration:c1_kx"\ntolerance = { rel = 0.01, reason = "r" }\n'
+        'evidence = ["results/tables/t.csv?quantity=a1"]\n'
         '[[claim]]\nid = "m"\nsection = "VI-A"\nlocation = "p"\ntext = "five"\nreading = "our reading"\npaper = 5\n'
-        'source = "sensitivity:vib_gain"\ntolerance = { abs = 0, reason = "r" }\n'
+        'source = "sensitivity:vib_gain"\ntolerance = { abs = 0, reason = "r" }\nevidence = ["results/tables/t.csv"]\n'
         '[[claim]]\nid = "h"\nsection = "VII"\nlocation = "p"\ntext = "UP6"\npaper = "UP6"\n'
-        'verdict = "not reproducible in simulation"\nwhy = "hardware"\n', encoding="utf-8")
+        'kind = "not reproducible"\nwhy = "hardware"\n'
+        '[[claim]]\nid = "b"\nsection = "Beyond the paper"\nlocation = "p"\ntext = "ours"\npaper = 1.0\n'
+        'kind = "beyond"\nsource = "calibration:extra"\ntolerance = { abs = 0, reason = "r" }\ncompare = "at_least"\n'
+        'evidence = ["results/values/calibration.json"]\n', encoding="utf-8")
+    (root / "requirements.lock").write_text("# Python 3.11\nnumpy==2.4.6 \\\n    --hash=sha256:00\n", encoding="utf-8")
     write_values("calibration", {"c1_kx": {"value": 2501.2, "note": "closed form | 20 views"}, "extra": 3},
                  root / "results/values")
     (root / "results/tables").mkdir(parents=True)
-    (root / "results/tables/t.csv").write_text("quantity,paper,reproduced\na1,0.0224,0.02237123\n")
+    (root / "results/tables/t.csv").write_text("quantity,paper,reproduced,seed\na1,0.0224,0.02237123,11\n"
+                                               "a2,0.0676,0.0676,12\n")
     (root / "scenes").mkdir()
     (root / "scenes/s.toml").write_text('kind = "x"\nseed = 7\n[views]\nnoise_seed = 9\n')
     return ReportInputs(root=root)
@@ -210,16 +292,42 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     inp2 = make_tree(tmp_path / "b")  # same contents elsewhere: same bytes (no absolute paths)
     assert build_report(inp2) == text
     assert str(tmp_path) not in text
-    row = next(line for line in text.splitlines() if line.startswith("| `k` |"))
+    row = next(line for line in text.splitlines() if "`k`" in line and line.startswith("| <a id"))
     assert "2501.2 px" in row and "| reproduced |" in row and "closed form \\| 20 views" in row
-    row = next(line for line in text.splitlines() if line.startswith("| `m` |"))
+    assert "[t.csv](../results/tables/t.csv)" in row and "quantity=a1" in row
+    row = next(line for line in text.splitlines() if "`m`" in line and line.startswith("| <a id"))
     assert "**missing**" in row and "*read as: our reading*" in row
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
-    assert "| VI-A | 1 | 0 | 1 | 0 |" in text and "| VII | 0 | 0 | 0 | 1 |" in text  # counts per section
-    assert "`calibration:extra`" in text  # a value no claim uses is listed
+    assert "| **total** | **3** |" in text  # the beyond row is not counted with the paper's statements
+    assert "Beyond the paper (not counted above): 1 additions of ours; 1 meet our threshold" in text
+    assert "| VI-A | 1 | 0 | 0 | 0 | 1 | 0 | 2 |" in text and "| VII | 0 | 0 | 0 | 0 | 0 | 1 | 1 |" in text
+    assert "`calibration:extra`" in text and "holds" in text  # the beyond row, judged against its threshold
     assert "| `scenes/s.toml` | `seed` | 7 |" in text and "views.noise_seed" in text
+    assert "| `results/tables/t.csv` | `seed column` | 11, 12 |" in text
     assert "### Fig. 9." in text and "no <code>results/figures/fig9*.png</code>" in text
     assert "0.022371" in text  # table cells rounded to 5 significant digits
+    tables = text[text.index("## Tables behind the claims"):text.index("## Seeds")]
+    assert "| a1 |" in tables and "| a2 |" in tables  # the whole small table (claim m names it unfiltered)
+    assert "numpy 2.4.6" in text and "Python 3.11" in text and "not recorded" in text
+    (tmp_path / "a/results/runtime.json").write_text('{"reproduce_seconds": 300, "date": "2026-01-02", '
+                                                     '"machine": {"cores": 2}}', encoding="utf-8")
+    text2 = build_report(inp)
+    assert "took 300 s" in text2 and "cores: 2" in text2 and text2 == build_report(inp)
+
+
+def test_tables_show_only_the_rows_the_claims_use(tmp_path):
+    from study.output.report import select_rows
+
+    head, body = ["a", "b"], [["1", "x"], ["2.0", "y"], ["3", "x"]]
+    assert select_rows(head, body, [("a", "2")]) == [1] and select_rows(head, body, [("b", "x")]) == [0, 2]
+    assert select_rows(head, body, [("b", "x"), ("a", "3")]) == [2] and select_rows(head, body, [("c", "1")]) == []
+    inp = make_tree(tmp_path)
+    doc = (tmp_path / "paper/claims.toml").read_text().replace('evidence = ["results/tables/t.csv"]\n', "")
+    (tmp_path / "paper/claims.toml").write_text(doc.replace('source = "sensitivity:vib_gain"', 'source = "sensitivity:vib_gain"\n'
+                                                              'evidence = ["results/values/sensitivity.json"]'))
+    text = build_report(inp)
+    tables = text[text.index("## Tables behind the claims"):text.index("## Seeds")]
+    assert "| a1 |" in tables and "| a2 |" not in tables and "the 1 rows the claims use" in tables
 
 
 def test_report_links_figures_relative_to_the_report(tmp_path):
@@ -233,6 +341,17 @@ def test_report_links_figures_relative_to_the_report(tmp_path):
     assert 'src="../results/figures/fig1_parallels.png"' in fig1 and "fig10_other" not in fig1
     tail = text[text.index("## Further figures"):]
     assert "fig10_other" in tail and "calibration_accuracy" in tail
+    assert "**no caption**" in tail  # the tree's figures.toml captions none of these
+
+
+def test_every_committed_figure_has_a_caption():
+    from study.output.report import load_paper_figures
+
+    figures, captions = load_paper_figures(ROOT / "paper/figures.toml")
+    numbered = {f.number for f in figures}
+    for png in sorted((ROOT / "results/figures").glob("*.png")):
+        m = re.match(r"^fig(\d+)(?![0-9])", png.stem)
+        assert (m and int(m.group(1)) in numbered) or png.stem in captions, f"{png.name} has no caption"
 
 
 def test_report_script_error_is_one_line(tmp_path):
@@ -298,8 +417,62 @@ def test_trajectory_facts_against_a_hand_made_run():
     assert f["max_step_mm"] == 25 and f["constant_steps"] == 3 and f["moves_before_distance"] == 2
     # 7 estimates: first ceil(14/3) = 5 (median of 20, 10, 6, 2, 0.5 = 6), last 2 (median of 0.2, 0.1 = 0.15)
     assert f["distance_abs_err_early_mm"] == pytest.approx(6.0) and f["distance_abs_err_end_mm"] == pytest.approx(0.15)
+    # relative: 20/50, 10/30, 6/20, 2/10, 0.5/5 (median 0.3) against 0.2/2, 0.1/1 (median 0.1)
+    assert f["distance_rel_err_early"] == pytest.approx(0.3) and f["distance_rel_err_end"] == pytest.approx(0.1)
     assert f["end_more_precise"] is True
+    df2 = df.copy()
+    df2.loc[7:, "est_distance_mm"] = [2.0 * 1.5, 1.0 * 1.5]  # 50 % off at the end: the absolute error still shrinks
+    g = trajectory_facts(df2, "pose_based")
+    assert g["distance_abs_err_end_mm"] < g["distance_abs_err_early_mm"] and g["end_more_precise"] is False
     with pytest.raises(InputError, match="no rows for method"):
         trajectory_facts(df, "position_based")
     with pytest.raises(InputError, match="missing column"):
         trajectory_facts(df.drop(columns="phase"), "pose_based")
+
+
+def test_readme_states_the_verdict_counts_the_generator_produces():
+    """README.md's counts are the report's, once every value exists (a branch whose ledger results were not
+    regenerated yet has missing values: then the counts are not final and the check is skipped)."""
+    from collections import Counter
+
+    from study.output.claims import judge_all
+    from study.output.values import read_values
+
+    js = judge_all(load_claims(ROOT / "paper/claims.toml"), read_values(ROOT / "results/values"))
+    if any(j.verdict == MISSING for j in js):
+        pytest.skip("results/values are incomplete: regenerate with make reproduce")
+    paper = [j for j in js if j.claim.kind != "beyond"]
+    n = Counter(j.verdict for j in paper)
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    want = (f"judges {len(paper)} statements of the paper, each once and each by a computation that could have come "
+            f"out otherwise: {n[REPRODUCED]} reproduced, {n[DIFFERS]} differ, {n[SETTING]} are settings the "
+            f"reproduction uses, {n[BY_CONSTRUCTION]} holds by construction, {n[NOT_REPRODUCIBLE]} are not "
+            f"reproducible in simulation")
+    assert want in readme, f"README.md should say: {want}"
+    assert f"{len(js) - len(paper)} additions of ours" in readme
+
+
+def test_sweep_facts_against_hand_made_tables(tmp_path):
+    """The slope of the line-pose error, the 1R2 ratio and the cross-ratio exponents from tables built from known
+    laws (error = 1.3 sigma; err = 0.02 sigma r_de / r^2 as (69) predicts)."""
+    import pandas as pd
+
+    from study.output.derived import sweep_values
+
+    s = np.array([0.1, 0.2, 0.5, 1.0, 2.0])
+    pd.DataFrame({"sigma_px": s, "median_deg": 1.3 * s}).to_csv(tmp_path / "pose_line_direction_noise.csv", index=False)
+    pd.DataFrame({"lines_per_group": [2, 10], "sigma_px": 0.5, "method": "paper",
+                  "R12_median_deg": [2.0, 1.5]}).to_csv(tmp_path / "pose_relative_rotation.csv", index=False)
+    rng = np.random.default_rng(1)
+    r = rng.uniform(2, 20, 40)
+    rde = rng.uniform(30, 200, 40)
+    sig = rng.choice([0.01, 0.1], 40)
+    mc = 0.02 * sig * rde / r**2
+    pd.DataFrame({"failed": 0, "pred67_rms_rel": 0.01, "mc_rms_rel": mc, "sigma_px": sig, "r_px": r, "r_prev_px": r,
+                  "r_de_px": rde, "mc_over_pred69": 1.0}).to_csv(tmp_path / "sensitivity_linearization_cross_ratio.csv",
+                                                                  index=False)
+    v = sweep_values(tmp_path)
+    assert v["line_error_noise_slope"]["value"] == pytest.approx(1.0, abs=1e-4)
+    assert v["R12_more_lines_ratio"]["value"] == pytest.approx(0.75)
+    assert v["cr_error_exponents"]["value"] == pytest.approx([1.0, 2.0], abs=1e-3)
+    assert np.isnan(v["eq69_break_r_over_rde"]["value"])  # the ratio is 1 everywhere: (69) never breaks
