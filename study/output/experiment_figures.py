@@ -45,13 +45,43 @@ def scenes_figure(images: list[list[np.ndarray]], row_titles: list[str], cols=("
     return fig
 
 
-def trajectory_3d(ax, df: pd.DataFrame, target: np.ndarray, label: str, **kw) -> None:
-    ax.plot(df.x_mm, df.y_mm, df.z_mm, marker=".", ms=3, label=label, **kw)
-    ax.scatter(*df.iloc[0][["x_mm", "y_mm", "z_mm"]].to_numpy(), marker="o", s=20, color=kw.get("color", "C0"))
-    ax.scatter(*target, marker="*", s=80, color="k")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_zlabel("z (mm)")
+def trajectory_panels(fig, dfs: list[tuple[pd.DataFrame, str, str]], target: np.ndarray, title: str,
+                      mark_constant: bool = False) -> None:
+    """Trajectories of the tool point in W_r, readable where a 3-D plot along the view direction is not: each
+    coordinate against the control step (left), and the distance of the tool point from the straight line from its
+    start to the object's centre (right: how far the path is from a line, which (43) assumes).
+    ``dfs``: (trajectory rows of one method, label, colour)."""
+    gs = fig.add_gridspec(3, 2, width_ratios=[1.25, 1.0], hspace=0.12, wspace=0.3)
+    axes = [fig.add_subplot(gs[i, 0]) for i in range(3)]
+    for a in axes[1:]:
+        a.sharex(axes[0])
+    for i, (k, ax) in enumerate(zip("xyz", axes)):
+        for df, label, color in dfs:
+            ax.plot(df.step, df[f"{k}_mm"], ".-", ms=3, color=color, label=label)
+            if mark_constant:
+                c = df[df.phase == "constant"]
+                ax.plot(c.step, c[f"{k}_mm"], "o", ms=5, mfc="none", color="C3",
+                        label=f"first {len(c)} steps: constant step length (42)")
+        ax.axhline(target[i], color="k", ls=":", lw=1, label="object centre")
+        ax.set_ylabel(f"{k}_r (mm)")
+        if i < 2:
+            ax.tick_params(labelbottom=False)
+    axes[-1].set_xlabel("control step")
+    axes[0].legend(fontsize=6, loc="best")
+    axp = fig.add_subplot(gs[:, 1])
+    for df, label, color in dfs:
+        P = df[["x_mm", "y_mm", "z_mm"]].to_numpy(float)
+        u = (target - P[0]) / np.linalg.norm(target - P[0])
+        d = P - P[0]
+        dev = np.linalg.norm(d - np.outer(d @ u, u), axis=-1)
+        axp.plot(df.step, dev, ".-", ms=3, color=color, label=label)
+        if mark_constant:
+            c = df.phase.to_numpy() == "constant"
+            axp.plot(df.step[c], dev[c], "o", ms=5, mfc="none", color="C3")
+    axp.set_xlabel("control step")
+    axp.set_ylabel("distance from the straight line start -> object centre (mm)")
+    axp.set_title("departure from a straight approach", fontsize=7)
+    fig.suptitle(title, fontsize=8)
 
 
 def unwrap_deg(x: pd.Series | np.ndarray) -> np.ndarray:
@@ -72,13 +102,9 @@ def fig7_figures(df: pd.DataFrame, spec) -> dict:
     figs = {}
     target = spec.scene.object_center
     # (a) trajectory
-    fig = plt.figure(figsize=(5.2, 4.4))
-    ax = fig.add_subplot(projection="3d")
-    const = df[df.phase == "constant"]
-    trajectory_3d(ax, df, target, "tool end point", color="C0")
-    ax.plot(const.x_mm, const.y_mm, const.z_mm, "o", ms=4, mfc="none", color="C3", label="constant steps (42)")
-    ax.legend(fontsize=7)
-    ax.set_title(f"Fig. 7(a) trajectory in W_r ({len(df) - 1} steps; * = object centre)", fontsize=8)
+    fig = plt.figure(figsize=(7.4, 4.6))
+    trajectory_panels(fig, [(df, "tool end point", "C0")], target,
+                      f"Fig. 7(a) trajectory of the tool end point in W_r ({len(df) - 1} steps)", mark_constant=True)
     figs["fig7a_trajectory"] = fig
     # (b) Euler angles
     fig, axes = plt.subplots(3, 1, figsize=(5.2, 5.0), sharex=True)
@@ -130,12 +156,9 @@ def fig8_figures(df: pd.DataFrame, spec) -> dict:
     figs = {}
     target = spec.scene.object_center
     methods = [("pose_based", "C0"), ("position_based", "C1")]
-    fig = plt.figure(figsize=(5.2, 4.4))
-    ax = fig.add_subplot(projection="3d")
-    for m, c in methods:
-        trajectory_3d(ax, df[df.method == m], target, METHOD_LABEL[m], color=c)
-    ax.legend(fontsize=7)
-    ax.set_title("Fig. 8(a) trajectories of the tool tip in W_r (* = object centre)", fontsize=8)
+    fig = plt.figure(figsize=(7.4, 4.6))
+    trajectory_panels(fig, [(df[df.method == m], METHOD_LABEL[m], c) for m, c in methods], target,
+                      "Fig. 8(a) trajectories of the tool tip in W_r")
     figs["fig8a_trajectories"] = fig
     fig, axes = plt.subplots(3, 1, figsize=(5.2, 5.0), sharex=True)
     des = spec.scene.desired_R[:, 2]
@@ -149,20 +172,26 @@ def fig8_figures(df: pd.DataFrame, spec) -> dict:
     axes[-1].set_xlabel("control step")
     axes[0].set_title("Fig. 8(b) tool direction (true) in the robot frame", fontsize=8)
     figs["fig8b_tool_directions"] = fig
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.2, 5.0), sharex=True)
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(5.2, 6.6), sharex=True)
     for m, c in methods:
         d = df[df.method == m]
-        lab = "cross ratio, filtered" if m == "pose_based" else "stereo triangulation"
+        lab = "cross ratio (43), filtered" if m == "pose_based" else "stereo triangulation"
         ax1.plot(d.step, d.est_distance_mm, "o-", ms=3, color=c, label=f"{METHOD_LABEL[m]}: {lab}")
         ax1.plot(d.step, d.true_distance_mm, ":", color=c, label=f"{METHOD_LABEL[m]}: true")
-        ax2.semilogy(d.step, (d.est_distance_mm - d.true_distance_mm).abs().clip(lower=1e-3), ".-", color=c,
+        for cam, ls in (("c1", "-"), ("c2", "--")):
+            ax2.plot(d.step, d[f"image_distance_{cam}_px"], ls, marker=".", ms=3, color=c,
+                     label=f"{METHOD_LABEL[m]}, camera {cam.upper()}")
+        ax3.semilogy(d.step, (d.est_distance_mm - d.true_distance_mm).abs().clip(lower=1e-3), ".-", color=c,
                      label=METHOD_LABEL[m])
-    ax1.set_ylabel("distance (mm)")
+    ax1.set_ylabel("Cartesian distance (mm)")
     ax1.legend(fontsize=6)
-    ax2.set_ylabel("|estimated - true| (mm)")
-    ax2.set_xlabel("control step")
-    ax2.legend(fontsize=7)
-    ax1.set_title("Fig. 8(c) estimated tool-object distances", fontsize=8)
+    ax2.set_ylabel("image distance r_de (px)")
+    ax2.legend(fontsize=6)
+    ax3.set_ylabel("|estimated - true| (mm)")
+    ax3.set_xlabel("control step")
+    ax3.legend(fontsize=6)
+    ax1.set_title("Fig. 8(c) tool-object distances in Cartesian and image space", fontsize=8)
+    fig.tight_layout()
     figs["fig8c_distances"] = fig
     return figs
 

@@ -37,11 +37,17 @@ def _set_equal_3d(ax, points: np.ndarray, pad: float = 0.05, zoom: float = 1.0) 
 RIG_LABELS = ("x_w (mm)", "y_w (mm)", "z_w (mm, up)")
 
 
-def _style_3d(ax, elev: float, azim: float, labels: tuple[str, str, str] = ("x (mm)", "y (mm)", "z (mm)")) -> None:
+def _style_3d(ax, elev: float, azim: float, labels: tuple[str, str, str] = ("x (mm)", "y (mm)", "z (mm)"),
+              ticks: tuple[int, int, int] = (4, 4, 4)) -> None:
+    """View, axis labels and at most ``ticks`` tick labels per axis (more crowd each other in a 3-D view)."""
+    from matplotlib.ticker import MaxNLocator
+
     ax.view_init(elev=elev, azim=azim)
-    ax.set_xlabel(labels[0], labelpad=-2, fontsize=7)
-    ax.set_ylabel(labels[1], labelpad=-2, fontsize=7)
-    ax.set_zlabel(labels[2], labelpad=-2, fontsize=7)
+    ax.set_xlabel(labels[0], labelpad=2, fontsize=7)
+    ax.set_ylabel(labels[1], labelpad=2, fontsize=7)
+    ax.set_zlabel(labels[2], labelpad=2, fontsize=7)
+    for axis, n in zip((ax.xaxis, ax.yaxis, ax.zaxis), ticks):
+        axis.set_major_locator(MaxNLocator(n))
     ax.tick_params(labelsize=6, pad=0)
 
 
@@ -52,8 +58,9 @@ def draw_frame(ax, origin: np.ndarray, axes_cols: np.ndarray, length: float, nam
     for i in range(3):
         d = axes_cols[:, i] * length
         ax.quiver(*o, *d, color=AXIS_COLORS[i], lw=lw, arrow_length_ratio=0.18)
-        ax.text(*(o + 1.12 * d), labels[i], color=AXIS_COLORS[i], fontsize=7)
-    ax.text(*(o - 0.25 * length * axes_cols[:, 2]), name, fontsize=8, weight="bold")
+        ax.text(*(o + 1.15 * d), labels[i], color=AXIS_COLORS[i], fontsize=7)
+    if name:  # behind the origin, away from all three arrows and their labels
+        ax.text(*(o - 0.45 * length * axes_cols.sum(axis=1)), name, fontsize=8, weight="bold", ha="center", va="center")
 
 
 def draw_camera(ax, cam: Camera, depth: float, color: str = "0.35", axes_len: float | None = None) -> np.ndarray:
@@ -197,15 +204,17 @@ def fig2_world_frame(corners_w: np.ndarray, title: str = "") -> "plt.Figure":
         ax.plot(*np.stack([p - ext * a_half * n, p + ext * a_half * n]).T, color=GROUP_X, lw=1.8)
         q = centre + s * a_half * n
         ax.plot(*np.stack([q - ext * b_half * o, q + ext * b_half * o]).T, color=GROUP_Y, lw=1.8)
-    ax.text(*(centre + b_half * o + ext * a_half * n), "  group 1 (parallel to X_w)", color=GROUP_X, fontsize=7)
-    ax.text(*(centre + a_half * n + ext * b_half * o), "  group 2 (parallel to Y_w)", color=GROUP_Y, fontsize=7)
+    ax.text(*(centre - b_half * o - ext * a_half * n), "group 1 (parallel to X_w)  ", color=GROUP_X, fontsize=7,
+            ha="right")
+    ax.text(*(centre - a_half * n - ext * b_half * o), "group 2 (parallel to Y_w)  ", color=GROUP_Y, fontsize=7,
+            ha="right")
     for i, p in enumerate(c):
         ax.scatter(*p, color="k", s=12)
-        ax.text(*(p + 0.08 * (p - centre)), f"P{i + 1}", fontsize=8)
+        ax.text(*(p + 0.18 * (p - centre)), f"P{i + 1}", fontsize=8, ha="center")
     draw_frame(ax, centre, axes, 0.8 * min(a_half, b_half), "O_w", labels=("X_w", "Y_w", "Z_w"), lw=2.0)
     pts = np.vstack([c + ext * (c - centre), centre + 0.8 * min(a_half, b_half) * axes[:, 2]])
     _set_equal_3d(ax, pts)
-    _style_3d(ax, elev=30, azim=-60)
+    _style_3d(ax, elev=30, azim=-60, ticks=(5, 5, 2))
     ax.set_title(title or "world frame W of two groups of parallels", fontsize=9)
     return fig
 
@@ -261,7 +270,7 @@ def fig4_pose_sketch(cams: list[Camera], p0: np.ndarray, p1: np.ndarray, fractio
     ax = fig.add_axes([-0.04, -0.05, 0.6, 1.05], projection="3d")
     ext = np.stack([p0 - 0.15 * L, p1 + 0.15 * L])
     ax.plot(*ext.T, color="k", lw=2.0)
-    ax.text(*(p1 + 0.17 * L), "L_k", fontsize=9)
+    ax.text(*(p1 + 0.3 * L), "L_k", fontsize=9)
     dist = max(np.linalg.norm(c.center - p0) for c in (c1, c2))
     pts = [ext]
     for cam, P, col, tag in ((c1, P1, "tab:blue", "1"), (c2, P2, "tab:red", "2")):
@@ -270,19 +279,19 @@ def fig4_pose_sketch(cams: list[Camera], p0: np.ndarray, p1: np.ndarray, fractio
         ax.add_collection3d(Poly3DCollection([np.vstack([cam.center, P])], facecolor=col, alpha=0.15, edgecolor=col))
         for j, p in enumerate(P):
             ax.plot(*np.stack([cam.center, p]).T, color=col, lw=0.8)
-            ax.scatter(*p, color=col, s=14)
-            ax.text(*p, f" P{tag}{j + 1}", color=col, fontsize=8)
+            ax.scatter(*p, color=col, s=14)  # named in the image panels: in 3-D the four points are too close
     ax.quiver(*P1[0], *(P1[1] - P1[0]), color="tab:green", lw=2.2, arrow_length_ratio=0.15)
-    ax.text(*(0.5 * (P1[0] + P1[1])), "  1L_p12", color="tab:green", fontsize=8)
+    up = np.array([0.0, 0.0, 1.0]) * 0.6 * np.linalg.norm(L)
+    ax.text(*(P1[1] + up), "1L_p12 (P11 -> P12)", color="tab:green", fontsize=8, ha="center")
     _set_equal_3d(ax, np.vstack(pts), zoom=1.4)
     _style_3d(ax, elev=24, azim=-62, labels=labels)
     ang = float(angle_between_deg(np.cross(P1[0] - c1.center, P1[1] - c1.center),
                                   np.cross(P2[0] - c2.center, P2[1] - c2.center)))
     ang = min(ang, 180.0 - ang)
-    fig.text(0.02, 0.9, f"interpretation planes of C1 (blue) and C2 (red), {ang:.1f}° apart;\n"
+    fig.text(0.02, 0.9, f"interpretation planes of C1 (blue: P11, P12) and C2 (red: P21, P22), {ang:.1f}° apart;\n"
              "their intersection is the direction 1L_p12 of L_k", fontsize=8)
     for k, (cam, P, col, tag) in enumerate(((c1, P1, "tab:blue", "1"), (c2, P2, "tab:red", "2"))):
-        axi = fig.add_axes([0.57 + 0.22 * k, 0.2, 0.2, 0.6])
+        axi = fig.add_axes([0.58 + 0.22 * k, 0.2, 0.19, 0.6])
         W, H = cam.image_size
         axi.add_patch(plt.Rectangle((0, 0), W - 1, H - 1, fill=False, color="k"))
         seg = cam.project(ext)
@@ -295,6 +304,8 @@ def fig4_pose_sketch(cams: list[Camera], p0: np.ndarray, p1: np.ndarray, fractio
         axi.set_ylim(H + 20, -20)
         axi.set_aspect("equal")
         axi.tick_params(labelsize=6)
+        axi.set_xlabel("u (px)", fontsize=7)
+        axi.set_ylabel("v (px)", fontsize=7, labelpad=1)
         axi.set_title(f"image of {cam.name}", fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
