@@ -68,7 +68,7 @@ from study.geometry.camera import Intrinsics, as_k
 from study.geometry.distortion import as_coefficients, undistort_normalized
 
 __all__ = ["ViewEdges", "RefinementResult", "BatchRefinementResult", "refine", "refine_batch",
-           "cramer_rao_bound", "STATUS", "INFO_COND_MAX", "INFO_RETAINED_MIN"]
+           "cramer_rao_bound", "STATUS", "INFO_COND_MAX", "INFO_RETAINED_MIN", "RESIDUAL_FLOOR_PX"]
 
 _S = np.array([1.0, -1.0, -1.0, 1.0])
 _T = np.array([1.0, 1.0, -1.0, -1.0])
@@ -82,6 +82,9 @@ INFO_COND_MAX = 1e10
 #: Smallest accepted fraction ``S_ii / C_ii`` of a global unknown's information that survives the
 #: elimination of the poses (exactly unobservable parameters keep only rounding error, 1e-16 to 1e-12).
 INFO_RETAINED_MIN = 1e-10
+#: RMS residual (px) below which a view is never rejected by the per-view test: rounding level (noise-free
+#: input leaves 1e-13 to 1e-12 px, whose ratios between views are meaningless), far below any detector's noise.
+RESIDUAL_FLOOR_PX = 1e-6
 #: Per-trial status codes of :func:`refine_batch` (and of the internal fits).
 STATUS = {0: "converged", 1: "iteration limit reached", 2: "ran off: kx or ky left [start / max_change, "
           "start * max_change] (no likelihood maximum near the start)", 3: "invalid start (a point behind the "
@@ -1552,7 +1555,8 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
                 break
             rss, dof, p = _view_stats(fit, pb, covs[0] if covs[1][0] else None, Si)
             info = (covs, p)
-            pm = np.where(alive, p, 1.0)
+            rows = 8.0 + (np.sum(pb.e_w > 0, -1) if pb.edges else 0.0)
+            pm = np.where(alive & (rss > rows * RESIDUAL_FLOOR_PX ** 2), p, 1.0)
             worst = int(np.argmin(pm))
             if not pm[worst] < alpha / alive.sum():
                 break

@@ -293,6 +293,20 @@ def test_a_view_that_disagrees_is_rejected_with_a_reason(kind):
     assert kept.views_used == list(range(12)) and not kept.rejected_views
 
 
+def test_noise_free_views_are_not_rejected_for_rounding_but_a_wrong_one_is():
+    """Noise-free corners leave residuals of 1e-13 px whose ratios between views are meaningless: trials 23
+    and 70 of the 5-view noise-free cell and 139 of the 12-view one had a view rejected for them."""
+    for n, trials in ((5, (23, 70)), (12, (139,))):
+        cell = make_cell(SPEC, n, 0.0, 140)
+        for i in trials:
+            res = refine(cell.uv[i], calibrate(cell.uv[i], 4))
+            assert not res.rejected_views and np.allclose(res.intrinsics.array, C1.array, rtol=1e-10)
+    c = cell.uv[139].copy()
+    c[2, 1] += [0.6, -0.8]
+    bad = refine(c, calibrate(c, 4))
+    assert [j for j, _ in bad.rejected_views] == [2] and np.allclose(bad.intrinsics.array, C1.array, rtol=1e-10)
+
+
 def test_clean_views_are_rarely_rejected():
     rng, R, t = _poses(12, 12)
     c0 = _corners(R, t)
