@@ -1,10 +1,12 @@
-"""``study calibrate VIEWS.json --model {1,3,4} [--principal-point U0,V0] [--refine]`` (Sec. III).
+"""``study calibrate VIEWS.json --model {1,3,4} [--principal-point U0,V0] [--refine [--distortion {none,k1,k1k2}]]``
+(Sec. III).
 
 Reads ``{"image_size": [W, H], "views": [{"corners": [[u1,v1],[u2,v2],[u3,v3],[u4,v4]]}, ...]}`` (corners in
 the order P1..P4 of Fig. 1) and prints one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``,
 ``views_used``, ``rejected_views`` (``[{"index", "reason"}]``), ``principal_point`` (how it was obtained)
-and, with ``--refine``, the maximum-likelihood values with ``stderr``, ``rms_reprojection_px`` and the
-closed form under ``closed_form``. Bad input exits with status 2 and one line on stderr: among it a view
+and, with ``--refine``, the maximum-likelihood values with ``stderr``, ``rms_reprojection_px``, ``distortion``
+(OpenCV's order k1, k2, p1, p2, k3; estimated with ``--distortion``), the refinement's ``warnings`` and
+``refinement_rejected_views`` and the closed form under ``closed_form``. Bad input exits with status 2 and one line on stderr: among it a view
 whose corners are not a convex quadrilateral in the order P1..P4, a non-integer ``image_size`` and, when
 ``image_size`` is given, a corner outside the image.
 """
@@ -22,6 +24,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="model 1 only: the known principal point (default: the image centre ((W-1)/2, (H-1)/2))")
     parser.add_argument("--refine", action="store_true",
                         help="maximum-likelihood refinement of the closed form, with standard errors")
+    parser.add_argument("--distortion", choices=("none", "k1", "k1k2"), default="none",
+                        help="with --refine: radial lens distortion estimated jointly (OpenCV's k1, or k1 and k2)")
 
 
 def _parse_pp(text: str):
@@ -104,14 +108,19 @@ def run(args: argparse.Namespace) -> int:
     out["views_used"] = res.views_used
     out["rejected_views"] = [{"index": i, "reason": r} for i, r in res.rejected_views]
     out["method"] = "closed form (Sec. III)"
+    if args.distortion != "none" and not args.refine:
+        raise InputError("--distortion: the distortion is estimated by the refinement; add --refine")
     if args.refine:
         from study.geometry.refine import refine
 
-        ref = _named(lambda: refine(corners, res, model=args.model), args.views)
+        ref = _named(lambda: refine(corners, res, model=args.model, distortion=args.distortion), args.views)
         out.update(ref.intrinsics.as_dict())
         out["method"] = "maximum-likelihood refinement of the closed form"
         out["views_refined"] = ref.views_used  # also views the closed form rejected for parallel sides
-        out["stderr"] = {k: ref.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+        out["refinement_rejected_views"] = [{"index": i, "reason": r} for i, r in ref.rejected_views]
+        out["warnings"] = ref.warnings
+        out["distortion"] = [float(x) for x in ref.distortion]
+        out["stderr"] = {k: ref.stderr[k] for k in ("kx", "ky", "u0", "v0", "k1", "k2") if k in ref.stderr}
         out["rms_reprojection_px"] = ref.rms_reprojection_px
         out["initial_rms_reprojection_px"] = ref.initial_rms_px
         out["aspect_ratio"] = ref.aspect
