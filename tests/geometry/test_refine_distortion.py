@@ -346,3 +346,23 @@ def test_bad_edge_input():
         refine(c, C1, edge_sigma_ratio=0.0)
     with pytest.raises(InputError, match="distortion"):
         cramer_rao_bound(C1, R, t, A, B, 0.3, distortion=[1, 2, 3])
+
+
+def test_cli_calibrate_refine_estimates_distortion(tmp_path, capsys):
+    """``study calibrate --refine --distortion k1`` (kept here: the CLI tests' file is reworked elsewhere)."""
+    import json
+
+    from study.cli import main
+
+    rng, R, t = _poses(61, 12)
+    c = _corners(R, t, [-0.3]) + rng.normal(0, 0.1, (12, 4, 2))
+    path = tmp_path / "views.json"
+    path.write_text(json.dumps({"image_size": list(IMAGE_SIZE), "views": [{"corners": v.tolist()} for v in c]}))
+    assert main(["calibrate", str(path), "--model", "4", "--refine", "--distortion", "k1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["stderr"]) == {"kx", "ky", "u0", "v0", "k1"} and len(out["distortion"]) == 5
+    assert abs(out["distortion"][0] + 0.3) < 4 * out["stderr"]["k1"] and abs(out["kx"] - C1.kx) < 4 * out["stderr"]["kx"]
+    assert isinstance(out["warnings"], list) and out["refinement_rejected_views"] == []
+    assert main(["calibrate", str(path), "--model", "4", "--distortion", "k1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--distortion" in err and "--refine" in err
