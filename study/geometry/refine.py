@@ -89,8 +89,9 @@ RESIDUAL_FLOOR_PX = 1e-6
 STATUS = {0: "converged", 1: "iteration limit reached", 2: "ran off: kx or ky left [start / max_change, "
           "start * max_change] (no likelihood maximum near the start)", 3: "invalid start (a point behind the "
           "camera or a non-finite value)", 4: "singular information (intrinsics not observable)",
-          5: "too few usable views"}
-_RUNNING, _CONV, _MAXIT, _RANOFF, _BADSTART, _SINGULAR, _FEW = -1, 0, 1, 2, 3, 4, 5
+          5: "too few usable views", 6: "stalled: no step lowers the cost although the gradient does not vanish "
+          "(a poor start)"}
+_RUNNING, _CONV, _MAXIT, _RANOFF, _BADSTART, _SINGULAR, _FEW, _STALL = -1, 0, 1, 2, 3, 4, 5, 6
 
 
 # --------------------------------------------------------------------------------------------- inputs
@@ -667,8 +668,11 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
     that step is then applied without a further evaluation (Gauss-Newton converges quadratically here, so
     the step lands within ~1e-5 standard errors of the optimum at ftol = 1e-6) and the residuals are updated
     to first order, ``r + J d``. A trial whose steps are refused until the damping exceeds 1e12 stops: "ran off" when a
-    refused step would have lowered the cost but left the kx, ky bounds, else converged (no step lowers the
-    cost: a minimum to rounding precision).
+    refused step would have lowered the cost but left the kx, ky bounds; else converged when the undamped
+    step predicts a decrease below ``ftol`` of the cost (a minimum to rounding precision), and "stalled"
+    otherwise (status 6: no step lowers the cost although the gradient does not vanish, e.g. every pose step
+    from a poor start crosses a corner behind the camera; such a start once came back "converged" at
+    73 px RMS).
 
     Single problems (T = 1) go to :func:`_lm1` (the same algorithm with scalar bookkeeping).
 
@@ -780,7 +784,10 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
             lam = np.where(sw, lam * 0.1, lam)
         stall = act & (lam > 1e12)
         if stall.any():
-            status[stall] = np.where(hit[stall], _RANOFF, _CONV)
+            # no step lowers the cost: a minimum to rounding precision if the undamped step predicts no decrease
+            _, _, pu, su, _ = _lm_step(Ga, None, off)
+            flat = su & (pu <= ftol * cost + floor)
+            status[stall] = np.where(hit[stall], _RANOFF, np.where(flat[stall], _CONV, _STALL))
     status[status == _RUNNING] = _MAXIT
     if snew is not None:
         st.s = snew
@@ -850,8 +857,9 @@ def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int
                 nfev += nev
                 cost = float(Ga[0, :, -1, -1].sum())
                 lam *= 0.1
-        if lam > 1e12:
-            status = _RANOFF if hit else _CONV
+        if lam > 1e12:  # no step lowers the cost: a minimum if the undamped step predicts no decrease
+            _, _, pu, su, _ = _lm_step(Ga, None, off)
+            status = _RANOFF if hit else (_CONV if su[0] and pu[0] <= ftol * cost + floor else _STALL)
     if status == _RUNNING:
         status = _MAXIT
     if snew is not None:
@@ -1622,6 +1630,10 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
             msg = (f"corners: the likelihood has no maximum near the start (kx, ky ran from {k4[0]:.4g}, {k4[1]:.4g} "
                    f"to {kin[0]:.4g}, {kin[1]:.4g}, the bound of a factor {max_change:g}): these views do not determine "
                    "the intrinsics")
+        elif fit.status[0] == _STALL:
+            msg = (f"corners: the maximum-likelihood refinement stalled at kx, ky = {kin[0]:.4g}, {kin[1]:.4g} (start "
+                   f"{k4[0]:.4g}, {k4[1]:.4g}): no step lowers the cost although the gradient does not vanish; a poor "
+                   "start (check the closed form)")
         elif fit.status[0] == _MAXIT:
             msg = (f"corners: the maximum-likelihood refinement did not converge in {max_nfev} iterations (kx, ky "
                    f"moved from {k4[0]:.4g}, {k4[1]:.4g} to {kin[0]:.4g}, {kin[1]:.4g}): the likelihood is too flat "

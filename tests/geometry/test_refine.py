@@ -357,6 +357,27 @@ def test_four_views_whose_likelihood_runs_off_raise_and_no_view_is_dropped_to_a_
     assert refine_batch(cell.uv[7:8], start.array).status[0] == 2  # ran off, in the batch a status
 
 
+def test_a_poor_start_never_comes_back_converged_at_a_wrong_camera():
+    """Trial 88 of the 5-view 1 px cell: the closed form is kx = 594, u0 = -1634 (truth 2500, 367). Every pose
+    step from there crossed behind the camera, and the fit once came back 'converged' at the start with a
+    73 px RMS. Now it converges near the truth or fails with a status / a reason."""
+    cell = make_cell(SPEC, 5, 1.0, 200)
+    c = cell.uv[88]
+    cf = calibrate(c, 4)
+    assert cf.kx < 700 and cf.u0 < -1000
+    b = refine_batch(c[None], cf.array)
+    if b.ok[0]:
+        assert b.rms_reprojection_px[0] < 2.0 and np.all(np.abs(b.intrinsics[0] - C1.array) < 4 * b.stderr[0, :4])
+    else:
+        assert b.status[0] in (1, 2, 6)
+    try:
+        res = refine(c, cf, reject_outliers=False)
+    except DegenerateGeometryError as e:
+        assert "no maximum" in str(e) or "stalled" in str(e) or "converge" in str(e)
+    else:
+        assert res.rms_reprojection_px < 2.0 and _close(res)
+
+
 # ------------------------------------------------------------------------------- honest error bars
 def test_duplicated_views_do_not_shrink_the_error_bars():
     """Issue 11: the same view twice gave model 1 a standard error of 3.5e-11; 20 views repeated 50 times
