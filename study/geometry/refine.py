@@ -63,7 +63,7 @@ import numpy as np
 from scipy import special
 
 from study.errors import DegenerateGeometryError, InputError
-from study.geometry.calibration import MIN_VIEWS, CalibrationResult, check_corners, check_model
+from study.geometry.calibration import MIN_VIEWS, CalibrationResult, calibrate, check_corners, check_model
 from study.geometry.camera import Intrinsics, as_k
 from study.geometry.distortion import as_coefficients, undistort_normalized
 
@@ -1022,6 +1022,18 @@ def _batch_median(x: np.ndarray, m: np.ndarray) -> np.ndarray:
     return np.where(cnt > 0, med, 1.0)
 
 
+def _second_starts(c: np.ndarray, k4: np.ndarray, model: int) -> tuple[np.ndarray, np.ndarray]:
+    """Second starts ``(T, 4)`` and ``valid (T,)`` for fits that failed from the closed form: (19) of model 1
+    (``k`` from the vanishing points) with the principal point at the centroid of all corners (the start's
+    for model 1, whose principal point is fixed). A closed form 4-10x off in kx with the principal point
+    thousands of pixels away (4-5 views, 0.2-1 px) left every joint step behind the camera or running off;
+    from this start the same fits converge in a few steps to the likelihood's maximum near the truth."""
+    pp = k4[:, 2:] if model == 1 else c.reshape(len(c), -1, 2).mean(1)
+    res = calibrate(c, 1, principal_point=pp)
+    k = res.array
+    return k, np.asarray(res.valid, bool) & np.all(np.isfinite(k), -1) & np.all(k[:, :2] > 0, -1)
+
+
 # ------------------------------------------------------------------------------------- refine_batch
 def refine_batch(corners: np.ndarray, initial: np.ndarray | CalibrationResult, model: int = 4, *,
                  distortion: str | np.ndarray = "none", aspect: float | None = None, sigma_px: float | None = None,
@@ -1086,6 +1098,27 @@ def refine_batch(corners: np.ndarray, initial: np.ndarray | CalibrationResult, m
     cnt = vok.sum(1)
     few = 8 * cnt <= pb.g + 6 * cnt
     fit = _lm(pb, st, vw, k4, max_iter, ftol, max_change)
+    retry = np.isin(fit.status, (_MAXIT, _RANOFF, _STALL)) & ~bad_start & ~few
+    if retry.any():  # a second start for the failed trials (see _second_starts); kept where it converges
+        ix = np.flatnonzero(retry)
+        k2, v2 = _second_starts(c[ix], k4[ix], model)
+        ix, k2 = ix[v2], k2[v2]
+        if len(ix):
+            sub = _Problem(c=c[ix], model=model, dfree=dfree, dist_on=pb.dist_on, rho_free=pb.rho_free)
+            R2, t2, rh2, vok2 = _initial_poses(c[ix], k2, dist0 if pb.dist_on else None)
+            st2 = _State(k2.copy(), _batch_median(rh2, vok2) if rho_fix is None else np.full(len(ix), rho_fix),
+                         np.broadcast_to(dist0, (len(ix), 5)).copy(), np.zeros((len(ix), 0)), R2, t2)
+            f2 = _lm(sub, st2, vw[ix], k2, max_iter, ftol, max_change)
+            take = f2.status == _CONV
+            j = ix[take]
+            fit.status[ix] = np.where(take, _CONV, fit.status[ix])
+            fit.nfev[ix] += f2.nfev
+            for a in ("kin", "rho", "dist", "lines", "R", "t"):
+                getattr(fit.st, a)[j] = getattr(f2.st, a)[take]
+            fit.Ja[j], fit.Ga[j], fit.cost[j] = f2.Ja[take], f2.Ga[take], f2.cost[take]
+            k4 = k4.copy()
+            k4[j] = k2[take]
+            fit.schur = None
     status = np.where(few, _FEW, np.where(bad_start, _BADSTART, fit.status))
     # crawled along the kx / ky bound until the iteration limit: the likelihood grows beyond it (as in refine)
     crawl = np.any(np.abs(np.log(fit.st.kin[:, :2] / k4[:, :2])) > 0.99 * np.log(max_change), -1)
@@ -1552,6 +1585,21 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
     else:
         init_rms = float(np.sqrt(fit.cost0[0] / (4 * n)))
     notes: list[str] = []
+    if fit.status[0] in (_MAXIT, _RANOFF, _STALL):  # a second start (see _second_starts)
+        k2, v2 = _second_starts(pb.c, k0, model)
+        if v2[0]:
+            R2, t2, rh2, _ = _initial_poses(pb.c, k2, dist0 if pb.dist_on else None)
+            rho2 = float(np.median(rh2[0])) if rho_fix is None else rho_fix
+            st2 = _State(k2.copy(), np.array([rho2]), dist0[None].copy(), np.zeros((1, pb.nl)), R2, t2)
+            if pb.edges:
+                _init_edges(pb, st2)
+            f2 = _lm(pb, st2.copy(), alive[None].astype(float), k2, max_nfev, ftol, max_change)
+            total_nfev += int(f2.nfev[0])
+            if f2.status[0] == _CONV:
+                notes.append(f"the refinement from the start (kx, ky = {k0[0, 0]:.4g}, {k0[0, 1]:.4g}, u0, v0 = "
+                             f"{k0[0, 2]:.4g}, {k0[0, 3]:.4g}) failed ({STATUS[int(fit.status[0])].split(':')[0]}); it "
+                             "converged from model 1 with the principal point at the corners' centroid instead")
+                fit, k0, st0 = f2, k2, st2
     info = None  # (S, Si, C, p) of ``fit``
 
     for _round in range(n):
@@ -1623,7 +1671,7 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
 
     st = fit.st
     kin = st.kin[0]
-    if fit.status[0] == _MAXIT and np.any(np.abs(np.log(kin[:2] / k4[:2])) > 0.99 * np.log(max_change)):
+    if fit.status[0] == _MAXIT and np.any(np.abs(np.log(kin[:2] / k0[0, :2])) > 0.99 * np.log(max_change)):
         fit.status[0] = _RANOFF  # crawled along the kx / ky bound: the likelihood grows beyond it
     if fit.status[0] != _CONV:
         if fit.status[0] == _RANOFF:

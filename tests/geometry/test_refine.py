@@ -209,13 +209,14 @@ def test_refine_batch_flags_failures_per_trial_instead_of_raising():
     c0 = _corners(R, t)
     cs = np.stack([c0 + rng.normal(0, 0.2, c0.shape) for _ in range(4)])
     init = np.tile(C1.array, (4, 1))
-    init[1] = [1.0, 1.0, 0.0, 0.0]  # a start 2500 times too short: runs off the kx bounds
+    init[1] = [1.0, 1.0, 0.0, 0.0]  # 2500 times too short: runs off the kx bounds, the second start converges
     cs[2, :, :, :] = cs[2, :1]  # every view the same: singular information
     init[3, 0] = -5.0  # no valid start
     b = refine_batch(cs, init)
-    assert b.status[0] == 0 and np.all(np.abs(b.intrinsics[0] - C1.array) < 4 * b.stderr[0, :4])
-    assert b.status[1] != 0 and b.status[2] != 0 and b.status[3] == 3
-    assert list(b.ok) == [True, False, False, False]
+    for i in (0, 1):
+        assert b.status[i] == 0 and np.all(np.abs(b.intrinsics[i] - C1.array) < 4 * b.stderr[i, :4])
+    assert b.status[2] != 0 and b.status[3] == 3
+    assert list(b.ok) == [True, True, False, False]
     assert all(int(s) in STATUS for s in b.status)
     assert np.all(np.isfinite(b.intrinsics)) and np.all(b.stderr[~b.ok] == 0)
     # a batched closed form whose trial failed: that trial is a bad start, the others are refined
