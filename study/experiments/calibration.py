@@ -19,7 +19,7 @@ import pandas as pd
 from study.errors import DegenerateGeometryError, StudyError
 from study.geometry.calibration import calibrate
 from study.geometry.camera import Intrinsics, look_at, project_world, rectangle_corners
-from study.geometry.refine import cramer_rao_bound, refine
+from study.geometry.refine import cramer_rao_bound, refine, refine_batch
 from study.world.sampling import CalibrationSequence
 
 COLUMNS = ["camera", "method", "model", "n_views", "sigma_px", "tilt_deg", "trials", "valid",
@@ -111,21 +111,24 @@ def bound_rows(cell: Cell, models: Iterable[int]) -> list[dict]:
 
 def refine_estimates(cell: Cell, trials: int) -> tuple[np.ndarray, int, int]:
     """Model-4 ML refinement of the first ``trials`` trials, started from the model-4 closed form, or, where
-    that fails, from model 1 at the image centre. Returns (valid estimates (m, 4), fallbacks, failures)."""
+    that fails, from model 1 at the image centre. Returns (valid estimates (m, 4), fallbacks, failures).
+
+    All trials in one :func:`refine_batch` call: the maximum-likelihood estimate of every trial, the same as
+    ``refine(..., reject_outliers=False)`` (to < 1e-6 standard errors over every cell of the sweep; the same
+    table at %.6g). The cells hold Gaussian noise only, so the per-view outlier test of :func:`refine` would
+    only add its false rejections (level 0.01 per trial) to the estimator being measured. A trial whose
+    likelihood has no maximum near the start (or that does not converge) is a failure, as before."""
     W, H = cell.seq.image_size
     cf = calibrate(cell.uv[:trials], 4)
-    est, fallback, failed = [], 0, 0
-    for i in range(trials):
+    starts = cf.array.copy()
+    fallback = np.flatnonzero(~cf.valid)
+    for i in fallback:
         try:
-            if cf.valid[i]:
-                start = Intrinsics(*cf.array[i])
-            else:
-                fallback += 1
-                start = calibrate(cell.uv[i], 1, image_size=(W, H)).intrinsics
-            est.append(refine(cell.uv[i], start, model=4).intrinsics.array)
+            starts[i] = calibrate(cell.uv[i], 1, image_size=(W, H)).array
         except StudyError:
-            failed += 1
-    return np.array(est).reshape(-1, 4), fallback, failed
+            starts[i] = np.nan  # no start: a failed trial
+    res = refine_batch(cell.uv[:trials], starts, model=4)
+    return res.intrinsics[res.ok], len(fallback), int(np.count_nonzero(~res.ok))
 
 
 def refine_rows(cell: Cell, trials: int) -> list[dict]:
@@ -134,7 +137,7 @@ def refine_rows(cell: Cell, trials: int) -> list[dict]:
     if fallback:
         note += f"; {fallback} started from model 1 at the image centre (closed form 4 failed)"
     if failed:
-        note += f"; {failed} failed (no likelihood maximum near the start, excluded)"
+        note += f"; {failed} failed (no likelihood maximum near the start or no convergence, excluded)"
     return [_row(cell, "ml_refined", 4, trials, len(est), _summary(_errors(est, cell.seq.camera)), note=note)]
 
 
