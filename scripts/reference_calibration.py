@@ -19,6 +19,11 @@ def tolerances(metrics: dict) -> dict:
             tol[k] = {"abs": 0}
         elif k == "noise_free_max_rel_error":
             tol[k] = {"abs": 1e-9}  # must stay at rounding level
+        elif k.startswith("ml4_"):
+            # the refinement stops when the next step's predicted decrease is below ftol = 1e-6 of the cost:
+            # 1.4e-5 standard errors from the optimum here; rounding that changes the number of iterations on
+            # another machine moves these RMS values by up to ~1e-5 relative
+            tol[k] = {"rel": 5e-5}
         else:
             tol[k] = {"rel": 1e-6}  # deterministic seeds: only BLAS/libm/SIMD rounding may differ
     return tol
