@@ -4,7 +4,7 @@
 #   results/tables/calibration_roll.csv      error against the views' roll spread (why the specs use all rolls)
 #   results/tables/calibration_single_trial.csv, results/values/calibration.json  (c1_*, c2_*, min_views_*, ...)
 #   results/figures/calibration_{noise,views,tilt,roll}.{png,pdf}
-#   results/bench/calibration.csv            closed-form calibrations per second (make bench)
+#   results/bench/calibration.csv            refinement vs OpenCV calibrateCamera (ratios, accuracy / CRB), closed forms (make bench)
 # `make calibration-reference` regenerates the committed CI reference results/reference/calibration.json.
 CAL_TABLES := results/tables/calibration_accuracy.csv results/tables/calibration_tilt.csv \
 	results/tables/calibration_single_trial.csv results/values/calibration.json
