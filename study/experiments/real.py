@@ -1,0 +1,573 @@
+"""From photographs to intrinsics with the paper's method (Sec. III), with lens distortion (beyond the paper).
+
+A *view* (:class:`LineView`) holds two groups of image curves that are straight and parallel in space, the
+groups perpendicular: the rows and columns of a chessboard, or the two pairs of opposite sides of a
+rectangle (a white sheet). Each curve is the list of pixels measured on it (corners, edge points).
+
+:func:`self_calibrate` (the chain of ``study calibrate-images``):
+
+1. *Distortion* (``distortion="k1"`` or ``"k1k2"``): the plumb-line estimate of OpenCV's radial
+   coefficients and the distortion centre from every curve of every view
+   (:func:`study.geometry.distortion.estimate_plumbline`); a curve found not straight is dropped (a chessboard
+   row) or rejects its view (a sheet's side: a bent sheet, a false edge). Or known coefficients
+   (:class:`Distortion`), or none.
+2. Undistortion of every measured point.
+3. Per view, the least-squares vanishing point of each group and the rectangle of the outermost lines
+   constrained through them (:func:`study.geometry.vanishing.quad_from_groups`); the closed forms (15)-(21) of
+   :func:`study.geometry.calibration.calibrate` on these rectangles.
+4. *Robust screen* (:func:`study.geometry.vanishing.screen_views`): a view whose vanishing directions are not
+   perpendicular with the intrinsics of the other views is rejected with the reason.
+5. *Refinement* (:func:`study.geometry.refine.refine`) of the rectangles' corners, labelled consistently
+   (:func:`consistent_labels`), after an aspect screen (the refinement assumes one rectangle: a view whose
+   ``b / a`` with the closed-form camera is not the others' is rejected), then a per-view residual test: a view whose reprojection RMS exceeds
+   ``max(RESIDUAL_FLOOR_PX, RESIDUAL_SIGMAS * 1.4826 * median)`` is rejected and the refinement repeated.
+   If the refinement fails (no maximum near the start, no convergence) or moves kx, ky by more than
+   ``MAX_REFINE_CHANGE`` the closed form is kept and the reason stated.
+6. The distortion is expressed as OpenCV coefficients ``[k1, k2, p1, p2, k3]`` about the final camera
+   (:func:`study.geometry.distortion.fit_coefficients`; ``p1, p2`` absorb the offset of the straightness
+   centre from the principal point), for ``camera.yml``.
+
+:func:`calibrate_images` runs the detectors (:mod:`study.world.photo`, :mod:`study.world.chessboard`) on a list
+of images first; an image where nothing is found is a rejected view with the detector's reason.
+
+Where the joint refinement of the intrinsics *with* the distortion lands (a ``distortion=`` option of
+:func:`study.geometry.refine.refine`), it belongs in :func:`refine_views`: today the plumb-line map is fixed
+and the refinement runs on the undistorted rectangles.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from study.errors import DegenerateGeometryError, FeatureError, InputError, StudyError
+from study.geometry.calibration import CalibrationResult, calibrate, check_model
+from study.geometry.calibration import screen_views as screen_corners
+from study.geometry.camera import Intrinsics, project_world, rectangle_corners
+from study.geometry.distortion import (PlumbLineResult, check_coefficients, distort_points, estimate_plumbline,
+                                       fit_coefficients, undistort_points)
+from study.geometry.pose import rotation_from_parallels
+from study.geometry.refine import RefinementResult, refine
+from study.geometry.vanishing import Screen, VanishingPoint, quad_from_groups, screen_views, vanishing_point
+from study.world.chessboard import Chessboard, find_chessboard, outer_border
+from study.world.photo import RectangleDetection, detect_photo_rectangle
+
+#: Largest accepted factor between the refined and the closed-form kx, ky (else the closed form is kept).
+MAX_REFINE_CHANGE = 1.5
+#: Per-view residual test after the refinement: RMS above max(floor, sigmas x 1.4826 x median) rejects a view.
+RESIDUAL_FLOOR_PX = 1.0
+RESIDUAL_SIGMAS = 5.0
+#: Aspect screen before the refinement: |b/a - median| above max(rel x median, sigmas x 1.4826 x MAD) rejects a
+#: view (on OpenCV's photographs the views' b/a spread by 0.4 % with the closed-form camera).
+ASPECT_REL = 0.03
+ASPECT_SIGMAS = 6.0
+DISTORTION_MODELS = ("none", "k1", "k1k2")
+
+
+# ---------------------------------------------------------------------------------------------- views
+@dataclass
+class LineView:
+    """One photograph's two perpendicular groups of parallels (module doc).
+
+    ``lines_x``: point sets (n_i, 2) on curves parallel to world X, ordered by increasing Y; ``lines_y``:
+    parallel to Y, ordered by increasing X; pixels as measured (distorted). ``bad_lines``: indices into
+    :attr:`all_lines` of curves found not straight (they do not enter the vanishing points nor the
+    plumb-line, but are still fitted through their group's vanishing point); ``plumb_lines``: more curves of
+    the same photograph that are straight in space (e.g. a chessboard's printed border): plumb-line only.
+    For :func:`view_rotation` the points of each curve must run in the +X (+Y) direction.
+    """
+
+    name: str
+    lines_x: list[np.ndarray]
+    lines_y: list[np.ndarray]
+    bad_lines: set = field(default_factory=set)
+    plumb_lines: list = field(default_factory=list)
+
+    @property
+    def all_lines(self) -> list[np.ndarray]:
+        return list(self.lines_x) + list(self.lines_y)
+
+    @property
+    def use_x(self) -> np.ndarray:
+        return np.array([i not in self.bad_lines for i in range(len(self.lines_x))])
+
+    @property
+    def use_y(self) -> np.ndarray:
+        nx = len(self.lines_x)
+        return np.array([nx + i not in self.bad_lines for i in range(len(self.lines_y))])
+
+    def copy(self) -> "LineView":
+        return LineView(self.name, list(self.lines_x), list(self.lines_y), set(self.bad_lines), list(self.plumb_lines))
+
+
+def rectangle_view(name: str, edge_points: Sequence[np.ndarray]) -> LineView:
+    """A view from the edge points of the sides P1P2, P2P3, P3P4, P4P1 of a detected rectangle: X lines
+    ``[P1P2, P4P3]``, Y lines ``[P2P3, P1P4]``, so that :func:`quad_from_groups` returns the detector's order."""
+    e = [np.asarray(p, dtype=float) for p in edge_points]
+    if len(e) != 4:
+        raise InputError(f"{name}: expected the edge points of 4 sides, got {len(e)}")
+    return LineView(name=name, lines_x=[e[0], e[2]], lines_y=[e[1], e[3]])
+
+
+def chessboard_view(name: str, grid: np.ndarray, plumb_lines: Sequence[np.ndarray] = ()) -> LineView:
+    """A view from chessboard corners ``grid`` (rows, cols, 2): rows are X lines, columns Y lines."""
+    g = np.asarray(grid, dtype=float)
+    if g.ndim != 3 or g.shape[2] != 2 or min(g.shape[:2]) < 2:
+        raise InputError(f"{name}: expected a corner grid (rows, cols, 2), got shape {list(g.shape)}")
+    return LineView(name=name, lines_x=[g[r] for r in range(g.shape[0])], lines_y=[g[:, c] for c in range(g.shape[1])],
+                    plumb_lines=[np.asarray(p, dtype=float) for p in plumb_lines])
+
+
+# ----------------------------------------------------------------------------------------- distortion
+@dataclass
+class Distortion:
+    """A lens distortion map: OpenCV coefficients ``coeffs`` ``[k1, k2, p1, p2, k3]`` about the camera ``K``
+    (``[kx, ky, u0, v0]``; for the plumb-line estimate ``[f, f, cx, cy]`` with its centre). ``source``:
+    ``"none"``, ``"plumb-line"`` or ``"given"``."""
+
+    K: np.ndarray
+    coeffs: np.ndarray
+    source: str = "given"
+
+    def undistort(self, uv: np.ndarray) -> np.ndarray:
+        """Undistorted pixels of measured ones (:func:`study.geometry.distortion.undistort_points`)."""
+        if not np.any(self.coeffs):
+            return np.asarray(uv, dtype=float)
+        return undistort_points(uv, self.K, self.coeffs)
+
+    def distort(self, uv: np.ndarray) -> np.ndarray:
+        """Measured pixels of undistorted ones."""
+        if not np.any(self.coeffs):
+            return np.asarray(uv, dtype=float)
+        return distort_points(uv, self.K, self.coeffs)
+
+    @classmethod
+    def none(cls, image_size: tuple[int, int]) -> "Distortion":
+        W, H = image_size
+        return cls(K=np.array([float(max(W, H))] * 2 + [(W - 1) / 2, (H - 1) / 2]), coeffs=np.zeros(5), source="none")
+
+    @classmethod
+    def known(cls, K: object, coeffs: object) -> "Distortion":
+        """Known OpenCV coefficients about the camera ``K`` they were calibrated with."""
+        k = np.asarray(K, dtype=float).ravel()
+        if k.shape != (4,) or not np.all(np.isfinite(k)) or not (k[0] > 0 and k[1] > 0):
+            raise InputError(f"K: expected [kx, ky, u0, v0] with kx, ky > 0, got {k.tolist()}")
+        return cls(K=k, coeffs=check_coefficients(coeffs), source="given")
+
+
+# ------------------------------------------------------------------------------------- per-view geometry
+@dataclass
+class ViewGeometry:
+    """A view after undistortion: rectangle corners P1..P4 (4, 2) of the outermost constrained lines, the
+    two groups' vanishing points (lines constrained through them, undistorted pixels)."""
+
+    name: str
+    corners: np.ndarray
+    vx: VanishingPoint
+    vy: VanishingPoint
+
+
+def view_geometry(view: LineView, dist: Distortion) -> ViewGeometry:
+    """Undistort every point of ``view``, then its vanishing points and rectangle (:func:`quad_from_groups`)."""
+    lx = [dist.undistort(p) for p in view.lines_x]
+    ly = [dist.undistort(p) for p in view.lines_y]
+    c, vx, vy = quad_from_groups(lx, ly, view.use_x, view.use_y)
+    return ViewGeometry(name=view.name, corners=c, vx=vx, vy=vy)
+
+
+def metric_aspect(corners: np.ndarray, K: Sequence[float]) -> np.ndarray:
+    """``b / a`` of each view's rectangle P1..P4 (n, 4, 2) seen by camera K (from ``H ~ K [r1 a, r2 b, t]``)."""
+    H = screen_corners(np.asarray(corners, dtype=float)).terms.homography  # exists also without vanishing points
+    kx, ky, u0, v0 = K
+    G = np.array([[1 / kx, 0, -u0 / kx], [0, 1 / ky, -v0 / ky], [0, 0, 1.0]]) @ H
+    return np.linalg.norm(G[..., :, 1], axis=-1) / np.linalg.norm(G[..., :, 0], axis=-1)
+
+
+def consistent_labels(corners: np.ndarray, K: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Relabel unmarked rectangles so that P1P2 is the longer metric side in every view (``b / a <= 1``), as
+    the refinement's one shared aspect ratio requires; a cyclic shift keeps the signed area (the order of
+    Fig. 1). Returns (corners (n, 4, 2), shifted (n,) bool)."""
+    c = np.asarray(corners, dtype=float).copy()
+    shift = metric_aspect(c, K) > 1.0
+    c[shift] = c[shift][:, [1, 2, 3, 0]]
+    return c, shift
+
+
+def view_rotation(view: LineView, dist: Distortion, K: Sequence[float]) -> np.ndarray:
+    """``R_cw = [n o a]`` of one view from all its lines, Sec. IV-A (27)-(29), after undistortion.
+
+    Each line enters as the projections of its first and last points on its line constrained through the
+    group's vanishing point, so the direction runs from the first to the last point (+X along the X lines,
+    +Y along the Y lines)."""
+    lx = [dist.undistort(p) for p in view.lines_x]
+    ly = [dist.undistort(p) for p in view.lines_y]
+    vx, vy = vanishing_point(lx, view.use_x, "lines_x"), vanishing_point(ly, view.use_y, "lines_y")
+
+    def ends(pts: list[np.ndarray], lines: np.ndarray) -> np.ndarray:
+        out = []
+        for p, ln in zip(pts, lines):
+            a, b = p[0], p[-1]
+            out.append([a - (a @ ln[:2] - ln[2]) * ln[:2], b - (b @ ln[:2] - ln[2]) * ln[:2]])
+        return np.array(out)
+
+    return rotation_from_parallels(ends(lx, vx.lines), ends(ly, vy.lines), np.asarray(K, dtype=float))
+
+
+# -------------------------------------------------------------------------------------- self-calibration
+@dataclass
+class RealCalibration:
+    """Result of :func:`self_calibrate`.
+
+    ``closed_form``: the closed form on the views that passed the orthogonality screen; ``refined``: the refinement (None when it was not
+    run or failed: ``refine_note`` says why); ``K``: the final ``[kx, ky, u0, v0]``; ``distortion``: the map
+    used (plumb-line, given or none) and ``coefficients``: OpenCV's ``[k1, k2, p1, p2, k3]`` about ``K``
+    (``coefficient_fit_px``: the largest deviation of that form from the map at the measured points);
+    ``geometry``: per view (None for a view that could not be built); ``used``: kept view indices;
+    ``rejected``: ``(index, reason)``; ``dropped_lines``: ``(view, line index, reason)``; ``per_view_rms_px``:
+    the refinement's corner reprojection RMS of each kept view; ``screen_residual_deg``: the leave-one-out
+    orthogonality residual of every view; ``closed_form_rejected``: views the closed form could not use (a
+    group of sides parallel in the image), which the refinement still uses.
+    """
+
+    names: list[str]
+    image_size: tuple[int, int]
+    model: int
+    closed_form: CalibrationResult
+    refined: RefinementResult | None
+    refine_note: str
+    K: np.ndarray
+    distortion: Distortion
+    coefficients: np.ndarray
+    coefficient_fit_px: float
+    geometry: list[ViewGeometry | None]
+    used: list[int]
+    rejected: list[tuple[int, str]]
+    dropped_lines: list[tuple[int, int, str]]
+    per_view_rms_px: dict[int, float]
+    screen_residual_deg: np.ndarray
+    plumb: PlumbLineResult | None = None
+    closed_form_rejected: list[tuple[int, str]] = field(default_factory=list)
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return Intrinsics(*(float(x) for x in self.K))
+
+    @property
+    def stderr(self) -> dict[str, float] | None:
+        return None if self.refined is None else {k: self.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+
+
+def _straightness(views: list[LineView], plumb: PlumbLineResult, owner: list[tuple[int, int]],
+                  rejected: list[tuple[int, str]], dropped: list[tuple[int, int, str]]) -> None:
+    """A curve the plumb-line fit found not straight is dropped from its view when its group keeps >= 3 lines
+    (a chessboard row) or is an extra curve; otherwise the view is rejected (a sheet's side)."""
+    for li, why in plumb.rejected_lines:
+        i, j = owner[li]
+        v = views[i]
+        if j >= len(v.all_lines):
+            dropped.append((i, j, why))
+            continue
+        left = int(v.use_x.sum()) if j < len(v.lines_x) else int(v.use_y.sum())
+        if left - 1 >= 3:
+            v.bad_lines.add(j)
+            dropped.append((i, j, why))
+        elif i not in {r[0] for r in rejected}:
+            rejected.append((i, f"a side is not straight: {why} (bent sheet or false edge)"))
+
+
+def _plumb_lines(views: list[LineView], skip: set[int]) -> tuple[list[np.ndarray], list[tuple[int, int]]]:
+    lines, owner = [], []
+    for i, v in enumerate(views):
+        if i in skip:
+            continue
+        for j, p in enumerate(v.all_lines + list(v.plumb_lines)):
+            if j not in v.bad_lines and len(p) >= 3:
+                lines.append(p)
+                owner.append((i, j))
+    return lines, owner
+
+
+def _aspect_screen(corners: np.ndarray, used: list[int], K: np.ndarray, rejected: list[tuple[int, str]]) -> list[int]:
+    """Views whose rectangle's metric aspect ``b / a`` (with the closed-form camera) is not the others': the
+    refinement assumes one rectangle in every view (another sheet, a board taken for the card, a covered
+    corner). Rejected when ``|b/a - median| > max(ASPECT_REL * median, ASPECT_SIGMAS * 1.4826 * MAD)``;
+    appends them to ``rejected``, returns the others."""
+    if len(used) < 3:
+        return used
+    a = metric_aspect(corners[used], K)
+    med = float(np.median(a))
+    thr = max(ASPECT_REL * med, ASPECT_SIGMAS * 1.4826 * float(np.median(np.abs(a - med))))
+    bad = [i for i, x in zip(used, a) if abs(x - med) > thr]
+    for i, x in zip(used, a):
+        if i in bad:
+            rejected.append((i, f"its rectangle's aspect b/a = {x:.3f}, the views' median {med:.3f} (+- {thr:.3f}): "
+                                "not the same rectangle (another sheet or face, or a covered corner)"))
+    return [i for i in used if i not in bad]
+
+
+def per_view_rms(corners: np.ndarray, ref: RefinementResult) -> np.ndarray:
+    """RMS (px) of each view's corner reprojection residuals at the refined camera and poses."""
+    X = rectangle_corners(1.0, ref.aspect)
+    uv = project_world(X, ref.R, ref.t, ref.intrinsics)
+    return np.sqrt(np.mean(np.sum((uv - corners[ref.views_used]) ** 2, -1), -1))
+
+
+def refine_views(corners: np.ndarray, initial: CalibrationResult, model: int) -> RefinementResult:
+    """The maximum-likelihood refinement of the (undistorted) rectangles, Sec. III's closed form as the start.
+
+    This is where a joint estimate of the distortion belongs once :func:`study.geometry.refine.refine` has a
+    ``distortion=`` option (pass the measured points and the plumb-line map as its start)."""
+    return refine(corners, initial, model=model, max_change=MAX_REFINE_CHANGE)
+
+
+def _refine_with_residual_test(corners: np.ndarray, cal: CalibrationResult, model: int, used: list[int],
+                               rejected: list[tuple[int, str]], pp) -> tuple[RefinementResult | None, str, dict[int, float]]:
+    """Refinement of the kept views with the per-view residual test (module doc, step 5); appends the views the
+    test rejects to ``rejected``. Returns (refinement or None, why it is None, {view: RMS px})."""
+    keep = list(used)
+    need = {1: 2, 3: 4, 4: 5}[model]
+    for rnd in range(4):
+        try:
+            ref = refine_views(corners[keep], cal, model)
+        except StudyError as exc:
+            return None, f"refinement failed ({exc}); the closed form is reported", {}
+        rms = dict(zip((keep[j] for j in ref.views_used), per_view_rms(corners[keep], ref).tolist()))
+        thr = max(RESIDUAL_FLOOR_PX, RESIDUAL_SIGMAS * 1.4826 * float(np.median(list(rms.values()))))
+        bad = [i for i, r in rms.items() if r > thr]
+        if not bad or rnd == 3 or len(keep) - len(bad) < need:
+            return ref, "", rms
+        for i in bad:
+            rejected.append((i, f"corner reprojection RMS {rms[i]:.2f} px after the refinement > {thr:.2f} px "
+                                f"({RESIDUAL_SIGMAS:g} x the views' robust spread): the view disagrees with the rest"))
+        keep = [i for i in keep if i not in bad]
+        try:
+            cal = calibrate(corners[keep], model, principal_point=pp)
+        except StudyError as exc:
+            return None, f"the closed form failed after the residual test ({exc}); the first closed form is reported", {}
+    raise AssertionError("unreachable")
+
+
+def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, model: int = 4,
+                   distortion: str | Distortion = "k1k2", principal_point: Sequence[float] | None = None,
+                   refine: bool = True, screen: bool = True, excluded: Sequence[tuple[int, str]] = ()
+                   ) -> RealCalibration:
+    """Intrinsics (and radial distortion) from views of two perpendicular groups of parallels (module doc).
+
+    Parameters
+    ----------
+    views : sequence of LineView
+        One per photograph, pixels as measured.
+    image_size : (W, H)
+        The photographs' size (the plumb-line's start centre; model 1's default principal point).
+    model : {1, 3, 4}
+        The closed form of Sec. III (and the refinement's parameters).
+    distortion : {"none", "k1", "k1k2"} or Distortion
+        Estimate no distortion, k1, or k1 and k2 (plumb-line, module doc), or use a known map.
+    principal_point : (2,), optional
+        Model 1's known principal point (default: the image centre).
+    refine : bool
+        Run the maximum-likelihood refinement with the per-view residual test.
+    screen : bool
+        Run the leave-one-out screen of the closed form.
+    excluded : sequence of (index, reason)
+        Views left out from the start (e.g. no feature found), reported with the rejected ones.
+
+    Returns
+    -------
+    RealCalibration
+
+    Raises
+    ------
+    InputError
+        Malformed options.
+    DegenerateGeometryError
+        Too few views left for the model, or geometry the closed form cannot use.
+    """
+    model = check_model(model)
+    if not views:
+        raise InputError("views: none given")
+    W, H = image_size
+    if isinstance(distortion, str) and distortion not in DISTORTION_MODELS:
+        raise InputError(f"distortion: expected one of {', '.join(DISTORTION_MODELS)}, got {distortion!r}")
+    pp = None
+    if model == 1:
+        pp = ((W - 1) / 2.0, (H - 1) / 2.0) if principal_point is None else tuple(float(x) for x in principal_point)
+    views = [v.copy() for v in views]
+    rejected: list[tuple[int, str]] = [(int(i), str(r)) for i, r in excluded]
+    dropped: list[tuple[int, int, str]] = []
+    plumb = None
+    if isinstance(distortion, Distortion):
+        dist = distortion
+    elif distortion == "none":
+        dist = Distortion.none(image_size)
+    else:
+        lines, owner = _plumb_lines(views, {r[0] for r in rejected})
+        if len(lines) < 2:
+            raise DegenerateGeometryError("views: fewer than two straight curves for the plumb-line estimate")
+        plumb = estimate_plumbline(lines, ((W - 1) / 2, (H - 1) / 2), float(max(W, H)),
+                                   n_coeffs=1 if distortion == "k1" else 2, fit_centre=True)
+        _straightness(views, plumb, owner, rejected, dropped)
+        dist = Distortion(K=plumb.camera, coeffs=plumb.coefficients, source="plumb-line")
+    geometry: list[ViewGeometry | None] = []
+    for i, v in enumerate(views):
+        if i in {r[0] for r in rejected}:
+            geometry.append(None)
+            continue
+        try:
+            geometry.append(view_geometry(v, dist))
+        except StudyError as exc:
+            geometry.append(None)
+            rejected.append((i, f"no vanishing points ({exc})"))
+    corners = np.array([g.corners if g is not None else np.zeros((4, 2)) for g in geometry])
+    vx = np.array([g.vx.v if g is not None else [0.0, 0.0, 1.0] for g in geometry])
+    vy = np.array([g.vy.v if g is not None else [0.0, 0.0, 1.0] for g in geometry])
+    if screen:
+        scr = screen_views(corners, vx, vy, model, principal_point=pp, excluded=rejected)
+    else:
+        scr = Screen(used=[i for i in range(len(views)) if i not in {r[0] for r in rejected}], rejected=list(rejected),
+                     residual_deg=np.full(len(views), np.nan))
+    rejected = list(scr.rejected)
+    used = list(scr.used)
+    need = {1: 1, 3: 3, 4: 4}[model]
+    if len(used) < need:
+        why = "; ".join(f"{views[i].name}: {r}" for i, r in rejected[:3])
+        raise DegenerateGeometryError(f"only {len(used)} of {len(views)} views usable, model {model} needs at least "
+                                      f"{need}" + (f" ({why}{' ...' if len(rejected) > 3 else ''})" if why else ""))
+    cal = calibrate(corners[used], model, principal_point=pp)
+    cf_rejected = [(used[j], r) for j, r in cal.rejected_views]
+    cf_used = [used[j] for j in cal.views_used]
+    screened = list(used)
+    corners_c = corners.copy()
+    corners_c[screened] = consistent_labels(corners[screened], cal.array)[0]
+    ref, note, rms = None, "not run (refine=False)", {}
+    if refine:
+        screened = _aspect_screen(corners_c, screened, cal.array, rejected)
+        # every screened view, also those the closed form could not use (a group of sides parallel in the
+        # image): the likelihood needs no vanishing point
+        ref, note, rms = _refine_with_residual_test(corners_c, cal, model, screened, rejected, pp)
+    if ref is not None:
+        used = [i for i in screened if i in rms]
+        gone = {r[0] for r in rejected}
+        rejected += [(i, dict(cf_rejected).get(i, "no valid homography (degenerate quadrilateral)"))
+                     for i in screened if i not in rms and i not in gone]
+        K = ref.intrinsics.array
+    else:
+        used = [i for i in cf_used if i in screened]
+        if len(used) < len(cf_used):  # the aspect screen left views out: the closed form without them
+            try:
+                cal = calibrate(corners[used], model, principal_point=pp)
+                used = [used[j] for j in cal.views_used]
+            except StudyError:
+                used = cf_used
+        rejected += cf_rejected
+        K = cal.array
+    if dist.source == "none":
+        coeffs, fit_px = np.zeros(5), 0.0
+    else:
+        pts = np.concatenate([p for i in used for p in views[i].all_lines])
+        terms = "k1p1p2" if isinstance(distortion, str) and distortion == "k1" else "k1k2p1p2"
+        coeffs, fit_px = fit_coefficients(pts[::max(1, len(pts) // 4000)], dist.K, dist.coeffs, K, terms)
+    return RealCalibration(names=[v.name for v in views], image_size=(int(W), int(H)), model=model, closed_form=cal,
+                           refined=ref, refine_note=note, K=np.asarray(K, dtype=float), distortion=dist,
+                           coefficients=coeffs, coefficient_fit_px=fit_px, geometry=geometry, used=used,
+                           rejected=sorted(rejected), dropped_lines=dropped, per_view_rms_px=rms,
+                           screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected)
+
+
+# ------------------------------------------------------------------------------------------ from images
+@dataclass
+class ImageFeatures:
+    """What the detectors found in one photograph: ``rectangle`` (the sheet, :class:`RectangleDetection`) or
+    ``board`` (:class:`Chessboard`) and its printed ``border``; ``error``: why nothing was found."""
+
+    name: str
+    rectangle: RectangleDetection | None = None
+    board: Chessboard | None = None
+    border: RectangleDetection | None = None
+    error: str = ""
+
+    def view(self) -> LineView | None:
+        """The view of the found feature (None when nothing was found)."""
+        if self.rectangle is not None:
+            return rectangle_view(self.name, self.rectangle.edge_points)
+        if self.board is not None:
+            extra = self.border.edge_points if self.border is not None else []
+            return chessboard_view(self.name, self.board.grid, extra)
+        return None
+
+
+def detect_features(image: np.ndarray, name: str, target: str = "rectangle", *, pattern: tuple[int, int] = (9, 6),
+                    polarity: str = "bright", color: Sequence[float] | None = None, border: bool = True) -> ImageFeatures:
+    """Run the detector of ``target`` on one image; a detector failure is returned as ``error``, not raised."""
+    if target not in ("rectangle", "chessboard"):
+        raise InputError(f"target: expected 'rectangle' or 'chessboard', got {target!r}")
+    try:
+        if target == "rectangle":
+            return ImageFeatures(name, rectangle=detect_photo_rectangle(image, polarity=polarity, color=color, name=name))
+        board = find_chessboard(image, pattern, name=name)
+    except FeatureError as exc:
+        return ImageFeatures(name, error=str(exc))
+    brd = None
+    if border:
+        try:
+            brd = outer_border(image, board, name=name)
+        except FeatureError:
+            brd = None  # the border only adds straight edges for the plumb-line
+    return ImageFeatures(name, board=board, border=brd)
+
+
+def features_to_views(features: Sequence[ImageFeatures]) -> tuple[list[LineView], list[tuple[int, str]]]:
+    """One view per image (an empty placeholder where nothing was found) and ``(index, reason)`` of those
+    placeholders, for :func:`self_calibrate`'s ``excluded``: view indices stay image indices."""
+    views, excluded = [], []
+    for i, f in enumerate(features):
+        v = f.view()
+        if v is None:
+            excluded.append((i, f.error or "nothing found"))
+            v = LineView(f.name, [], [])
+        views.append(v)
+    return views, excluded
+
+
+@dataclass
+class ImageCalibration:
+    """:func:`calibrate_images`: the features of every image and the calibration."""
+
+    features: list[ImageFeatures]
+    calibration: RealCalibration
+
+
+def calibrate_images(images: Sequence[np.ndarray], names: Sequence[str], target: str = "rectangle", *,
+                     pattern: tuple[int, int] = (9, 6), model: int = 4, distortion: str | Distortion = "k1k2",
+                     principal_point: Sequence[float] | None = None, refine: bool = True, polarity: str = "bright",
+                     color: Sequence[float] | None = None,
+                     progress: Callable[[str], None] | None = None) -> ImageCalibration:
+    """Intrinsics and distortion from photographs of a rectangle or a chessboard (module doc).
+
+    ``images``: (H, W) grey or (H, W, 3) RGB arrays, all of one size; ``names`` name them in the result and
+    in messages. ``progress(line)`` is called once per image. An image where the detector finds nothing is
+    a rejected view with the detector's reason; too few views left raise :class:`DegenerateGeometryError`
+    naming the images and the reasons.
+    """
+    if len(images) != len(names) or not images:
+        raise InputError("images: expected one name per image and at least one image")
+    sizes = {(int(np.shape(im)[1]), int(np.shape(im)[0])) for im in images}
+    if len(sizes) != 1:
+        raise InputError(f"images: all photographs must have the same size, got {sorted(sizes)}")
+    size = sizes.pop()
+    feats = []
+    for k, (im, nm) in enumerate(zip(images, names)):
+        f = detect_features(im, nm, target, pattern=pattern, polarity=polarity, color=color)
+        feats.append(f)
+        if progress is not None:
+            what = ("no feature: " + f.error) if f.error else (
+                f"rectangle, {sum(len(s.points) for s in f.rectangle.sides)} edge points" if f.rectangle is not None
+                else f"chessboard {pattern[0]}x{pattern[1]}" + (", border" if f.border is not None else ""))
+            progress(f"[{k + 1}/{len(images)}] {nm}: {what}")
+    views, excluded = features_to_views(feats)
+    if progress is not None:
+        progress(f"calibrating from {len(images) - len(excluded)} views")
+    cal = self_calibrate(views, size, model=model, distortion=distortion, principal_point=principal_point,
+                         refine=refine, excluded=excluded)
+    return ImageCalibration(features=feats, calibration=cal)

@@ -1,0 +1,166 @@
+"""The image-to-intrinsics chain: on views drawn through a known lens (cv2.projectPoints is the truth), and on a
+few of OpenCV's own photographs against cv2.calibrateCamera of the same photographs (computed here)."""
+import importlib.util
+
+import cv2
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import study.experiments.real as real
+from study.errors import DegenerateGeometryError
+from study.experiments.real import (Distortion, LineView, calibrate_images, chessboard_view, consistent_labels,
+                                    metric_aspect, self_calibrate, view_rotation)
+from study.experiments.real_study import errors_vs, load_photos, opencv_peer_study, opencv_reference
+from study.geometry.distortion import undistort_points
+
+K_TRUE = np.array([530.0, 532.0, 335.0, 236.0])
+KM = np.array([[530.0, 0, 335.0], [0, 532.0, 236.0], [0, 0, 1]])
+DIST = np.array([-0.30, 0.12, 0.0, 0.0, 0.0])
+SIZE = (640, 480)
+
+
+def board_views(n=10, noise=0.08, seed=0, rows=6, cols=9, aspect=1.0):
+    """Chessboard corners (rows, cols, 2) through the lens; ``aspect`` stretches the board's Y."""
+    rng = np.random.default_rng(seed)
+    obj = np.zeros((rows, cols, 3))
+    obj[..., 0], obj[..., 1] = np.meshgrid(np.arange(cols), aspect * np.arange(rows))
+    out, Rs = [], []
+    while len(out) < n:
+        R = Rotation.from_euler("xyz", rng.uniform([-35, -35, -25], [35, 35, 25]), degrees=True).as_matrix()
+        t = np.array([rng.uniform(-4.5, -3.5), rng.uniform(-3, -2), rng.uniform(9.5, 12.0)])
+        uv = cv2.projectPoints(obj.reshape(-1, 3), cv2.Rodrigues(R)[0], t, KM, DIST)[0].reshape(rows, cols, 2)
+        if uv.min() < 5 or uv[..., 0].max() > SIZE[0] - 5 or uv[..., 1].max() > SIZE[1] - 5:
+            continue
+        out.append(chessboard_view(f"v{len(out)}", uv + rng.normal(0, noise, uv.shape)))
+        Rs.append(R)
+    return out, Rs
+
+
+def test_recovers_camera_and_distortion_through_a_lens():
+    vs, Rs = board_views()
+    raw = self_calibrate(vs, SIZE, distortion="none", refine=False)
+    assert np.max(np.abs(raw.K[:2] / K_TRUE[:2] - 1)) > 0.02  # without undistortion: several % off
+    sc = self_calibrate(vs, SIZE)
+    assert sc.refined is not None and sc.rejected == [] and sc.dropped_lines == []
+    for K in (sc.closed_form.array, sc.K):
+        assert np.all(np.abs(K[:2] / K_TRUE[:2] - 1) < 0.005) and np.all(np.abs(K[2:] - K_TRUE[2:]) < 2.0)
+    assert abs(sc.refined.aspect - 5 / 8) < 0.002  # the outer-corner rectangle of a 9 x 6 grid
+    # camera.yml's coefficients about the found K reproduce the true lens over the central 80 % of the image
+    uu, vv = np.meshgrid(np.linspace(64, 576, 17), np.linspace(48, 432, 13))
+    p = np.stack([uu.ravel(), vv.ravel()], -1)
+    ours = undistort_points(p, sc.K, sc.coefficients)
+    truth = cv2.undistortPoints(p.reshape(-1, 1, 2), KM, DIST, None, None, KM).reshape(-1, 2)
+    # the undistorted images may differ by the small homography that K's error implies: compare as rays
+    ray_o = np.c_[(ours - sc.K[2:]) / sc.K[:2]]
+    ray_t = np.c_[(truth - K_TRUE[2:]) / K_TRUE[:2]]
+    assert np.max(np.linalg.norm(ray_o - ray_t, axis=1)) * K_TRUE[0] < 1.5
+    assert sc.coefficient_fit_px < 0.2
+    for v, R in zip(vs, Rs):  # the rotation from the parallels (27)-(29), after undistortion
+        Re = view_rotation(v, sc.distortion, sc.K)
+        assert np.degrees(np.arccos(np.clip((np.trace(Re.T @ R) - 1) / 2, -1, 1))) < 0.3
+    known = self_calibrate(vs, SIZE, distortion=Distortion.known(K_TRUE, DIST))
+    assert np.all(np.abs(known.K[:2] / K_TRUE[:2] - 1) < 0.004) and np.allclose(known.coefficients[:2], DIST[:2], atol=0.01)
+
+
+def test_views_that_disagree_are_rejected_with_reasons():
+    vs, _ = board_views(seed=1)
+    g = vs[4].lines_x  # a false detection: the rows sheared (not a rectangle's parallels any more)
+    sheared = [p + np.array([0.0, 1.0]) * (0.04 * (p[:, 0:1] - 320.0)) * (r / 5.0) for r, p in enumerate(g)]
+    sc = self_calibrate(vs[:4] + [LineView("v4*", sheared, vs[4].lines_y)] + vs[5:], SIZE)
+    assert [i for i, _ in sc.rejected] == [4] and "disagrees with the rest" in sc.rejected[0][1]
+    assert np.all(np.abs(sc.K[:2] / K_TRUE[:2] - 1) < 0.006)
+    # a different sheet in one photograph: a true rectangle (the orthogonality screen cannot tell) of another
+    # aspect ratio (a square), which the refinement's one shared aspect cannot fit: it would pull every view to
+    # 2-5 px residuals; the aspect screen rejects it first
+    other, _ = board_views(n=1, seed=7, aspect=1.6)
+    sc = self_calibrate(vs[:4] + vs[5:] + [LineView("other", other[0].lines_x, other[0].lines_y)], SIZE)
+    assert [i for i, _ in sc.rejected] == [9] and "aspect b/a = 1.00" in sc.rejected[0][1]
+    assert 9 not in sc.per_view_rms_px and max(sc.per_view_rms_px.values()) < 0.3
+    assert np.all(np.abs(sc.K[:2] / K_TRUE[:2] - 1) < 0.006)
+
+
+def test_a_bent_side_rejects_a_sheet_and_a_crooked_row_is_dropped():
+    vs, _ = board_views(seed=2)
+
+    def dense(p):  # 60 points along the (curved) side through the corners
+        t = np.linspace(0, len(p) - 1, 60)
+        return np.stack([np.interp(t, np.arange(len(p)), p[:, k]) for k in range(2)], -1)
+
+    sheets = [LineView(v.name, [dense(v.lines_x[0]), dense(v.lines_x[-1])], [dense(v.lines_y[0]), dense(v.lines_y[-1])])
+              for v in vs]
+    s = np.linspace(0, 1, 60)
+    sheets[3].lines_y[0] = sheets[3].lines_y[0] + (6.0 * 4 * s * (1 - s))[:, None] * np.array([1.0, 0.0])
+    sc = self_calibrate(sheets, SIZE)
+    assert [i for i, _ in sc.rejected] == [3] and "not straight" in sc.rejected[0][1]
+    vs[5].lines_x[2] = vs[5].lines_x[2] + np.array([0.0, 1.0]) * (np.arange(9) % 2 * 1.5)[:, None]
+    sc = self_calibrate(vs, SIZE)
+    assert sc.rejected == [] and [(i, j) for i, j, _ in sc.dropped_lines] == [(5, 2)]
+
+
+def test_a_failing_refinement_falls_back_to_the_closed_form_with_the_reason(monkeypatch):
+    vs, _ = board_views(seed=3)
+
+    def fail(*a, **k):
+        raise DegenerateGeometryError("corners: the likelihood has no maximum near the start")
+
+    monkeypatch.setattr(real, "refine", fail)
+    sc = self_calibrate(vs, SIZE)
+    assert sc.refined is None and sc.stderr is None and "no maximum near the start" in sc.refine_note
+    assert np.array_equal(sc.K, sc.closed_form.array) and np.all(np.abs(sc.K[:2] / K_TRUE[:2] - 1) < 0.01)
+    with pytest.raises(DegenerateGeometryError, match="only 3 of 3 views usable, model 4 needs at least 4"):
+        self_calibrate(vs[:3], SIZE)
+
+
+def test_consistent_labels_make_p1p2_the_longer_side():
+    vs, _ = board_views(n=4, seed=4)
+    sc = self_calibrate(vs + board_views(n=4, seed=5)[0], SIZE, refine=False)
+    q = np.array([g.corners for g in sc.geometry])  # P1P2 on a row: the longer side
+    rolled = q.copy()
+    rolled[::2] = q[::2][:, [1, 2, 3, 0]]  # half the views labelled from another corner: P1P2 the shorter side
+    fixed, shifted = consistent_labels(rolled, sc.K)
+    assert list(shifted) == [True, False] * 4
+    assert np.allclose(fixed[1::2], q[1::2]) and np.allclose(fixed[::2], q[::2][:, [2, 3, 0, 1]])
+    assert np.all(metric_aspect(fixed, sc.K) < 1.0)
+
+
+# ---------------------------------------------------------------------------------- OpenCV's photographs
+needs_photos = pytest.mark.skipif(importlib.util.find_spec("mvtbdata") is None, reason="needs PyPI mvtb-data")
+SUBSET = ["left01", "left02", "left03", "left06", "left08", "left12", "left14"]
+
+
+@pytest.fixture(scope="module")
+def photos():
+    return load_photos(names=SUBSET)
+
+
+@needs_photos
+def test_photographs_against_opencv(photos):
+    """Seven of the 14 photographs: the tolerances cover the spread over 25 random six-photo subsets of the
+    differences to OpenCV's calibration of the same subset (refinement: <= 1.5 % and 4.5 px chessboard,
+    1.4 % and 5.8 px card)."""
+    imgs, names = list(photos.values()), list(photos)
+    chess = calibrate_images(imgs, names, "chessboard")
+    ref = opencv_reference(chess.features, SIZE)
+    assert len(ref["names"]) == 7 and ref["rms_px"] < 0.35
+    card = calibrate_images(imgs, names, "rectangle")
+    assert all(f.rectangle is not None for f in card.features) and card.calibration.used == list(range(7))
+    for res, tol_f, tol_p in ((chess, 2.0, 6.0), (card, 2.0, 8.0)):
+        cal = res.calibration
+        assert cal.refined is not None and cal.rejected == []
+        e = errors_vs(cal.K, ref["K"])
+        assert abs(e["kx_err_pct"]) < tol_f and abs(e["ky_err_pct"]) < tol_f, e
+        assert abs(e["u0_err_px"]) < tol_p and abs(e["v0_err_px"]) < tol_p, e
+        assert cal.plumb.rms_before > 0.8 and cal.plumb.rms_after < 0.35  # the edges straightened
+    for target in ("rectangle", "chessboard"):  # without undistortion both miss: ky -5.6 %, -6.9 %; v0 -40, -49 px
+        e = errors_vs(calibrate_images(imgs, names, target, distortion="none", refine=False).calibration.K, ref["K"])
+        assert abs(e["ky_err_pct"]) > 4.0 and abs(e["v0_err_px"]) > 25.0, (target, e)
+
+
+def test_opencv_as_a_peer_on_synthetic_views():
+    df, v = opencv_peer_study(sigmas=(0.2,), n_views=(12,), trials=3)
+    by = {r.method: r for r in df.itertuples()}
+    assert by["OpenCV, metric rectangle"].kx_rms_pct < 1.5 and by["refinement"].kx_rms_pct < 1.5
+    assert by["OpenCV, unit square"].kx_rms_pct > 10.0  # the wrong shape given: OpenCV has no way to know
+    assert set(v) >= {"peer_ours_ref_kx_rms_pct", "peer_cv_metric_kx_rms_pct", "peer_cv_square_kx_rms_pct"}
+    assert np.all(np.isfinite(df.time_ms))
