@@ -18,6 +18,8 @@ from study.errors import StudyError
 #: sub-command -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "calibrate": ("study.cli.calibrate", "self-calibrate intrinsics from rectangle views (Sec. III)"),
+    "calibrate-images": ("study.cli.calibrate_images",
+                         "self-calibrate intrinsics and lens distortion from photographs of a rectangle or chessboard"),
     "camera-pose": ("study.cli.pose", "camera rotations relative to a rectangle and between two cameras (Sec. IV-A)"),
     "line-pose": ("study.cli.pose", "line directions from two cameras without point correspondences (Sec. IV-B)"),
     "render-views": ("study.cli.render", "render rectangle views with exact ground truth"),

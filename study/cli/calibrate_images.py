@@ -1,0 +1,231 @@
+"""``study calibrate-images IMAGE... --target {rectangle,chessboard}``: intrinsics and distortion from photographs.
+
+The paper's self-calibration (Sec. III) on real photographs (:mod:`study.experiments.real`): a rectangle's
+four edges (a white sheet, a board or box face; no pattern or size needed) or a chessboard's rows and columns
+in every image, radial distortion from the straightness of those edges and lines (plumb-line; OpenCV's
+model), the closed form (12)-(21) after undistortion, a robust screen of the views and the maximum-likelihood
+refinement. Prints one JSON object: ``image_size``, ``kx, ky, u0, v0``, ``K`` (3x3), ``distortion``
+(OpenCV's k1, k2, p1, p2, k3 about K), ``views_used`` (image file names), ``rejected_views``
+(``[{"image", "reason"}]``), ``per_view_rms_px``, ``rms_reprojection_px``, ``stderr`` (null when the
+refinement did not run or failed: ``refinement`` says why), ``closed_form`` and ``dropped_lines``.
+
+With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
+``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``), ``overlay_NN_NAME.png`` per
+image (measured points, fitted lines drawn back through the distortion, rejected views with the reason) and
+``residuals.png`` (per view reprojection RMS and orthogonality residual). Progress goes to stderr (one line per
+image) when stderr is a terminal or with ``--progress``. Bad input (an unreadable image, images of different
+sizes, too few usable views, malformed options) exits with status 2 and one line naming it.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _pattern(text: str) -> tuple[int, int]:
+    parts = text.lower().split("x")
+    try:
+        cols, rows = (int(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected COLSxROWS inner corners, e.g. 9x6, got {text!r}") from None
+    if cols < 3 or rows < 3 or cols > 1000 or rows > 1000:
+        raise argparse.ArgumentTypeError(f"expected COLSxROWS with 3..1000 inner corners each, got {text!r}")
+    return cols, rows
+
+
+def _color(text: str) -> tuple[float, float, float]:
+    import math
+
+    try:
+        c = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected r,g,b floats in [0, 1], got {text!r}") from None
+    if len(c) != 3 or not all(math.isfinite(x) and 0.0 <= x <= 1.0 for x in c):
+        raise argparse.ArgumentTypeError(f"expected r,g,b floats in [0, 1], got {text!r}")
+    return c
+
+
+def _point(text: str) -> tuple[float, float]:
+    import math
+
+    try:
+        p = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two finite numbers U0,V0, got {text!r}") from None
+    if len(p) != 2 or not all(math.isfinite(x) for x in p):
+        raise argparse.ArgumentTypeError(f"expected two finite numbers U0,V0, got {text!r}")
+    return p
+
+
+def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("images", nargs="+", metavar="IMAGE", help="photographs (PNG, JPEG, ...) of one camera")
+    parser.add_argument("--target", choices=("rectangle", "chessboard"), required=True,
+                        help="rectangle: a sheet's (board's, box face's) four straight edges, no pattern or size needed; "
+                             "chessboard: its inner corners' rows and columns")
+    parser.add_argument("--pattern", type=_pattern, default=None, metavar="COLSxROWS",
+                        help="chessboard inner corners per row and column (default 9x6, OpenCV's sample board)")
+    parser.add_argument("--model", type=int, choices=(1, 3, 4), default=4,
+                        help="1: k, known principal point (19); 3: k, u0, v0 (21)+(19); 4: kx, ky, u0, v0 (default)")
+    parser.add_argument("--distortion", choices=("none", "k1", "k1k2"), default=None,
+                        help="radial distortion estimated from the straightness of the edges (default k1k2)")
+    parser.add_argument("--known-distortion", metavar="CAMERA.yml", default=None,
+                        help="use the distortion of an OpenCV calibration file (camera_matrix, distortion_coefficients) "
+                             "instead of estimating it; the intrinsics are still self-calibrated")
+    parser.add_argument("--principal-point", type=_point, default=None, metavar="U0,V0",
+                        help="model 1 only: the known principal point (default: the image centre)")
+    parser.add_argument("--polarity", choices=("bright", "dark"), default="bright",
+                        help="rectangle target: brighter (default) or darker than its surroundings")
+    parser.add_argument("--color", type=_color, default=None, metavar="R,G,B",
+                        help="rectangle target: its colour (floats in [0, 1]) when it differs from the background in colour")
+    parser.add_argument("--no-refine", action="store_true", help="report the closed form; no maximum-likelihood refinement")
+    parser.add_argument("--out", metavar="DIR", default=None, help="write camera.yml, overlays and the residual plot here")
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="one progress line per image on stderr (default: when stderr is a terminal)")
+
+
+def _read_known(path: str):
+    """(K (4,), coefficients (5,)) from an OpenCV calibration file."""
+    import os
+
+    import cv2
+    import numpy as np
+
+    from study.errors import InputError
+
+    if not os.path.isfile(path):
+        raise InputError(f"--known-distortion {path}: no such file")
+    try:
+        fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
+    except cv2.error:
+        raise InputError(f"--known-distortion {path}: not an OpenCV FileStorage file (YAML, XML or JSON)") from None
+    try:
+        if not fs.isOpened():
+            raise InputError(f"--known-distortion {path}: not an OpenCV FileStorage file (YAML, XML or JSON)")
+        K = fs.getNode("camera_matrix").mat()
+        d = fs.getNode("distortion_coefficients").mat()
+    finally:
+        fs.release()
+    if K is None or np.shape(K) != (3, 3) or not np.all(np.isfinite(K)) or not (K[0, 0] > 0 and K[1, 1] > 0):
+        raise InputError(f"--known-distortion {path}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
+    if d is None or np.size(d) not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
+        raise InputError(f"--known-distortion {path}: 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 finite numbers")
+    d = np.ravel(d).astype(float)
+    if np.size(d) > 5 and np.any(d[5:] != 0):
+        raise InputError(f"--known-distortion {path}: only k1, k2, p1, p2, k3 are modelled (rational and prism terms must be 0)")
+    d = np.concatenate([d[:5], np.zeros(max(0, 5 - d.size))])
+    return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]], dtype=float), d
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    from study.errors import InputError
+
+    if args.target == "rectangle" and args.pattern is not None:
+        raise InputError("--pattern: only for --target chessboard")
+    if args.target == "chessboard" and (args.color is not None or args.polarity != "bright"):
+        raise InputError("--color/--polarity: only for --target rectangle")
+    if args.principal_point is not None and args.model != 1:
+        raise InputError(f"--principal-point: only model 1 takes a known principal point; model {args.model} estimates it")
+    if args.known_distortion is not None and args.distortion is not None:
+        raise InputError("--known-distortion and --distortion: give one of them")
+
+
+def _write_camera_yml(path, K, coeffs, size, rms) -> None:
+    import cv2
+    import numpy as np
+
+    from study.io import atomic_write
+
+    def _w(tmp: str) -> None:
+        fs = cv2.FileStorage(tmp, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
+        fs.write("image_width", int(size[0]))
+        fs.write("image_height", int(size[1]))
+        fs.write("camera_matrix", np.array([[K[0], 0.0, K[2]], [0.0, K[1], K[3]], [0.0, 0.0, 1.0]]))
+        fs.write("distortion_coefficients", np.asarray(coeffs, dtype=float).reshape(5, 1))
+        if rms is not None:
+            fs.write("avg_reprojection_error", float(rms))
+        fs.release()
+
+    atomic_write(path, _w)
+
+
+def run(args: argparse.Namespace) -> int:
+    from study.cli.checks import emit, output_dir
+    from study.errors import InputError
+    from study.experiments.real import Distortion, calibrate_images
+    from study.world.photo import read_photo
+
+    _check_options(args)
+    out_dir = output_dir(args.out) if args.out is not None else None
+    known = None
+    if args.known_distortion is not None:
+        known = Distortion.known(*_read_known(args.known_distortion))
+    images, names = [], []
+    for path in args.images:
+        img = read_photo(path)
+        if images and img.shape[:2] != images[0].shape[:2]:
+            raise InputError(f"{path}: {img.shape[1]}x{img.shape[0]} image, but {args.images[0]} is "
+                             f"{images[0].shape[1]}x{images[0].shape[0]}: all photographs must come from one camera setting")
+        if min(img.shape[:2]) < 16:
+            raise InputError(f"{path}: image too small ({img.shape[1]}x{img.shape[0]})")
+        images.append(img)
+        names.append(path.replace("\\", "/").rsplit("/", 1)[-1])
+    show = args.progress if args.progress is not None else sys.stderr.isatty()
+
+    def progress(line: str) -> None:
+        if show:
+            sys.stderr.write(f"study calibrate-images: {line}\n")
+            sys.stderr.flush()
+
+    pattern = args.pattern or (9, 6)
+    color = None if args.color is None else tuple(255.0 * c for c in args.color)
+    res = calibrate_images(images, names, args.target, pattern=pattern, model=args.model,
+                           distortion=known if known is not None else (args.distortion or "k1k2"),
+                           principal_point=args.principal_point, refine=not args.no_refine,
+                           polarity=args.polarity, color=color, progress=progress)
+    cal = res.calibration
+    K = cal.K
+    cf = cal.closed_form
+    rms_all = None
+    if cal.refined is not None:
+        rms_all = cal.refined.rms_reprojection_px
+    dist_note = {"plumb-line": f"estimated from straightness ({args.distortion or 'k1k2'}; p1, p2 express the offset "
+                               "of the distortion centre from the principal point)",
+                 "given": f"given ({args.known_distortion}), re-expressed about K", "none": "none"}[cal.distortion.source]
+    out = {
+        "target": args.target, "model": args.model, "image_size": list(cal.image_size),
+        "kx": float(K[0]), "ky": float(K[1]), "u0": float(K[2]), "v0": float(K[3]),
+        "K": [[float(K[0]), 0.0, float(K[2])], [0.0, float(K[1]), float(K[3])], [0.0, 0.0, 1.0]],
+        "distortion": [float(x) for x in cal.coefficients], "distortion_source": dist_note,
+        "distortion_fit_px": float(cal.coefficient_fit_px),
+        "method": ("maximum-likelihood refinement of the closed form (Sec. III), after undistortion"
+                   if cal.refined is not None else "closed form (Sec. III), after undistortion"),
+        "refinement": "converged" if cal.refined is not None else cal.refine_note,
+        "views_used": [cal.names[i] for i in cal.used],
+        "rejected_views": [{"image": cal.names[i], "reason": r} for i, r in cal.rejected],
+        "per_view_rms_px": {cal.names[i]: float(r) for i, r in sorted(cal.per_view_rms_px.items())},
+        "rms_reprojection_px": rms_all,
+        "stderr": cal.stderr,
+        "closed_form": {"kx": float(cf.kx), "ky": float(cf.ky), "u0": float(cf.u0), "v0": float(cf.v0)},
+        "dropped_lines": [{"image": cal.names[i], "line": int(j), "reason": r} for i, j, r in cal.dropped_lines],
+    }
+    if cal.plumb is not None:
+        out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,
+                             "lines": cal.plumb.n_lines, "points": cal.plumb.n_points,
+                             "centre": [float(x) for x in cal.plumb.centre]}
+    if out_dir is not None:
+        from study.output.figures import save_figure
+        from study.output.real_figures import overlay, residual_figure
+        from study.world.images import write_png
+
+        _write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
+        files = ["camera.yml"]
+        for i, (img, f) in enumerate(zip(images, res.features)):
+            stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"
+            write_png(out_dir / stem, overlay(img, f, cal, i))
+            files.append(stem)
+        save_figure(residual_figure(cal), out_dir / "residuals", formats=("png",))
+        files.append("residuals.png")
+        out["outputs"] = {"dir": str(out_dir), "files": files}
+        progress(f"wrote {len(files)} files to {out_dir}")
+    sys.stdout.write(emit(out, "calibrate-images"))
+    return 0

@@ -1,0 +1,168 @@
+"""``study calibrate-images`` as the installed command, on photographs drawn through a known lens
+(study.world.drawn; the truth is the drawing's camera), and its bad-input contract; ``study calibrate`` now accepts
+corners outside the image."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from study.geometry.camera import C1, Intrinsics, project_world, rectangle_corners
+from study.world.drawn import draw_chessboard, draw_quad
+from study.world.images import write_png
+from study.world.sampling import ViewSampling, sample_rectangle_views
+
+STUDY = shutil.which("study", path=str(Path(sys.executable).parent)) or shutil.which("study")
+ENV = dict(os.environ)
+ENV.pop("STUDY_DEBUG", None)
+KM = np.array([[530.0, 0, 335.0], [0, 532.0, 236.0], [0, 0, 1]])
+K4 = np.array([530.0, 532.0, 335.0, 236.0])
+DIST = np.array([-0.28, 0.10, 0.0, 0.0, 0.0])
+SIZE = (640, 480)
+
+
+def study(*args):
+    return subprocess.run([STUDY, *map(str, args)], capture_output=True, text=True, env=ENV, timeout=300)
+
+
+def strict(text):
+    def bad(c):
+        raise AssertionError(f"non-finite {c} in the JSON output")
+    return json.loads(text, parse_constant=bad)
+
+
+def poses(n, seed, t_range):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        R = Rotation.from_euler("xyz", rng.uniform([-35, -35, -30], [35, 35, 30]), degrees=True).as_matrix()
+        out.append((R, rng.uniform(*t_range)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def boards(tmp_path_factory):
+    d = tmp_path_factory.mktemp("boards")
+    paths = []
+    for i, (R, t) in enumerate(poses(7, 11, ([-4.5, -3.0, 10.5], [-3.5, -2.0, 12.5]))):
+        img = draw_chessboard(SIZE, R, t, KM, DIST, seed=i, jpeg=95)
+        paths.append(d / f"board{i}.png")
+        write_png(paths[-1], np.repeat(img[..., None], 3, axis=2))
+    return paths
+
+
+@pytest.fixture(scope="module")
+def chess_run(boards, tmp_path_factory):
+    out = tmp_path_factory.mktemp("cal")
+    return out, study("calibrate-images", *boards, "--target", "chessboard", "--pattern", "9x6", "--out", out, "--progress")
+
+
+def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
+    out, p = chess_run
+    assert p.returncode == 0, p.stderr
+    assert p.stderr.count("\n") == len(boards) + 2 and "[7/7] board6.png: chessboard 9x6" in p.stderr
+    r = strict(p.stdout)
+    K = np.array([r["kx"], r["ky"], r["u0"], r["v0"]])
+    assert np.all(np.abs(K[:2] / K4[:2] - 1) < 0.01) and np.all(np.abs(K[2:] - K4[2:]) < 3.0), K
+    assert r["image_size"] == [640, 480] and r["views_used"] == [b.name for b in boards] and r["rejected_views"] == []
+    assert abs(r["distortion"][0] - DIST[0]) < 0.03 and np.allclose(r["K"], [[K[0], 0, K[2]], [0, K[1], K[3]], [0, 0, 1]])
+    assert set(r["per_view_rms_px"]) == {b.name for b in boards} and r["rms_reprojection_px"] < 0.5
+    assert set(r["stderr"]) == {"kx", "ky", "u0", "v0"} and r["refinement"] == "converged"
+    fs = cv2.FileStorage(str(out / "camera.yml"), cv2.FILE_STORAGE_READ)
+    assert np.allclose(fs.getNode("camera_matrix").mat(), r["K"])
+    assert np.allclose(fs.getNode("distortion_coefficients").mat().ravel(), r["distortion"])
+    assert (fs.getNode("image_width").real(), fs.getNode("image_height").real()) == (640, 480)
+    fs.release()
+    files = sorted(os.listdir(out))
+    assert files == sorted(r["outputs"]["files"]) and len([f for f in files if f.startswith("overlay_")]) == 7
+    assert cv2.imread(str(out / "residuals.png")) is not None
+    assert cv2.imread(str(out / "overlay_01_board0.png")).shape == (480, 640, 3)
+
+
+def test_sheets_with_the_known_distortion_of_a_camera_yml(chess_run, tmp_path):
+    """White sheets of one size seen through the lens (one covered by a hand, one photo with no sheet at all),
+    undistorted with the distortion a chessboard calibration wrote: no pattern, no size, the truth recovered."""
+    cal, _ = chess_run
+    rng = np.random.default_rng(5)
+    cam = Intrinsics(*K4)
+    R, t = sample_rectangle_views(rng, 7, cam, SIZE, 150.0, 105.0, ViewSampling(distance_mm=(600.0, 900.0)))
+    paths = []
+    for i in range(7):
+        c = project_world(rectangle_corners(150.0, 105.0), R[i], t[i], cam)  # ideal corners
+        occ = (c[2, 0], c[2, 1], 35.0, 60.0) if i == 3 else None
+        img = draw_quad(SIZE, c, inside=225, outside=80, clutter=8, illum=0.2, occluder=occ, K=KM, dist=DIST,
+                        jpeg=92, seed=i)
+        paths.append(tmp_path / f"sheet{i}.png")
+        write_png(paths[-1], np.repeat(img[..., None], 3, axis=2))
+    write_png(tmp_path / "empty.png", np.full((480, 640, 3), 90, np.uint8))
+    p = study("calibrate-images", *paths, tmp_path / "empty.png", "--target", "rectangle",
+              "--known-distortion", cal / "camera.yml")
+    assert p.returncode == 0, p.stderr
+    r = strict(p.stdout)
+    assert [v["image"] for v in r["rejected_views"]] == ["empty.png"] and "no quadrilateral" in r["rejected_views"][0]["reason"]
+    assert len(r["views_used"]) == 7 and "given" in r["distortion_source"]
+    K = np.array([r["kx"], r["ky"], r["u0"], r["v0"]])
+    assert np.all(np.abs(K[:2] / K4[:2] - 1) < 0.015) and np.all(np.abs(K[2:] - K4[2:]) < 5.0), K
+
+
+def _size_mismatch(tmp_path, boards):
+    write_png(tmp_path / "small.png", np.zeros((240, 320, 3), np.uint8))
+    return [boards[0], tmp_path / "small.png", "--target", "chessboard"]
+
+
+CASES = {
+    "missing file": (lambda tmp, b: [tmp / "nope.png", "--target", "rectangle"], r"nope\.png: no such file"),
+    "not an image": (lambda tmp, b: [(tmp / "x.png").write_text("text") and tmp / "x.png", "--target", "rectangle"],
+                     r"x\.png: not a readable image"),
+    "two sizes": (_size_mismatch, r"small\.png: 320x240 image, but .*board0\.png is 640x480"),
+    "too few views": (lambda tmp, b: [*b[:3], "--target", "chessboard"], "only 3 of 3 views usable, model 4 needs at least 4"),
+    "pattern for a sheet": (lambda tmp, b: [b[0], "--target", "rectangle", "--pattern", "9x6"], "--pattern: only for --target chessboard"),
+    "bad pattern": (lambda tmp, b: [b[0], "--target", "chessboard", "--pattern", "9by6"], "--pattern"),
+    "no target": (lambda tmp, b: [b[0]], "--target"),
+    "principal point for model 4": (lambda tmp, b: [b[0], "--target", "rectangle", "--principal-point", "320,240"],
+                                    "--principal-point: only model 1"),
+    "missing camera.yml": (lambda tmp, b: [b[0], "--target", "chessboard", "--known-distortion", tmp / "c.yml"],
+                           r"--known-distortion .*c\.yml: no such file"),
+    "both distortions": (lambda tmp, b: [b[0], "--target", "chessboard", "--known-distortion", b[0], "--distortion", "k1"],
+                         "give one of them"),
+    "out is a file": (lambda tmp, b: [b[0], "--target", "chessboard", "--out", (tmp / "f").write_text("x") and tmp / "f"],
+                      "--out .*f: exists and is not a directory"),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_bad_input_exits_2_with_one_line(case, boards, tmp_path, capsys):
+    """In-process through the command's entry point (the subprocess runs above cover the installed command)."""
+    from study.cli.main import main
+
+    make, msg = CASES[case]
+    try:
+        code = main(["calibrate-images", *map(str, make(tmp_path, boards))])
+    except SystemExit as exc:  # argparse's own errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    assert code == 2 and out == "" and "Traceback" not in err, err
+    assert err.count("\n") == 1 and re.search(msg, err), err
+
+
+def test_calibrate_accepts_corners_outside_the_image(tmp_path):
+    """A corner outside the image is the exact intersection of two edges: same answer as with the true size."""
+    rng = np.random.default_rng(3)
+    R, t = sample_rectangle_views(rng, 6, C1, (768, 576), 300.0, 200.0, ViewSampling(distance_mm=(2600.0, 4200.0)))
+    views = [{"corners": c.tolist()} for c in project_world(rectangle_corners(300.0, 200.0), R, t, C1)]
+    out = {}
+    for size in ([768, 576], [400, 300]):
+        (tmp_path / "v.json").write_text(json.dumps({"image_size": size, "views": views}))
+        p = study("calibrate", tmp_path / "v.json", "--model", "4")
+        assert p.returncode == 0, p.stderr
+        out[size[0]] = strict(p.stdout)
+    assert out[400]["kx"] == pytest.approx(C1.kx, rel=1e-6) and out[400] == out[768]
