@@ -6,7 +6,8 @@ the order P1..P4 of Fig. 1) and prints one JSON object: ``model``, ``kx``, ``ky`
 and, with ``--refine``, the maximum-likelihood values with ``stderr``, ``rms_reprojection_px`` and the
 closed form under ``closed_form``. Bad input exits with status 2 and one line on stderr: among it a view
 whose corners are not a convex quadrilateral in the order P1..P4, a non-integer ``image_size`` and, when
-``image_size`` is given, a corner outside the image.
+``image_size`` is given, a corner more than 100 image sizes outside the image (a corner outside the image is
+valid: it is the intersection of two edges, exact when the sheet runs out of the frame or a hand covers it).
 """
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ def _parse_pp(text: str):
 def _read_views(path: str):
     import numpy as np
 
-    from study.cli.checks import check_in_image, check_quad, image_size
+    from study.cli.checks import check_near_image, check_quad, image_size
     from study.errors import InputError
     from study.io import as_points, field, read_json
 
@@ -62,7 +63,7 @@ def _read_views(path: str):
             raise InputError(f"{path}: image_size must be two positive numbers [W, H]")
         W, H = image_size(doc["image_size"], f"{path}: image_size")
         for i, c in enumerate(corners):
-            check_in_image(c, (W, H), f"{path}: views[{i}].corners")
+            check_near_image(c, (W, H), f"{path}: views[{i}].corners")
         size = [float(W), float(H)]
     return corners, size
 

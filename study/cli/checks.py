@@ -62,6 +62,25 @@ def check_in_image(c: np.ndarray, size: tuple[int, int], name: str) -> None:
         raise InputError(f"{name}: P{i + 1} = ({u:.6g}, {v:.6g}) is outside the {W}x{H} image")
 
 
+#: How far outside the image a corner may lie, in image sizes: a corner is the intersection of two fitted edges
+#: and stays exact when the sheet runs out of the frame or a hand covers it; beyond this it is absurd input.
+MAX_IMAGE_SIZES_OUT = 100
+
+
+def check_near_image(c: np.ndarray, size: tuple[int, int], name: str, sizes: float = MAX_IMAGE_SIZES_OUT) -> None:
+    """Every point ``[u, v]`` within ``sizes`` image sizes of the image (corners outside the image are valid:
+    intersections of edges; only absurdly distant ones are refused)."""
+    W, H = size
+    du = np.maximum(np.maximum(-0.5 - c[..., 0], c[..., 0] - (W - 0.5)), 0.0) / W
+    dv = np.maximum(np.maximum(-0.5 - c[..., 1], c[..., 1] - (H - 0.5)), 0.0) / H
+    out = np.maximum(du, dv) > sizes
+    if np.any(out):
+        i = int(np.argwhere(out.reshape(-1))[0][0])
+        u, v = c.reshape(-1, 2)[i]
+        raise InputError(f"{name}: P{i + 1} = ({u:.6g}, {v:.6g}) is more than {sizes:g} image sizes outside "
+                         f"the {W}x{H} image")
+
+
 def output_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
     """Create the output folder ``path`` (or accept an existing one); refuse a file or an unwritable place."""
     out = Path(path)

@@ -222,7 +222,7 @@ CASES = {
     "cal boolean image_size": ("calibrate", _with(VIEWS, ("image_size",), [True, True]), ["--model", "1"], "image_size"),
     "cal fractional image_size": ("calibrate", _with(VIEWS, ("image_size",), [0.5, 0.5]), ["--model", "1"], "image_size: expected .*integers"),
     "cal NaN literal": ("calibrate", _NAN_VIEWS, ["--model", "4"], "non-finite"),
-    "cal corner outside image": ("calibrate", _with(VIEWS, ("image_size",), [100, 100]), ["--model", "4"], r"views\[0\]\.corners: P\d .* outside the 100x100 image"),
+    "cal corner far outside image": ("calibrate", _with(VIEWS, ("image_size",), [4, 3]), ["--model", "4"], r"views\[0\]\.corners: P\d .* more than 100 image sizes outside the 4x3 image"),
     "cal huge numbers": ("calibrate", _with(_with(VIEWS, V0, [[1e308, 1e308], [-1e308, 1e308], [-1e308, -1e308], [1e308, -1e308]]), ("image_size",), DELETE),
                          ["--model", "4"], "in.json"),
     "cal bow-tie view": ("calibrate", _with(VIEWS, V0, [VIEWS["views"][0]["corners"][i] for i in (0, 2, 1, 3)]), ["--model", "4"], r"views\[0\]\.corners: .*not a convex quadrilateral"),
