@@ -1,0 +1,28 @@
+"""OpenCV's calibrateCamera as a peer on the synthetic views of scenes/calibration_c1.toml: given the metric
+rectangle, and given a unit square instead, against our closed form and refinement (no metric size)
+(:func:`study.experiments.real_study.opencv_peer_study`).
+
+Writes results/tables/calibration_vs_opencv.csv (accuracy and median time per calibration; the times, and their
+ratio to OpenCV given the metric rectangle measured in the same run, are the only columns that change between
+runs) and the peer_* values of area "real"; scripts/fig_calibration_vs_opencv.py draws the figure.
+"""
+import argparse
+
+from study.experiments.real_study import opencv_peer_study
+from study.io import write_csv
+from study.output.values import write_values
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--spec", default="scenes/calibration_c1.toml")
+    ap.add_argument("--trials", type=int, default=40)
+    ap.add_argument("--seed", type=int, default=20061001)
+    args = ap.parse_args()
+    df, values = opencv_peer_study(args.spec, trials=args.trials, seed=args.seed)
+    write_csv("results/tables/calibration_vs_opencv.csv", df)
+    write_values("real", values)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,28 @@
+"""Self-calibration on OpenCV's 14 chessboard photographs (PyPI mvtb-data) against OpenCV's metric calibration of
+the same photographs (:func:`study.experiments.real_study.real_calibration_study`).
+
+Writes results/tables/real_calibration.csv (per image set, method and stage: intrinsics, errors against OpenCV),
+results/tables/real_detection.csv (per photograph: what was found, straightness of the card's edges),
+results/tables/real_rotation.csv (rotations from the parallels (27)-(29) and 1R2 against OpenCV's board poses)
+and the values of area "real"; scripts/fig_real_calibration.py draws the figure from the first table.
+"""
+import argparse
+
+from study.experiments.real_study import real_calibration_study
+from study.io import write_csv
+from study.output.values import write_values
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--images", default=None, help="folder of left01.jpg..left14.jpg (default: the mvtb-data package)")
+    args = ap.parse_args()
+    out = real_calibration_study(args.images)
+    write_csv("results/tables/real_calibration.csv", out["calibration"])
+    write_csv("results/tables/real_detection.csv", out["detection"])
+    write_csv("results/tables/real_rotation.csv", out["rotation"])
+    write_values("real", out["values"])
+
+
+if __name__ == "__main__":
+    main()
