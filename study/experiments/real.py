@@ -506,8 +506,9 @@ def detect_features(image: np.ndarray, name: str, target: str = "rectangle", *, 
         if target == "rectangle":
             return ImageFeatures(name, rectangle=detect_photo_rectangle(image, polarity=polarity, color=color, name=name))
         board = find_chessboard(image, pattern, name=name)
-    except FeatureError as exc:
-        return ImageFeatures(name, error=str(exc))
+    except FeatureError as exc:  # the detectors name the image; the result says which image it is already
+        msg = str(exc)
+        return ImageFeatures(name, error=msg[len(name) + 2:] if msg.startswith(name + ": ") else msg)
     brd = None
     if border:
         try:

@@ -126,8 +126,6 @@ def overlay(image: np.ndarray, features: ImageFeatures, cal: RealCalibration | N
         reason = next((r for i, r in cal.rejected if i == index), "")
     elif features.error:
         reason = features.error
-    if reason.startswith(features.name + ": "):
-        reason = reason[len(features.name) + 2:]
     if features.rectangle is not None:
         for p in features.rectangle.edge_points:
             for q in p[::2]:

@@ -108,7 +108,7 @@ def test_sheets_with_the_known_distortion_of_a_camera_yml(chess_run, tmp_path):
               "--known-distortion", cal / "camera.yml")
     assert p.returncode == 0, p.stderr
     r = strict(p.stdout)
-    assert [v["image"] for v in r["rejected_views"]] == ["empty.png"] and "no quadrilateral" in r["rejected_views"][0]["reason"]
+    assert [v["image"] for v in r["rejected_views"]] == ["empty.png"] and r["rejected_views"][0]["reason"].startswith("no quadrilateral")
     assert len(r["views_used"]) == 7 and "given" in r["distortion_source"]
     K = np.array([r["kx"], r["ky"], r["u0"], r["v0"]])
     assert np.all(np.abs(K[:2] / K4[:2] - 1) < 0.015) and np.all(np.abs(K[2:] - K4[2:]) < 5.0), K

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 import study.experiments.real as real
 from study.errors import DegenerateGeometryError
 from study.experiments.real import (Distortion, LineView, calibrate_images, chessboard_view, consistent_labels,
-                                    metric_aspect, self_calibrate, view_rotation)
+                                    features_to_views, metric_aspect, self_calibrate, view_rotation)
 from study.experiments.real_study import errors_vs, load_photos, opencv_peer_study, opencv_reference
 from study.geometry.distortion import undistort_points
 
@@ -152,9 +152,10 @@ def test_photographs_against_opencv(photos):
         assert abs(e["kx_err_pct"]) < tol_f and abs(e["ky_err_pct"]) < tol_f, e
         assert abs(e["u0_err_px"]) < tol_p and abs(e["v0_err_px"]) < tol_p, e
         assert cal.plumb.rms_before > 0.8 and cal.plumb.rms_after < 0.35  # the edges straightened
-    for target in ("rectangle", "chessboard"):  # without undistortion both miss: ky -5.6 %, -6.9 %; v0 -40, -49 px
-        e = errors_vs(calibrate_images(imgs, names, target, distortion="none", refine=False).calibration.K, ref["K"])
-        assert abs(e["ky_err_pct"]) > 4.0 and abs(e["v0_err_px"]) > 25.0, (target, e)
+    for res in (card, chess):  # without undistortion both miss: ky -5.6 %, -6.9 %; v0 -40, -49 px
+        views, excluded = features_to_views(res.features)
+        e = errors_vs(self_calibrate(views, SIZE, distortion="none", refine=False, excluded=excluded).K, ref["K"])
+        assert abs(e["ky_err_pct"]) > 4.0 and abs(e["v0_err_px"]) > 25.0, e
 
 
 def test_opencv_as_a_peer_on_synthetic_views():
