@@ -94,17 +94,21 @@ def _read_known(path: str):
 
     if not os.path.isfile(path):
         raise InputError(f"--known-distortion {path}: no such file")
+    bad = InputError(f"--known-distortion {path}: not an OpenCV calibration file (YAML, XML or JSON with "
+                     "camera_matrix and distortion_coefficients)")
+    try:  # OpenCV logs its parse errors on stderr itself: silence it, the one-line error says it
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    except AttributeError:
+        pass
     try:
         fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
-    except cv2.error:
-        raise InputError(f"--known-distortion {path}: not an OpenCV FileStorage file (YAML, XML or JSON)") from None
-    try:
         if not fs.isOpened():
-            raise InputError(f"--known-distortion {path}: not an OpenCV FileStorage file (YAML, XML or JSON)")
+            raise bad
         K = fs.getNode("camera_matrix").mat()
         d = fs.getNode("distortion_coefficients").mat()
-    finally:
         fs.release()
+    except (cv2.error, SystemError):
+        raise bad from None
     if K is None or np.shape(K) != (3, 3) or not np.all(np.isfinite(K)) or not (K[0, 0] > 0 and K[1, 1] > 0):
         raise InputError(f"--known-distortion {path}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
     if d is None or np.size(d) not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):

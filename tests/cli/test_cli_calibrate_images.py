@@ -119,6 +119,7 @@ def _size_mismatch(tmp_path, boards):
     return [boards[0], tmp_path / "small.png", "--target", "chessboard"]
 
 
+_YML_2X2 = "%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 2\n   cols: 2\n   dt: d\n   data: [1., 0., 0., 1.]\n"
 CASES = {
     "missing file": (lambda tmp, b: [tmp / "nope.png", "--target", "rectangle"], r"nope\.png: no such file"),
     "not an image": (lambda tmp, b: [(tmp / "x.png").write_text("text") and tmp / "x.png", "--target", "rectangle"],
@@ -132,6 +133,12 @@ CASES = {
                                     "--principal-point: only model 1"),
     "missing camera.yml": (lambda tmp, b: [b[0], "--target", "chessboard", "--known-distortion", tmp / "c.yml"],
                            r"--known-distortion .*c\.yml: no such file"),
+    "garbage camera.yml": (lambda tmp, b: [b[0], "--target", "chessboard", "--known-distortion",
+                                            (tmp / "c.yml").write_text("hello") and tmp / "c.yml"],
+                           r"--known-distortion .*c\.yml: not an OpenCV calibration file"),
+    "camera.yml without a matrix": (lambda tmp, b: [b[0], "--target", "chessboard", "--known-distortion",
+                                                     (tmp / "c.yml").write_text(_YML_2X2) and tmp / "c.yml"],
+                                    r"--known-distortion .*c\.yml: 'camera_matrix' must be"),
     "both distortions": (lambda tmp, b: [b[0], "--target", "chessboard", "--known-distortion", b[0], "--distortion", "k1"],
                          "give one of them"),
     "out is a file": (lambda tmp, b: [b[0], "--target", "chessboard", "--out", (tmp / "f").write_text("x") and tmp / "f"],
