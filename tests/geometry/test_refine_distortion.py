@@ -12,7 +12,7 @@ import pytest
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from study.errors import InputError
+from study.errors import DegenerateGeometryError, InputError
 from study.geometry.calibration import calibrate
 from study.geometry.camera import C1, IMAGE_SIZE, Intrinsics, rectangle_corners
 from study.geometry.distortion import (as_coefficients, distort, distort_normalized, distortion_jacobian, undistort,
@@ -112,7 +112,7 @@ def test_distortion_coefficients_and_fold():
     xy, ok = undistort_normalized(np.array([[0.3, 0.0], [0.6, 0.0]]), [-0.6])
     assert ok[0] and not ok[1] and np.all(np.isfinite(xy))
     assert distort_normalized(xy[:1], [-0.6]) == pytest.approx(np.array([[0.3, 0.0]]), abs=1e-14)
-    with pytest.raises(InputError, match="fold"):
+    with pytest.raises(DegenerateGeometryError, match="fold"):
         undistort(np.array([[2000.0, 240.0]]), [500.0, 500.0, 320.0, 240.0], [-0.6])
     with pytest.raises(InputError, match="K"):
         distort(np.zeros((3, 2)), [500.0, -1.0, 320.0, 240.0], [-0.1])
