@@ -90,23 +90,74 @@ def write_csv(path: str | os.PathLike, df: "Any", float_format: str = "%.10g") -
     return write_text(path, df.to_csv(index=False, float_format=float_format, lineterminator="\n"))
 
 
+#: Deepest nesting of arrays and objects accepted in a JSON input (the inputs need 4).
+MAX_JSON_DEPTH = 32
+
+
+def shown(path: str | os.PathLike) -> str:
+    """A file name as it appears in a message: ``-`` is ``<stdin>``; control characters (a newline in a name) are
+    escaped, so that an error stays one line."""
+    text = "<stdin>" if str(path) == "-" else str(path)
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def _depth(x: Any) -> int:
+    """Nesting depth of parsed JSON, without recursion."""
+    best, stack = 0, [(x, 1)]
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, (list, dict)):
+            best = max(best, d)
+            if d > MAX_JSON_DEPTH:
+                return d
+            stack.extend((w, d + 1) for w in (v.values() if isinstance(v, dict) else v))
+    return best
+
+
 def read_json(path: str | os.PathLike) -> Any:
-    """Parse a JSON file; a missing or malformed file raises :class:`InputError` naming it."""
-    p = Path(path)
+    """Parse a JSON file (``-``: standard input); a missing, malformed or too deeply nested file raises
+    :class:`InputError` naming it."""
+    name = shown(path)
+    if str(path) == "-":
+        import sys
+
+        try:
+            text = sys.stdin.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"{name}: cannot read ({exc.__class__.__name__})") from None
+    else:
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise InputError(f"{name}: no such file") from None
+        except IsADirectoryError:
+            raise InputError(f"{name}: is a directory, expected a JSON file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"{name}: cannot read ({exc.__class__.__name__})") from None
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{p}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{p}: is a directory, expected a JSON file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{p}: cannot read ({exc.__class__.__name__})") from None
-    try:
-        return json.loads(text, parse_constant=lambda c: float(c), parse_int=_parse_int)
+        doc = json.loads(text, parse_constant=lambda c: float(c), parse_int=_parse_int)
     except json.JSONDecodeError as exc:
-        raise InputError(f"{p}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+        raise InputError(f"{name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     except RecursionError:
-        raise InputError(f"{p}: JSON nested too deeply") from None
+        raise InputError(f"{name}: JSON nested too deeply") from None
+    if _depth(doc) > MAX_JSON_DEPTH:
+        raise InputError(f"{name}: JSON nested too deeply (more than {MAX_JSON_DEPTH} levels)")
+    return doc
+
+
+def image_size_of(value: Any, name: str) -> tuple[int, int]:
+    """``[W, H]``: two positive integers (``768.0`` is accepted, ``768.5``, ``true`` and ``"768"`` are not); the one
+    reader of an image size in every input (calibrate, render-views, scene specs)."""
+    ok = isinstance(value, (list, tuple)) and len(value) == 2 and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x == int(x) and x >= 1
+        for x in value)
+    if not ok:
+        shown_value = repr(value)
+        if len(shown_value) > 60:
+            shown_value = shown_value[:57] + "..."
+        raise InputError(f"{name}: expected [W, H], two positive integers, got {shown_value}")
+    return int(value[0]), int(value[1])
 
 
 def _parse_int(text: str) -> int | float:

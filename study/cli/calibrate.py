@@ -1,30 +1,60 @@
-"""``study calibrate VIEWS.json --model {1,3,4} [--principal-point U0,V0] [--refine]`` (Sec. III).
+"""``study calibrate VIEWS.json --model {1,3,4} [--principal-point U0,V0] [--noise-px S] [--refine]`` (Sec. III).
 
-Reads ``{"image_size": [W, H], "views": [{"corners": [[u1,v1],[u2,v2],[u3,v3],[u4,v4]]}, ...]}`` (corners in
-the order P1..P4 of Fig. 1) and prints one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``,
-``views_used``, ``rejected_views`` (``[{"index", "reason"}]``), ``principal_point`` (how it was obtained)
-and, with ``--refine``, the maximum-likelihood values with ``stderr``, ``rms_reprojection_px`` and the
-closed form under ``closed_form``. Bad input exits with status 2 and one line on stderr: among it a view
-whose corners are not a convex quadrilateral in the order P1..P4, a non-integer ``image_size`` and, when
-``image_size`` is given, a corner outside the image.
+Input (``-`` reads standard input)::
+
+    {"image_size": [W, H],                       optional (model 1's default principal point, corner checks)
+     "views": [{"corners": [[u1, v1], [u2, v2], [u3, v3], [u4, v4]]}, ...]}     corners P1..P4 of Fig. 1
+
+Minimal example (model 4 needs at least 4 views; 5 or more give error bars)::
+
+    {"views": [{"corners": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}, ...]}
+
+Output: one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``, ``K`` (3x3), ``stderr`` and ``ci95`` (95 %
+intervals) per parameter (``null`` for a parameter held fixed: model 1's principal point), ``principal_point`` (how
+it was obtained) and ``principal_point_fixed`` (bool), ``noise_px`` with ``noise_source`` (given, or estimated from
+the residuals) and ``noise_dof``, ``views_used`` (closed form), ``rejected_views`` ``[{"index", "reason"}]`` (views
+used by no estimate: copies, views too small, views without a determined vanishing point, ...), ``views``: for each
+view with a pose, its ``index``, ``R`` and ``t`` (``x_c = R x_w + t``; t in units of the rectangle's half-side a,
+since no metric size is known) and ``rms_px`` (corner reprojection error), ``per_view_rms_px`` (the same list),
+``rectangle_aspect`` (b / a), ``method`` and ``warnings`` (a list of sentences, empty when none). With ``--refine``
+the values are the maximum-likelihood ones, ``views_refined`` lists the views of the refinement (never a rejected
+view), ``closed_form`` holds the closed form with its own ``stderr`` / ``ci95``, and ``rms_reprojection_px``,
+``initial_rms_reprojection_px`` and ``rectangle_aspect_stderr`` are added.
+
+Bad input exits with status 2 and one line on stderr: among it a view whose corners are not a convex quadrilateral
+in the order P1..P4, a non-integer ``image_size`` and, when ``image_size`` is given, a corner outside the image; so
+do views that do not determine the intrinsics (too few usable views, too few distinct poses, a 95 % interval of kx
+or ky reaching 0).
 """
 from __future__ import annotations
 
 import argparse
 import sys
 
+EPILOG = """input: {"image_size": [W, H], "views": [{"corners": [[u1,v1],[u2,v2],[u3,v3],[u4,v4]]}, ...]}
+  corners P1..P4 of Fig. 1: P1 = [a, b, 0], P2 = [-a, b, 0], P3 = [-a, -b, 0], P4 = [a, -b, 0] (counter-clockwise
+  on screen seen from the front); image_size is optional; "-" reads standard input.
+example: {"views": [{"corners": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}, ...]}
+output: {"model", "kx", "ky", "u0", "v0", "K", "stderr", "ci95", "noise_px", "noise_source", "views_used",
+  "rejected_views", "views": [{"index", "R", "t", "rms_px"}], "rectangle_aspect", "warnings", ...} (README)"""
+
 
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("views", metavar="VIEWS.json", help="image size and rectangle corners P1..P4 per view")
+    parser.epilog = EPILOG
+    parser.add_argument("views", metavar="VIEWS.json", help="image size and rectangle corners P1..P4 per view ('-': stdin)")
     parser.add_argument("--model", type=int, choices=(1, 3, 4), required=True,
                         help="1: k with known principal point (19); 3: k, u0, v0 (21)+(19); 4: kx, ky, u0, v0 (16)-(17)+(15)")
     parser.add_argument("--principal-point", metavar="U0,V0", default=None,
                         help="model 1 only: the known principal point (default: the image centre ((W-1)/2, (H-1)/2))")
+    parser.add_argument("--noise-px", type=float, default=None, metavar="S",
+                        help="corner noise per coordinate (px) for the error bars (default: estimated from the residuals)")
     parser.add_argument("--refine", action="store_true",
                         help="maximum-likelihood refinement of the closed form, with standard errors")
 
 
 def _parse_pp(text: str):
+    import math
+
     from study.errors import InputError
 
     parts = text.split(",")
@@ -32,8 +62,6 @@ def _parse_pp(text: str):
         vals = [float(p) for p in parts]
     except ValueError:
         vals = []
-    import math
-
     if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
         raise InputError(f"--principal-point: expected two finite numbers U0,V0, got {text!r}")
     return vals
@@ -42,27 +70,29 @@ def _parse_pp(text: str):
 def _read_views(path: str):
     import numpy as np
 
-    from study.cli.checks import check_in_image, check_quad, image_size
+    from study.cli.checks import check_in_image, check_quad, known_keys
     from study.errors import InputError
-    from study.io import as_points, field, read_json
+    from study.io import as_points, field, image_size_of, read_json, shown
 
     doc = read_json(path)
+    name = shown(path)
     if not isinstance(doc, dict):
-        raise InputError(f"{path}: expected a JSON object with 'views'")
-    views = field(doc, "views", path)
+        raise InputError(f"{name}: expected a JSON object with 'views'")
+    views = field(doc, "views", name)
+    known_keys(doc, ("image_size", "views"), name)
     if not isinstance(views, list) or not views:
-        raise InputError(f"{path}: 'views' must be a non-empty list")
-    corners = np.stack([as_points(field(v, "corners", f"{path}: views[{i}]"), f"{path}: views[{i}].corners", (4, 2))
+        raise InputError(f"{name}: 'views' must be a non-empty list")
+    corners = np.stack([as_points(field(v, "corners", f"{name}: views[{i}]"), f"{name}: views[{i}].corners", (4, 2))
                         for i, v in enumerate(views)])
+    for i, v in enumerate(views):
+        known_keys(v, ("corners",), f"{name}: views[{i}]")
     for i, c in enumerate(corners):
-        check_quad(c, f"{path}: views[{i}].corners")
+        check_quad(c, f"{name}: views[{i}].corners")
     size = None
     if "image_size" in doc:
-        if not np.all(as_points(doc["image_size"], f"{path}: image_size", (2,)) > 0):
-            raise InputError(f"{path}: image_size must be two positive numbers [W, H]")
-        W, H = image_size(doc["image_size"], f"{path}: image_size")
+        W, H = image_size_of(doc["image_size"], f"{name}: image_size")
         for i, c in enumerate(corners):
-            check_in_image(c, (W, H), f"{path}: views[{i}].corners")
+            check_in_image(c, (W, H), f"{name}: views[{i}].corners")
         size = [float(W), float(H)]
     return corners, size
 
@@ -70,20 +100,40 @@ def _read_views(path: str):
 def _named(fn, path: str):
     """Run ``fn``; a StudyError from the estimators ("corners: ...") is prefixed with the input file."""
     from study.errors import StudyError
+    from study.io import shown
+
+    name = shown(path)
     try:
         return fn()
     except StudyError as exc:
         msg = str(exc)
-        raise type(exc)(msg if msg.startswith(path) else f"{path}: {msg}") from None
+        raise type(exc)(msg if msg.startswith(name) else f"{name}: {msg}") from None
+
+
+def _intervals(values, stderr, ci, fixed) -> tuple[dict, dict]:
+    import math
+
+    se, c95 = {}, {}
+    for j, nm in enumerate(("kx", "ky", "u0", "v0")):
+        ok = not fixed[j] and math.isfinite(float(stderr[j]))
+        se[nm] = float(stderr[j]) if ok else None
+        c95[nm] = [float(ci[j][0]), float(ci[j][1])] if ok else None
+    return se, c95
 
 
 def run(args: argparse.Namespace) -> int:
-    from study.geometry.calibration import calibrate
+    import math
+
+    import numpy as np
+
     from study.cli.checks import emit
     from study.errors import InputError
+    from study.geometry.assessed import assess_calibration
+    from study.io import shown
 
     corners, size = _read_views(args.views)
-    out: dict = {"model": args.model}
+    if args.noise_px is not None and not (math.isfinite(args.noise_px) and args.noise_px >= 0):
+        raise InputError(f"--noise-px: expected a non-negative number of pixels, got {args.noise_px}")
     pp = None
     if args.principal_point is not None:
         if args.model != 1:
@@ -92,29 +142,42 @@ def run(args: argparse.Namespace) -> int:
         pp_note = "given (--principal-point)"
     elif args.model == 1:
         if size is None:
-            raise InputError(f"{args.views}: model 1 needs 'image_size' (for the image centre) or --principal-point")
-        pp = [(size[0] - 1) / 2.0, (size[1] - 1) / 2.0]
+            raise InputError(f"{shown(args.views)}: model 1 needs 'image_size' (for the image centre) or --principal-point")
         pp_note = "image centre ((W-1)/2, (H-1)/2), assumed (no --principal-point)"
     else:
         pp_note = "estimated"
-    res = _named(lambda: calibrate(corners, args.model, principal_point=pp, image_size=size), args.views)
-    closed = {"kx": res.kx, "ky": res.ky, "u0": res.u0, "v0": res.v0}
-    out.update(closed)
-    out["principal_point"] = pp_note
-    out["views_used"] = res.views_used
-    out["rejected_views"] = [{"index": i, "reason": r} for i, r in res.rejected_views]
+    a = _named(lambda: assess_calibration(corners, args.model, principal_point=pp, image_size=size,
+                                          noise_px=args.noise_px, refine=args.refine), args.views)
+    kx, ky, u0, v0 = (float(x) for x in a.values)
+    se, ci = _intervals(a.values, a.stderr, a.ci95, a.fixed)
+    out: dict = {"model": args.model, "kx": kx, "ky": ky, "u0": u0, "v0": v0,
+                 "K": [[kx, 0.0, u0], [0.0, ky, v0], [0.0, 0.0, 1.0]], "stderr": se, "ci95": ci,
+                 "principal_point": pp_note, "principal_point_fixed": bool(args.model == 1),
+                 "noise_px": a.noise_px if math.isfinite(a.noise_px) else None,
+                 "noise_source": a.noise_source if a.noise_source != "estimated" else "estimated from the residuals",
+                 "noise_dof": a.noise_dof if math.isfinite(a.noise_dof) else None,
+                 "views_used": a.views_used,
+                 "rejected_views": [{"index": i, "reason": r} for i, r in a.rejected_views]}
+    if a.closed_form_excluded:
+        out["closed_form_excluded"] = [{"index": i, "reason": r} for i, r in a.closed_form_excluded]
     out["method"] = "closed form (Sec. III)"
-    if args.refine:
-        from study.geometry.refine import refine
-
-        ref = _named(lambda: refine(corners, res, model=args.model), args.views)
-        out.update(ref.intrinsics.as_dict())
+    if a.refined is not None:
+        ref = a.refined
         out["method"] = "maximum-likelihood refinement of the closed form"
-        out["views_refined"] = ref.views_used  # also views the closed form rejected for parallel sides
-        out["stderr"] = {k: ref.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+        out["views_refined"] = a.views_refined
         out["rms_reprojection_px"] = ref.rms_reprojection_px
         out["initial_rms_reprojection_px"] = ref.initial_rms_px
-        out["aspect_ratio"] = ref.aspect
-        out["closed_form"] = closed
-    sys.stdout.write(emit(out, args.views))
+        cfu = a.closed_form_uncertainty
+        cse, cci = _intervals(cfu.values, cfu.stderr, cfu.ci95, cfu.fixed)
+        out["closed_form"] = {"kx": float(cfu.values[0]), "ky": float(cfu.values[1]), "u0": float(cfu.values[2]),
+                              "v0": float(cfu.values[3]), "stderr": cse, "ci95": cci}
+    out["rectangle_aspect"] = float(a.aspect)
+    if math.isfinite(a.aspect_stderr):
+        out["rectangle_aspect_stderr"] = float(a.aspect_stderr)
+    out["t_units"] = "half-side a of the rectangle (no metric size is known)"
+    out["views"] = [{"index": int(i), "R": np.asarray(a.R[k]).tolist(), "t": np.asarray(a.t[k]).tolist(),
+                     "rms_px": float(a.per_view_rms_px[k])} for k, i in enumerate(a.pose_views)]
+    out["per_view_rms_px"] = [float(x) for x in a.per_view_rms_px]
+    out["warnings"] = a.warnings
+    sys.stdout.write(emit(out, shown(args.views)))
     return 0

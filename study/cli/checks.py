@@ -43,13 +43,20 @@ def check_quad(c: np.ndarray, name: str) -> None:
 
 
 def image_size(value: Any, name: str) -> tuple[int, int]:
-    """``[W, H]``: two positive integers (``768.0`` is accepted, ``768.5``, ``true`` and ``"768"`` are not)."""
-    ok = isinstance(value, list) and len(value) == 2 and all(
-        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x == int(x) and x >= 1
-        for x in value)
-    if not ok:
-        raise InputError(f"{name}: expected [W, H], two positive integers, got {value!r}")
-    return int(value[0]), int(value[1])
+    """``[W, H]``: two positive integers (:func:`study.io.image_size_of`, the one reader of every input)."""
+    from study.io import image_size_of
+
+    return image_size_of(value, name)
+
+
+def known_keys(obj: dict, known: tuple[str, ...], name: str) -> None:
+    """Refuse a key of ``obj`` not in ``known`` (a misspelt key, e.g. ``colour``, would otherwise be ignored)."""
+    unknown = sorted(str(k) for k in obj if k not in known)
+    if unknown:
+        from study.io import shown
+
+        raise InputError(f"{name}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, map(shown, unknown)))} "
+                         f"(known: {', '.join(known)})")
 
 
 def check_in_image(c: np.ndarray, size: tuple[int, int], name: str) -> None:
@@ -62,17 +69,27 @@ def check_in_image(c: np.ndarray, size: tuple[int, int], name: str) -> None:
         raise InputError(f"{name}: P{i + 1} = ({u:.6g}, {v:.6g}) is outside the {W}x{H} image")
 
 
-def output_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
-    """Create the output folder ``path`` (or accept an existing one); refuse a file or an unwritable place."""
+def output_dir(path: str | os.PathLike, flag: str = "--out", create: bool = True) -> Path:
+    """Create the output folder ``path`` (or accept an existing one); refuse an empty name, a file or an unwritable
+    place. ``create=False``: check only that it can be made (its parent is created and writable), for a command that
+    renames a finished temporary folder onto it."""
+    from study.io import shown
+
+    if str(path).strip() == "":
+        raise InputError(f"{flag}: expected a directory name, got an empty string")
     out = Path(path)
+    name = shown(out)
     if out.exists() and not out.is_dir():
-        raise InputError(f"{flag} {out}: exists and is not a directory")
+        raise InputError(f"{flag} {name}: exists and is not a directory")
+    target = out if create or out.exists() else out.absolute().parent
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        target.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"{flag} {out}: cannot create the directory ({exc.strerror or exc})") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise InputError(f"{flag} {out}: not writable")
+        raise InputError(f"{flag} {name}: cannot create the directory ({exc.strerror or exc})") from None
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {name}: not writable")
+    if not create and out.exists() and not os.access(out.absolute().parent, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {name}: its parent folder is not writable (the new views replace the folder)")
     return out
 
 

@@ -2,10 +2,17 @@
 
 render-views reads ``{"image_size": [W, H], "camera": {"kx", "ky", "u0", "v0"}, "rectangle": {"a", "b"},
 "poses": [{"R": 3x3, "t": [x, y, z]}, ...]}`` (``x_c = R x_w + t``, paper camera frame, rectangle corners
-P1..P4 = [a,b,0], [-a,b,0], [-a,-b,0], [a,-b,0] in the world plane z = 0), writes ``DIR/view_000.png``, ...
-and ``DIR/truth.json``; a pose that puts a corner outside the image, or shows the rectangle edge-on (image
-area below 1 px^2), is bad input (exit 2), as is an ``--out`` that is a file or cannot be created.
-detect-rectangle prints ``{"corners": [[u, v] x 4]}`` in the order P1..P4.
+P1..P4 = [a,b,0], [-a,b,0], [-a,-b,0], [a,-b,0] in the world plane z = 0; ``-`` reads standard input; unknown keys
+are refused), writes ``DIR/view_000.png``, ... and ``DIR/truth.json`` and prints a JSON summary ``{"out", "views",
+"files", "front_facing", "warnings"}``. The views are rendered into a temporary folder renamed onto ``DIR`` at the
+end: an interrupted run leaves nothing, and ``DIR`` then holds exactly the new set. A pose that puts a corner outside
+the image, shows the rectangle edge-on (image area below 1 px^2), or lies outside the renderer's clip planes is bad
+input (exit 2), as is an ``--out`` that is empty, a file, a folder of other files, or cannot be created; a pose that
+shows the rectangle's back (no P1 marker visible) is flagged ``front_facing: false`` in ``truth.json`` and warned
+about.
+
+detect-rectangle reads an image (8- or 16-bit, grey or colour) and prints ``{"corners": [[u, v] x 4], "warnings":
+[]}`` in the order P1..P4.
 """
 from __future__ import annotations
 
@@ -13,6 +20,16 @@ import argparse
 import json
 
 from study.errors import InputError
+
+EPILOGS = {
+    "render-views": """input: {"image_size": [W, H], "camera": {"kx", "ky", "u0", "v0"}, "rectangle": {"a": mm, "b": mm},
+  "poses": [{"R": 3x3, "t": [x, y, z]}, ...]}   (x_c = R x_w + t; "-" reads stdin)
+example: {"image_size": [768, 576], "camera": {"kx": 2499.9, "ky": 2364.1, "u0": 367.4, "v0": 285.2},
+  "rectangle": {"a": 300, "b": 200}, "poses": [{"R": [[1,0,0],[0,-1,0],[0,0,-1]], "t": [0, 0, 4000]}]}
+output: DIR/view_000.png ..., DIR/truth.json; stdout {"out", "views", "files", "front_facing", "warnings"}""",
+    "detect-rectangle": """input: an image file (PNG, 8- or 16-bit, grey or colour) with one bright rectangle and its P1 marker
+output: {"corners": [[u, v] x 4] (P1..P4), "warnings": []}""",
+}
 
 
 def _color(text: str) -> tuple[float, float, float]:
@@ -26,14 +43,15 @@ def _color(text: str) -> tuple[float, float, float]:
 
 
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
+    parser.epilog = EPILOGS[name]
     if name == "render-views":
-        parser.add_argument("spec", metavar="SPEC.json", help="image size, camera, rectangle and poses")
+        parser.add_argument("spec", metavar="SPEC.json", help="image size, camera, rectangle and poses ('-': stdin)")
         parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
         parser.add_argument("--cache-dir", metavar="DIR", default=None,
                             help="opt-in render cache: reuse (and store) the renders of an identical spec in DIR")
         parser.add_argument("--no-cache", action="store_true", help="do not use a render cache (the default)")
     else:
-        parser.add_argument("image", metavar="IMAGE.png", help="an RGB image")
+        parser.add_argument("image", metavar="IMAGE.png", help="an image (8- or 16-bit, grey or colour)")
         parser.add_argument("--color", type=_color, default=None, metavar="R,G,B",
                             help="the rectangle's colour (floats in [0, 1]); default: the largest bright quad")
         parser.add_argument("--no-marker", action="store_true",
@@ -44,7 +62,7 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
 MIN_AREA_PX2 = 1.0
 
 
-def _check_views(spec) -> None:
+def _check_views(spec) -> dict:
     """Every pose must show the whole rectangle, not edge-on: its truth corners are then observable."""
     import numpy as np
 
@@ -61,26 +79,44 @@ def _check_views(spec) -> None:
         if not area >= MIN_AREA_PX2:
             raise InputError(f"spec.poses[{i}]: the rectangle's image has an area of {area:.3g} px^2 "
                              f"(< {MIN_AREA_PX2:g}): seen edge-on or too far away")
+    return v
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from study.cli.checks import emit
+    from study.io import shown
+
     if args.command == "render-views":
         from study.cli.checks import output_dir
+        from study.cli.main import guard_sigint
         from study.io import read_json
         from study.world.views import render_views
 
+        name = shown(args.spec)
         spec = read_json(args.spec)
-        try:
-            _check_views(spec)
-        except InputError as exc:
+
+        def prefixed(exc: InputError) -> InputError:
             msg = str(exc)
-            raise InputError(msg if msg.startswith(args.spec) else f"{args.spec}: {msg}") from None
-        out = output_dir(args.out)
+            return InputError(msg if msg.startswith(name) else f"{name}: {msg}")
+
         try:
-            render_views(spec, out, cache_dir=None if args.no_cache or not args.cache_dir else output_dir(args.cache_dir, "--cache-dir"))
+            v = _check_views(spec)
         except InputError as exc:
-            msg = str(exc)
-            raise InputError(msg if msg.startswith(args.spec) else f"{args.spec}: {msg}") from None
+            raise prefixed(exc) from None
+        out = output_dir(args.out, create=False)
+        cache = None if args.no_cache or not args.cache_dir else output_dir(args.cache_dir, "--cache-dir")
+        try:
+            truth = render_views(spec, out, cache_dir=cache, after_renderer=guard_sigint)
+        except InputError as exc:
+            raise prefixed(exc) from None
+        front = [bool(w.get("front_facing", True)) for w in truth["views"]]
+        warns = [f"view {i} ({w['file']}) shows the rectangle's back: no P1 marker is visible (front_facing false "
+                 "in truth.json)" for i, w in enumerate(truth["views"]) if not w.get("front_facing", True)]
+        summary = {"out": str(out), "views": len(truth["views"]), "files": [w["file"] for w in truth["views"]] + ["truth.json"],
+                   "front_facing": front, "warnings": warns}
+        sys.stdout.write(emit(summary, name))
         return 0
     import math
 
@@ -91,8 +127,9 @@ def run(args: argparse.Namespace) -> int:
     from study.world.images import read_png
 
     img = read_png(args.image)
-    corners = detect_rectangle(img, args.color, marker=not args.no_marker, name=args.image)
+    name = shown(args.image)
+    corners = detect_rectangle(img, args.color, marker=not args.no_marker, name=name)
     if not all(math.isfinite(float(x)) for x in np.ravel(corners)):
-        raise FeatureError(f"{args.image}: the detected corners are not finite")
-    print(json.dumps({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners]}))
+        raise FeatureError(f"{name}: the detected corners are not finite")
+    print(json.dumps({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners], "warnings": []}))
     return 0

@@ -205,11 +205,21 @@ class ViewScreen:
     """Every view's terms of Sec. III with the reason each view is or is not usable (:func:`screen_views`).
 
     ``terms``: :class:`ViewTerms` of all views (vanishing points 0 where they do not exist); ``code`` (...,) int
-    status (0 = usable for the closed forms); ``homography_ok`` (...,) bool: the corners are a convex, non-degenerate
-    quadrilateral, so the view's homography ``terms.homography`` exists (the ML refinement can use it even when a
-    group of sides is parallel in the image); ``vanishing_ok``: both vanishing points exist (the closed forms can
-    use it); ``reasons``: for a single problem ``(n, 4, 2)``, ``(index, reason)`` of every view that is not
-    ``vanishing_ok``.
+    status (0 = usable for the closed forms: ``closed_form_ok``); ``homography_ok`` (...,) bool: the corners are a
+    convex, non-degenerate quadrilateral, so the view's homography ``terms.homography`` exists (the ML refinement
+    can use it even when a group of sides is parallel in the image); ``vanishing_ok``: both vanishing points exist
+    (|Fp - 1| >= eps of (18)).
+
+    Degenerate inputs found, not used: ``duplicate_of`` (...,) int, the index of an earlier view whose corners all
+    lie within ``duplicate_px`` of this view's (-1 for none; a copy carries no new information, and using it would
+    shrink every error bar); ``too_small`` (...,) bool, the shortest side is below ``min_side_px``;
+    ``vp_z`` (..., 2) the angle between the images of each group's two parallel sides divided by its standard
+    deviation at the corner noise ``noise_px`` (inf when no noise is given): below ``vp_z_min`` the side of the
+    image on which the vanishing point lies is not determined by the data, (15) is not linearizable and the view is
+    rejected (a noise-aware form of the paper's parallelism check (18)). ``closed_form_ok`` = usable by the closed
+    forms, ``refine_ok`` = usable by the likelihood (a valid homography, no duplicate, not too small).
+    ``reasons``: for a single problem ``(n, 4, 2)``, ``(index, reason)`` of every view that is not
+    ``closed_form_ok``.
     """
 
     terms: ViewTerms
@@ -217,19 +227,116 @@ class ViewScreen:
     homography_ok: np.ndarray
     vanishing_ok: np.ndarray
     reasons: list[tuple[int, str]]
+    duplicate_of: np.ndarray | None = None
+    too_small: np.ndarray | None = None
+    vp_z: np.ndarray | None = None
+    closed_form_ok: np.ndarray | None = None
+    refine_ok: np.ndarray | None = None
 
 
-def screen_views(corners: np.ndarray, fp_eps: float = FP_EPS) -> ViewScreen:
-    """Screen views ``(..., 4, 2)`` for the closed forms and the refinement without raising (see :class:`ViewScreen`)."""
+#: Two views whose eight corner coordinates all agree within this (px) are copies: the later one is rejected.
+DUPLICATE_PX = 1e-3
+#: A view whose shortest side is shorter than this (px) is too small to be measured.
+MIN_SIDE_PX = 1.0
+#: Smallest accepted significance of a group's vanishing point at the given corner noise (angle between the
+#: images of its two sides over the angle's standard deviation); see :class:`ViewScreen`.
+VP_Z_MIN = 4.0
+
+#: A corner coordinate beyond this (px) is not an image coordinate (the terms of (12) would overflow).
+MAX_COORD_PX = 1e7
+
+_DUPLICATE, _TOO_SMALL, _VP_NOISE, _HUGE = 7, 8, 9, 10
+
+
+def _side_angle_z(c: np.ndarray, noise_px: float | None) -> np.ndarray:
+    """(..., 2): |angle between the two sides of each group| / its standard deviation at ``noise_px``."""
+    if noise_px is None:
+        return np.full(c.shape[:-2] + (2,), np.inf)
+    P1, P2, P3, P4 = (c[..., i, :] for i in range(4))
+    out = []
+    for d1, d2 in ((P2 - P1, P3 - P4), (P3 - P2, P4 - P1)):
+        cr = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+        dt = d1[..., 0] * d2[..., 0] + d1[..., 1] * d2[..., 1]
+        ang = np.abs(np.arctan2(cr, dt))
+        l1 = np.sum(d1 * d1, -1)
+        l2 = np.sum(d2 * d2, -1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sd = noise_px * np.sqrt(2.0 * (1.0 / l1 + 1.0 / l2))
+            z = np.where(sd > 0, ang / np.where(sd > 0, sd, 1.0), np.inf)
+        out.append(np.where(np.isfinite(l1 + l2) & (l1 > 0) & (l2 > 0), z, 0.0))
+    return np.stack(out, -1)
+
+
+def find_duplicates(corners: np.ndarray, duplicate_px: float = DUPLICATE_PX) -> np.ndarray:
+    """``duplicate_of`` (..., n): for each view the first earlier view whose corners all lie within
+    ``duplicate_px`` (max abs coordinate difference) of its own, else -1. Corners (..., n, 4, 2)."""
+    c = np.asarray(corners, dtype=float)
+    flat = c.reshape(c.shape[:-2] + (8,))
+    n = flat.shape[-2]
+    d = np.max(np.abs(flat[..., :, None, :] - flat[..., None, :, :]), -1)  # (..., n, n)
+    close = (d <= duplicate_px) & np.tril(np.ones((n, n), dtype=bool), -1)  # j < i
+    first = np.argmax(close, -1)
+    return np.where(np.any(close, -1), first, -1)
+
+
+def screen_views(corners: np.ndarray, fp_eps: float = FP_EPS, *, noise_px: float | None = None,
+                 duplicate_px: float = DUPLICATE_PX, min_side_px: float = MIN_SIDE_PX,
+                 vp_z_min: float | None = None) -> ViewScreen:
+    """Screen views ``(..., 4, 2)`` for the closed forms and the refinement without raising (see :class:`ViewScreen`).
+
+    Besides the checks of :func:`view_terms` (degenerate or non-convex quadrilaterals, |Fp - 1| < ``fp_eps``), finds
+    copies (``duplicate_px``), views too small to measure (``min_side_px``) and, when the corner noise ``noise_px``
+    is given, groups whose vanishing point is not determined at that noise (``vp_z_min``). The order of the
+    reasons: degenerate, not convex, too small, duplicate, parallel sides (18), vanishing point within the noise.
+    """
     c = check_corners(corners)
+    vp_z_min = VP_Z_MIN if vp_z_min is None else vp_z_min
+    if noise_px is not None and not (np.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
     raw = _raw_terms(c, fp_eps)
     ok = raw.code == _OK
     terms = ViewTerms(**raw.m, vp_h=_dehom(raw.vh, ok), vp_v=_dehom(raw.vv, ok), fp_h=raw.fp_h, fp_v=raw.fp_v)
+    hom = (raw.code != _DEGEN_QUAD) & (raw.code != _NOT_CONVEX)
+    sides = np.linalg.norm(np.roll(c, -1, axis=-2) - c, axis=-1)  # (..., 4)
+    small = ~(np.min(sides, -1) >= min_side_px)
+    if c.ndim >= 3:
+        dup = find_duplicates(c, duplicate_px)
+    else:
+        dup = np.full(c.shape[:-2], -1)
+    z = _side_angle_z(c, noise_px)
+    vp_bad = np.any(z < vp_z_min, -1)
+    huge = ~(np.max(np.abs(c), axis=(-2, -1)) <= MAX_COORD_PX)
+    code = np.where(huge, _HUGE, raw.code)
+    hom = hom & ~huge
+    geo_ok = hom
+    code = np.where(geo_ok & small, _TOO_SMALL, code)
+    code = np.where(geo_ok & ~small & (dup >= 0), _DUPLICATE, code)
+    code = np.where((code == _OK) & vp_bad, _VP_NOISE, code).astype(np.int8)
+    cf_ok = code == _OK
+    refine_ok = hom & ~small & (dup < 0)
     reasons = []
     if c.ndim == 3:
-        reasons = [(int(i), _reason(int(raw.code[i]), raw, (int(i),), fp_eps)) for i in np.flatnonzero(~ok)]
-    hom = (raw.code != _DEGEN_QUAD) & (raw.code != _NOT_CONVEX)
-    return ViewScreen(terms=terms, code=raw.code, homography_ok=hom, vanishing_ok=ok, reasons=reasons)
+        for i in np.flatnonzero(~cf_ok):
+            k = int(code[i])
+            if k == _HUGE:
+                why = (f"corner coordinates up to {float(np.max(np.abs(c[i]))):.3g} px, beyond {MAX_COORD_PX:g} px: not "
+                       "image coordinates")
+            elif k == _TOO_SMALL:
+                why = (f"too small: shortest side {float(np.min(sides[i])):.3g} px < {min_side_px:g} px "
+                       "(the corners cannot be measured)")
+            elif k == _DUPLICATE:
+                why = (f"duplicate of view {int(dup[i])} (every corner within {duplicate_px:g} px): a copy carries "
+                       "no new information")
+            elif k == _VP_NOISE:
+                g = int(np.argmin(z[i]))
+                pair = ("P1P2 and P4P3", "P2P3 and P1P4")[g]
+                why = (f"vanishing point not determined at the noise: sides {pair} are {float(z[i, g]):.2g} standard "
+                       f"deviations from parallel at {noise_px:g} px (needs {vp_z_min:g}); (15) cannot use it")
+            else:
+                why = _reason(k, raw, (int(i),), fp_eps)
+            reasons.append((int(i), why))
+    return ViewScreen(terms=terms, code=code, homography_ok=hom, vanishing_ok=ok, reasons=reasons,
+                      duplicate_of=dup, too_small=small, vp_z=z, closed_form_ok=cf_ok, refine_ok=refine_ok)
 
 
 def vanishing_points(corners: np.ndarray, fp_eps: float = FP_EPS) -> tuple[np.ndarray, np.ndarray]:

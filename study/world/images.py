@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from study.errors import InputError
-from study.io import atomic_write
+from study.io import atomic_write, shown
 
 
 def png_bytes(rgb: np.ndarray) -> bytes:
@@ -30,17 +30,41 @@ def write_png(path: str | os.PathLike, rgb: np.ndarray) -> Path:
     return atomic_write(path, _w)
 
 
+#: Pillow modes of single-channel images deeper than 8 bits, and the largest value of each.
+_DEEP_GREY = {"I;16": 65535.0, "I;16B": 65535.0, "I;16L": 65535.0, "I;16N": 65535.0}
+
+
+def to_rgb8(im) -> np.ndarray:
+    """A Pillow image as ``(H, W, 3) uint8``, scaling images deeper than 8 bits to 0..255 (Pillow's own
+    ``convert("RGB")`` clips a 16-bit grey image at 255, turning it white). 16-bit grey (``I;16``) is divided by 257;
+    a 32-bit integer or float image (``I``, ``F``) is scaled by its type's range (0..65535 when its maximum exceeds
+    255, as a 16-bit PNG read as ``I``; else 0..255)."""
+    mode = im.mode
+    if mode in _DEEP_GREY or mode in ("I", "F"):
+        a = np.asarray(im, dtype=np.float64)
+        top = _DEEP_GREY.get(mode, 65535.0 if np.nanmax(a) > 255 else 255.0) if a.size else 255.0
+        if mode == "F" and np.nanmax(a) <= 1.0:
+            top = 1.0
+        g = np.clip(np.rint(np.nan_to_num(a) / top * 255.0), 0, 255).astype(np.uint8)
+        return np.repeat(g[..., None], 3, axis=-1)
+    return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
+
+
 def read_png(path: str | os.PathLike) -> np.ndarray:
-    """An image file as ``(H, W, 3) uint8``; a missing or unreadable file raises :class:`InputError`."""
+    """An image file as ``(H, W, 3) uint8`` (8- or 16-bit, grey or colour: :func:`to_rgb8`); a missing or unreadable
+    file raises :class:`InputError`."""
     from PIL import Image, UnidentifiedImageError
 
+
     p = Path(path)
+    name = shown(p)
     try:
         with Image.open(p) as im:
-            return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
+            im.load()
+            return to_rgb8(im)
     except FileNotFoundError:
-        raise InputError(f"{p}: no such file") from None
+        raise InputError(f"{name}: no such file") from None
     except IsADirectoryError:
-        raise InputError(f"{p}: is a directory, expected an image") from None
+        raise InputError(f"{name}: is a directory, expected an image") from None
     except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError):
-        raise InputError(f"{p}: not a readable image") from None
+        raise InputError(f"{name}: not a readable image") from None

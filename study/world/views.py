@@ -3,6 +3,13 @@
 A spec ``{"image_size": [W, H], "camera": {kx, ky, u0, v0}, "rectangle": {a, b}, "poses": [{R, t}, ...]}``
 (``x_c = R x_w + t``, paper camera frame) becomes ``view_000.png ...`` and ``truth.json``. An optional render
 cache (opt-in: :func:`render_views` ``cache_dir``) keyed by the spec's hash turns a repeated spec into a copy.
+
+Unknown keys are refused (a misspelt ``colour`` would otherwise be ignored); a pose whose rectangle lies nearer than
+the renderer's near clip plane or beyond its far clip plane (it would render nothing while the truth says it is in
+the image) is refused; a pose that shows the rectangle's back (its P1 marker is on the front face only) is flagged
+``"front_facing": false`` in ``truth.json`` and warned about. The views are rendered into a temporary folder beside
+``out_dir`` and renamed into place at the end: an interrupted run leaves nothing, and ``out_dir`` then holds exactly
+the new set (an ``out_dir`` holding anything but an earlier ``render-views`` output is refused, not replaced).
 """
 from __future__ import annotations
 
@@ -17,10 +24,14 @@ import numpy as np
 
 from study.errors import InputError
 from study.geometry.camera import Intrinsics, rectangle_corners, world_to_camera
-from study.io import as_points, field, read_json, write_json
+from study.io import as_points, field, image_size_of, read_json, write_json
 from study.world.images import write_png
 from study.world.primitives import Quad, _rotation
-from study.world.render import ZNEAR_MM, Renderer
+from study.world.render import ZFAR_MM, ZNEAR_MM, Renderer
+
+#: The keys of a ``render-views`` spec and of its parts.
+SPEC_KEYS = ("image_size", "camera", "rectangle", "poses")
+POSE_KEYS = ("R", "t")
 
 RENDER_VERSION = "render-1"  # bump when a change alters rendered pixels (invalidates the cache)
 
@@ -29,14 +40,17 @@ def parse_views_spec(spec: Any, name: str = "spec") -> dict:
     """Validate the ``render-views`` spec: image_size, camera, rectangle {a, b}, poses [{R, t}]."""
     if not isinstance(spec, dict):
         raise InputError(f"{name}: expected a JSON object")
-    size = field(spec, "image_size", name)
-    if (not isinstance(size, list) or len(size) != 2
-            or not all(isinstance(x, int) and not isinstance(x, bool) for x in size)):
-        raise InputError(f"{name}.image_size: expected [W, H] integers, got {size!r}")
+    _known(spec, SPEC_KEYS, name)
+    size = list(image_size_of(field(spec, "image_size", name), f"{name}.image_size"))
     if not all(8 <= x <= 8192 for x in size):
         raise InputError(f"{name}.image_size: expected 8..8192 pixels per side, got {size}")
-    K = Intrinsics.from_mapping(field(spec, "camera", name), f"{name}.camera")
+    cam = field(spec, "camera", name)
+    if isinstance(cam, dict):
+        _known(cam, ("kx", "ky", "u0", "v0"), f"{name}.camera")
+    K = Intrinsics.from_mapping(cam, f"{name}.camera")
     rect = field(spec, "rectangle", name)
+    if isinstance(rect, dict):
+        _known(rect, ("a", "b"), f"{name}.rectangle")
     ab = []
     for k in ("a", "b"):
         v = field(rect, k, f"{name}.rectangle")
@@ -50,13 +64,33 @@ def parse_views_spec(spec: Any, name: str = "spec") -> dict:
     Rs, ts = [], []
     for i, p in enumerate(poses):
         nm = f"{name}.poses[{i}]"
+        if isinstance(p, dict):
+            _known(p, POSE_KEYS, nm)
         R = _rotation(as_points(field(p, "R", nm), f"{nm}.R", (3, 3)), f"{nm}.R")
         t = as_points(field(p, "t", nm), f"{nm}.t", (3,))
-        if np.any(world_to_camera(corners, R, t)[:, 2] <= ZNEAR_MM):
-            raise InputError(f"{nm}: a rectangle corner is behind the camera (or nearer than {ZNEAR_MM:g} mm)")
+        z = world_to_camera(corners, R, t)[:, 2]
+        if np.any(z <= ZNEAR_MM):
+            raise InputError(f"{nm}: a rectangle corner is behind the camera (or nearer than {ZNEAR_MM:g} mm, the "
+                             "renderer's near clip plane)")
+        if np.any(z >= 0.999 * ZFAR_MM):
+            raise InputError(f"{nm}: a rectangle corner is {float(np.max(z)) / 1000:.3g} m away, beyond the renderer's "
+                             f"far clip plane ({ZFAR_MM / 1000:g} m): it would render nothing")
         Rs.append(R)
         ts.append(t)
     return {"image_size": tuple(size), "K": K, "a": ab[0], "b": ab[1], "R": np.array(Rs), "t": np.array(ts)}
+
+
+def _known(obj: dict, known: tuple[str, ...], name: str) -> None:
+    unknown = sorted(str(k) for k in obj if k not in known)
+    if unknown:
+        raise InputError(f"{name}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
+                         f"(known: {', '.join(known)})")
+
+
+def front_facing(R: np.ndarray, t: np.ndarray, a: float, b: float) -> bool:
+    """True when the camera sees the rectangle's front (the +z side of its plane, where the P1 marker is):
+    the plane's normal ``R[:, 2]`` points toward the camera, ``(R e_z) . (R P + t) < 0`` at the centre."""
+    return bool(np.dot(np.asarray(R)[:, 2], np.asarray(t)) < 0)
 
 
 def spec_hash(spec: Any) -> str:
@@ -66,28 +100,76 @@ def spec_hash(spec: Any) -> str:
 
 
 def render_views(spec: dict, out_dir: str | os.PathLike, cache_dir: str | os.PathLike | None = None,
-                 renderer: Renderer | None = None) -> dict:
+                 renderer: Renderer | None = None, after_renderer=None) -> dict:
     """Render ``spec``'s rectangle (P1..P4 = [a,b,0], [-a,b,0], [-a,-b,0], [a,-b,0], white, P1 marked) in
     every pose to ``out_dir/view_000.png ...`` and write ``out_dir/truth.json``; returns the truth.
 
-    With ``cache_dir`` (opt-in; nothing is cached by default), renders are cached in ``cache_dir/<spec_hash>/``:
-    a repeated spec is then a file copy.
+    Everything is written into a temporary folder beside ``out_dir`` and renamed onto it at the end (module
+    docstring). With ``cache_dir`` (opt-in; nothing is cached by default), renders are cached in
+    ``cache_dir/<spec_hash>/``: a repeated spec is then a file copy. ``after_renderer`` is called once the renderer
+    exists (the CLI re-installs its SIGINT handler there: OpenGL libraries may replace it).
     """
+    import tempfile
+
     v = parse_views_spec(spec)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: exists and is not a directory")
+    if out.is_dir():
+        foreign = [p.name for p in out.iterdir() if not _own_output(p.name)]
+        if foreign:
+            raise InputError(f"--out {out}: holds files that are not a render-views output ({foreign[0]!r}...): give a "
+                             "new or empty folder")
     n = len(v["R"])
     names = [f"view_{i:03d}.png" for i in range(n)]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes 0700; the output is an ordinary shared folder
+    try:
+        truth = _render_into(v, spec, tmp, names, cache_dir, renderer, after_renderer)
+        _replace_dir(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return truth
+
+
+def _own_output(name: str) -> bool:
+    import re
+
+    return name == "truth.json" or re.fullmatch(r"view_\d{3,}\.png", name) is not None
+
+
+def _replace_dir(tmp: Path, out: Path) -> None:
+    """Rename ``tmp`` onto ``out`` (an earlier output is moved aside first, then deleted)."""
+    old = None
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        os.replace(out, old)
+    try:
+        os.replace(tmp, out)
+    except BaseException:
+        if old is not None:
+            os.replace(old, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _render_into(v: dict, spec: dict, out: Path, names: list[str], cache_dir, renderer, after_renderer) -> dict:
+    n = len(names)
     cdir = Path(cache_dir) / spec_hash(spec) if cache_dir is not None else None
     if cdir is not None and (cdir / "truth.json").exists() and all((cdir / f).exists() for f in names):
-        out.mkdir(parents=True, exist_ok=True)
         for f in names + ["truth.json"]:
             shutil.copyfile(cdir / f, out / f)
         return read_json(out / "truth.json")
     quad = Quad(rectangle_corners(v["a"], v["b"]), color=(1.0, 1.0, 1.0), marker=True)
     own = renderer is None
     r = Renderer(v["image_size"]) if own else renderer
+    if after_renderer is not None:
+        after_renderer()
     if tuple(r.image_size) != tuple(v["image_size"]):
         raise InputError(f"renderer image size {r.image_size} differs from the spec's {v['image_size']}")
     views = []
@@ -97,13 +179,15 @@ def render_views(spec: dict, out_dir: str | os.PathLike, cache_dir: str | os.Pat
             write_png(out / names[i], fr.rgb)
             pt = fr.truth["primitives"][0]
             views.append({"file": names[i], "R": v["R"][i].tolist(), "t": v["t"][i].tolist(),
-                          "corners": pt["corners_uv"], "in_image": pt["in_image"]})
+                          "corners": pt["corners_uv"], "in_image": pt["in_image"],
+                          "front_facing": front_facing(v["R"][i], v["t"][i], v["a"], v["b"])})
     finally:
         if own:
             r.close()
     truth = {"image_size": list(v["image_size"]), "camera": v["K"].as_dict(),
              "rectangle": {"a": v["a"], "b": v["b"]}, "corners_w": quad.corners_w.tolist(),
-             "marker": {"corner": "P1", "color": list(quad.marker_color)},
+             "marker": {"corner": "P1", "color": list(quad.marker_color),
+                        "note": "on the front face only: a view with front_facing false shows no marker"},
              "convention": "x_c = R x_w + t, paper camera frame (y down); pixel centres at integers",
              "views": views}
     write_json(out / "truth.json", truth)

@@ -1,0 +1,398 @@
+"""Calibrated error bars (beyond the paper): does the reported 95 % interval hold the truth in 95 % of the cases?
+
+Seeded random scenes, well-posed and near-degenerate ("the kinds"), go through the same assessed pipelines as the
+``study`` command (:mod:`study.geometry.assessed`: screening, the paper's estimators, first-order uncertainty,
+warnings, refusals); the refinement is called through :func:`study.geometry.refine.refine`'s public API. For every
+estimate the study counts the cases answered and refused, how often the truth lies inside the reported 95 % interval
+(the coverage; an angle: the error within the reported 95 % bound), the answers that carry a warning, and the
+answers more than 50 % off (kx, ky: relative error above 0.5; u0, v0: more than half the image width / height
+away; a rotation or direction: more than 29 deg away, i.e. a unit vector more than 0.5 away) with and without a
+warning. The contract: coverage 95 +- 3 % for every estimate over the answered cases, and no answer more than 50 %
+off without a warning.
+
+Calibration kinds (camera C1 of the paper, 768 x 576; models 3 and 1 on C1 with square pixels, kx = ky = 2400):
+``normal`` (tilt 25-55 deg, azimuth 15-75 deg from the rectangle's axes, roll +-20 deg), ``small_tilt`` (3-10 deg,
+nearly fronto-parallel), ``near_axis`` (azimuth within 2 deg of an axis: one group of sides nearly parallel in the
+image), ``no_roll`` (the horizon level in every view), ``few_views`` (4-6), ``near_identical`` (2-3 poses, each
+repeated with 0.05 deg of pose jitter), ``copies`` (normal views, some of them given twice with the same corners),
+``tiny`` (rectangles 4-11 px across), ``distant`` (20-40 m away, 15-40 px). Views 4-15 (few_views 4-6), noise
+sigma in {0.05, 0.1, 0.2, 0.5} px. Estimates: closed form model 4 with the noise estimated from the residuals (the
+command's default) and with the noise given; the ML refinement (model 4, noise estimated); models 3 and 1 (noise
+estimated; model 1 given the true principal point).
+
+Pose kinds (the two-camera rig ``scenes/pose_two_cameras.toml``, C1 and C2): camera-pose of a 300 x 200 mm
+rectangle (``normal`` tilt 20-50 deg, ``small_tilt`` 2-8 deg, ``small``: a 75 x 50 mm rectangle, 20-30 px across), R_1w, R_12 and t_1 (size
+given) at the given noise; line-pose of random segments (``general``) and of segments within 0.3-3 deg of an
+epipolar plane (``near_epipolar``: interpretation planes nearly coincident, just above the 0.5 deg limit).
+
+Every draw comes from ``numpy.random.default_rng([SEED, study code, kind code, case])``; the seeds are in the
+table. Cost on the project's 2-core machine: about half a minute with the default counts.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from study.errors import StudyError
+from study.geometry.assessed import assess_calibration, assess_camera_pose, assess_line_pose
+from study.geometry.camera import C1, Intrinsics, project_world, rectangle_corners
+from study.geometry.so3 import angle_between_deg, angle_deg, exp, rot
+from study.world.rig import Rig
+from study.world.specs import load_spec
+
+SEED = 20060511
+IMAGE_SIZE = (768, 576)
+SIGMAS = (0.05, 0.1, 0.2, 0.5)
+SQUARE = Intrinsics(2400.0, 2400.0, C1.u0, C1.v0)
+#: angle (deg) beyond which a rotation or a unit direction is "more than 50 % off" (|d_hat - d| > 0.5)
+OFF_ANGLE_DEG = math.degrees(2 * math.asin(0.25))
+
+#: calibration kinds: sampler parameters (distance mm, tilt deg, azimuth deg from an axis, roll deg, half-sides mm)
+CAL_KINDS: dict[str, dict] = {
+    "normal": {"roll": (-180.0, 180.0)},
+    "small_tilt": {"tilt": (3.0, 10.0)},
+    "near_axis": {"az": (-2.0, 2.0)},
+    "no_roll": {"roll": (0.0, 0.0)},
+    "few_views": {"views": (4, 6)},
+    "near_identical": {"repeat": True},
+    "copies": {"copies": True},
+    "tiny": {"ab": (4.0, 3.0), "dist": (2500.0, 4000.0)},
+    "distant": {"dist": (20000.0, 40000.0)},
+}
+CAL_DEFAULT = {"dist": (2500.0, 4000.0), "tilt": (25.0, 55.0), "az": (15.0, 75.0), "roll": (-20.0, 20.0),
+               "ab": (300.0, 200.0), "views": (4, 15)}
+POSE_KINDS: dict[str, dict] = {"normal": {"tilt": (20.0, 50.0), "scale": 1.0},
+                               "small_tilt": {"tilt": (2.0, 8.0), "scale": 1.0},
+                               "small": {"tilt": (20.0, 50.0), "scale": 0.25}}
+LINE_KINDS = ("general", "near_epipolar")
+#: cases per kind (calibration, refinement subset, camera pose, line pose)
+COUNTS = {"calibration": 120, "refine": 50, "pose": 150, "lines": 400}
+_CODES = {"calibration": 1, "pose": 2, "lines": 3}
+
+COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",
+           "warned", "off50", "off50_unwarned", "pp300_unwarned", "seed"]
+
+
+# ------------------------------------------------------------------------------------------------ sampling
+def sample_views(rng: np.random.Generator, n: int, K: Intrinsics, a: float, b: float, dist, tilt, az, roll,
+                 jitter_px: float = 40.0, margin_px: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` poses ``(R (n,3,3), t (n,3))`` of a camera looking at the rectangle P1..P4 (plane z = 0): distance,
+    tilt from the normal, azimuth (deg from the rectangle's x axis, in a random quadrant), roll about the optical
+    axis, uniform in the given ranges; the aim jittered by ``jitter_px``; all corners ``margin_px`` inside the image."""
+    W, H = IMAGE_SIZE
+    Rs, ts = [], []
+    for _ in range(200 * n):
+        d = rng.uniform(*dist)
+        ti = math.radians(rng.uniform(*tilt))
+        phi = math.radians(rng.uniform(*az) + 90.0 * int(rng.integers(0, 4)))
+        ro = math.radians(rng.uniform(*roll))
+        dirn = np.array([math.sin(ti) * math.cos(phi), math.sin(ti) * math.sin(phi), math.cos(ti)])
+        z = -dirn
+        ref = np.array([0.0, 0.0, 1.0]) if abs(math.sin(ti)) > 1e-3 else np.array([0.0, 1.0, 0.0])
+        x = np.cross(z, ref)
+        x /= np.linalg.norm(x)
+        Rcw = rot(np.array([0.0, 0.0, 1.0]), ro) @ np.stack([x, np.cross(z, x), z])
+        j = rng.normal(0.0, jitter_px, 2)
+        Rcw = rot(np.array([0.0, 1.0, 0.0]), -math.atan(j[0] / K.kx)) @ rot(np.array([1.0, 0.0, 0.0]),
+                                                                             math.atan(j[1] / K.ky)) @ Rcw
+        t = -Rcw @ (d * dirn)
+        uv = project_world(rectangle_corners(a, b), Rcw, t, K)
+        if np.all((uv[:, 0] >= margin_px) & (uv[:, 0] <= W - 1 - margin_px) & (uv[:, 1] >= margin_px)
+                  & (uv[:, 1] <= H - 1 - margin_px)):
+            Rs.append(Rcw)
+            ts.append(t)
+            if len(Rs) == n:
+                return np.array(Rs), np.array(ts)
+    raise StudyError(f"coverage: could not place {n} views (distance {dist}, tilt {tilt})")
+
+
+def calibration_case(kind: str, case: int, K: Intrinsics = C1) -> dict:
+    """One seeded calibration scene of ``kind``: corners (n, 4, 2), sigma, the poses; same draws for every model."""
+    p = {**CAL_DEFAULT, **CAL_KINDS[kind]}
+    seed = [SEED, _CODES["calibration"], list(CAL_KINDS).index(kind), case]
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(p["views"][0], p["views"][1] + 1))
+    sigma = float(rng.choice(SIGMAS))
+    a, b = p["ab"]
+    if kind == "tiny":
+        s = rng.uniform(0.7, 1.8)  # 4-11 px across at 2.5-4 m
+        a, b = a * s, b * s
+    if p.get("repeat"):
+        base = int(rng.integers(2, 4))
+        R0, t0 = sample_views(rng, base, K, a, b, p["dist"], p["tilt"], p["az"], p["roll"])
+        idx = rng.integers(0, base, n)
+        R = np.stack([exp(rng.normal(0.0, math.radians(0.05), 3)) @ R0[i] for i in idx])
+        t = t0[idx] + rng.normal(0.0, 1.0, (n, 3))
+    else:
+        R, t = sample_views(rng, n, K, a, b, p["dist"], p["tilt"], p["az"], p["roll"])
+    uv = project_world(rectangle_corners(a, b), R, t, K) + rng.normal(0.0, sigma, (n, 4, 2))
+    if p.get("copies"):
+        k = int(rng.integers(1, max(2, n // 2) + 1))
+        uv = np.concatenate([uv, uv[rng.integers(0, n, k)]])
+    return {"corners": uv, "sigma": sigma, "seed": "/".join(map(str, seed))}
+
+
+# ------------------------------------------------------------------------------------------------ scoring
+class _Tally:
+    """Counts per (estimate, parameter, kind)."""
+
+    def __init__(self) -> None:
+        self.rows: dict[tuple[str, str, str], dict] = {}
+
+    def _get(self, est: str, par: str, kind: str, seed: str) -> dict:
+        key = (est, par, kind)
+        if key not in self.rows:
+            self.rows[key] = {"estimate": est, "parameter": par, "kind": kind, "cases": 0, "answered": 0,
+                              "refused": 0, "with_interval": 0, "covered": 0, "warned": 0, "off50": 0,
+                              "off50_unwarned": 0, "pp300_unwarned": 0, "seed": seed}
+        return self.rows[key]
+
+    def refused(self, est: str, pars, kind: str, seed: str) -> None:
+        for par in pars:
+            r = self._get(est, par, kind, seed)
+            r["cases"] += 1
+            r["refused"] += 1
+
+    def answer(self, est: str, par: str, kind: str, seed: str, covered: bool | None, warned: bool, off50: bool,
+               pp300: bool = False) -> None:
+        r = self._get(est, par, kind, seed)
+        r["cases"] += 1
+        r["answered"] += 1
+        if covered is not None:
+            r["with_interval"] += 1
+            r["covered"] += int(covered)
+        r["warned"] += int(warned)
+        r["off50"] += int(off50)
+        r["off50_unwarned"] += int(off50 and not warned)
+        r["pp300_unwarned"] += int(pp300 and not warned)
+
+    def table(self) -> pd.DataFrame:
+        df = pd.DataFrame(list(self.rows.values()))
+        tot = df.groupby(["estimate", "parameter"], sort=False).sum(numeric_only=True).reset_index()
+        tot["kind"] = "all"
+        tot["seed"] = f"{SEED}/*"
+        df = pd.concat([df, tot], ignore_index=True)
+        df["coverage"] = np.where(df.with_interval > 0, df.covered / df.with_interval.where(df.with_interval > 0, 1),
+                                  np.nan)
+        return df[COLUMNS]
+
+
+def _score_intrinsics(tally: _Tally, est: str, kind: str, seed: str, K: Intrinsics, values, ci, fixed,
+                      warned: bool) -> None:
+    truth = K.array
+    for j, nm in enumerate(("kx", "ky", "u0", "v0")):
+        if fixed[j]:
+            continue
+        lo, hi = ci[j]
+        covered = bool(lo <= truth[j] <= hi) if np.isfinite(lo) and np.isfinite(hi) else None
+        if j < 2:
+            off = abs(values[j] / truth[j] - 1.0) > 0.5
+            pp = False
+        else:
+            off = abs(values[j] - truth[j]) > 0.5 * IMAGE_SIZE[j - 2]
+            pp = abs(values[j] - truth[j]) > 300.0
+        tally.answer(est, nm, kind, seed, covered, warned, off, pp)
+
+
+CAL_ESTIMATES = {  # name: (model, noise given, refine, camera)
+    "closed_form_4": (4, False, False, C1),
+    "closed_form_4_noise_given": (4, True, False, C1),
+    "refined_4": (4, False, True, C1),
+    "closed_form_3": (3, False, False, SQUARE),
+    "closed_form_1": (1, False, False, SQUARE),
+}
+
+
+def calibration_coverage(tally: _Tally, counts: dict, progress: Callable[[str], None] | None = None) -> None:
+    """Every calibration estimate on every kind (module docstring)."""
+    for kind in CAL_KINDS:
+        for case in range(counts["calibration"]):
+            for est, (model, given, ref, K) in CAL_ESTIMATES.items():
+                if ref and case >= counts["refine"]:
+                    continue
+                sc = calibration_case(kind, case, K)
+                pars = ("kx", "ky", "u0", "v0") if model != 1 else ("kx", "ky")
+                try:
+                    a = assess_calibration(sc["corners"], model, principal_point=(K.u0, K.v0) if model == 1 else None,
+                                           image_size=IMAGE_SIZE, noise_px=sc["sigma"] if given else None, refine=ref)
+                except StudyError:
+                    tally.refused(est, pars, kind, sc["seed"])
+                    continue
+                _score_intrinsics(tally, est, kind, sc["seed"], K, a.values, a.ci95, a.fixed, bool(a.warnings))
+        if progress is not None:
+            progress(f"  coverage: calibration kind {kind} done")
+
+
+# ------------------------------------------------------------------------------------------------ poses
+def _rect_in_rig(rig: Rig, rng: np.random.Generator, a: float, b: float, tilt):
+    """A rectangle pose ``(R_1r, t_1r)`` in camera 1's frame, seen whole by both cameras, its front facing them."""
+    for _ in range(5000):
+        ctr = np.array([rng.uniform(-150, 150), rng.uniform(-100, 100), rng.uniform(1800, 2200)])
+        toward = -ctr / np.linalg.norm(ctr)
+        ti = math.radians(rng.uniform(*tilt))
+        az = rng.uniform(0, 2 * math.pi)
+        e1 = np.cross(toward, [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(toward, e1)
+        nrm = math.cos(ti) * toward + math.sin(ti) * (math.cos(az) * e1 + math.sin(az) * e2)
+        x0 = np.cross(nrm, [0.0, 1.0, 0.0])
+        x0 /= np.linalg.norm(x0)
+        spin = rng.uniform(0, 2 * math.pi)
+        x = math.cos(spin) * x0 + math.sin(spin) * np.cross(nrm, x0)
+        R = np.stack([x, np.cross(nrm, x), nrm], axis=1)  # columns: rectangle axes in camera 1 (rig frame)
+        X = rectangle_corners(a, b) @ R.T + ctr
+        ok = True
+        for cam in (1, 2):
+            _, inside = rig.view(X, cam)
+            c = rig.cameras[cam - 1]
+            if not inside.all() or (c.R @ nrm) @ (X.mean(0) @ c.R.T + c.t) >= 0:
+                ok = False
+                break
+        if ok:
+            return R, ctr, X
+    raise StudyError("coverage: could not place a rectangle in both cameras")
+
+
+def pose_coverage(tally: _Tally, rig: Rig, counts: dict, progress: Callable[[str], None] | None = None) -> None:
+    """R_1w, R_12 (two cameras) and t_1 (one camera, size given) of seeded rectangles (module docstring)."""
+    K1, K2 = rig.cameras[0].intrinsics, rig.cameras[1].intrinsics
+    for kc, (kind, p) in enumerate(POSE_KINDS.items()):
+        for case in range(counts["pose"]):
+            seed = [SEED, _CODES["pose"], kc, case]
+            rng = np.random.default_rng(seed)
+            sd = "/".join(map(str, seed))
+            sigma = float(rng.choice(SIGMAS))
+            a, b = 150.0 * p["scale"], 100.0 * p["scale"]
+            R, ctr, X = _rect_in_rig(rig, rng, a, b, p["tilt"])
+            uv1 = rig.view(X, 1)[0] + rng.normal(0, sigma, (4, 2))
+            uv2 = rig.view(X, 2)[0] + rng.normal(0, sigma, (4, 2))
+            R1w = rig.cameras[0].R @ R  # rectangle axes in camera 1
+            R2w = rig.cameras[1].R @ R
+            try:
+                ans = assess_camera_pose(uv1, K1, uv2, K2, noise_px=sigma)
+            except StudyError:
+                tally.refused("camera_pose_R1w", ("angle",), kind, sd)
+                tally.refused("camera_pose_R12", ("angle",), kind, sd)
+            else:
+                w = bool(ans.warnings)
+                e1 = float(angle_deg(ans.cameras[0].R, R1w))
+                tally.answer("camera_pose_R1w", "angle", kind, sd, e1 <= ans.cameras[0].bound95_deg, w,
+                             e1 > OFF_ANGLE_DEG)
+                e12 = float(angle_deg(ans.R12, R1w @ R2w.T))
+                tally.answer("camera_pose_R12", "angle", kind, sd, e12 <= ans.R12_bound95_deg, w, e12 > OFF_ANGLE_DEG)
+            t1 = rig.cameras[0].R @ ctr + rig.cameras[0].t
+            try:
+                one = assess_camera_pose(uv1, K1, noise_px=sigma, half_sides=(a, b))
+            except StudyError:
+                tally.refused("camera_pose_t1", ("t",), kind, sd)
+                continue
+            cam = one.cameras[0]
+            d = cam.t - t1
+            m2 = float(d @ np.linalg.solve(cam.t_cov, d)) if np.all(np.isfinite(cam.t_cov)) else math.inf
+            # 95 % ellipsoid of a 3-D Gaussian: chi2_3(0.95) = 7.815
+            tally.answer("camera_pose_t1", "t", kind, sd, m2 <= 7.8147, bool(one.warnings),
+                         float(np.linalg.norm(d) / np.linalg.norm(t1)) > 0.5)
+        if progress is not None:
+            progress(f"  coverage: camera-pose kind {kind} done")
+
+
+def _lines(rig: Rig, rng: np.random.Generator, n: int, near_epipolar: bool):
+    """``n`` segments seen by both cameras (camera 2 sees other points of the same line); near_epipolar: within
+    0.3-3 deg of the plane through the segment's centre and both optical centres."""
+    C1w = -rig.cameras[0].R.T @ rig.cameras[0].t
+    C2w = -rig.cameras[1].R.T @ rig.cameras[1].t
+    out = []
+    for _ in range(100 * n):
+        c = rng.uniform([-150, -100, 1800], [150, 100, 2200])
+        if near_epipolar:
+            e = np.cross(c - C1w, C2w - C1w)
+            e /= np.linalg.norm(e)
+            din = rng.normal(size=3)
+            din -= (din @ e) * e
+            din /= np.linalg.norm(din)
+            phi = math.radians(rng.uniform(0.3, 3.0)) * rng.choice([-1.0, 1.0])
+            d = math.cos(phi) * din + math.sin(phi) * e
+        else:
+            d = rng.normal(size=3)
+            d /= np.linalg.norm(d)
+        L = rng.uniform(150, 300)
+        A, B = c - 0.5 * L * d, c + 0.5 * L * d
+        sa, sb = rng.uniform(0.0, 0.3), rng.uniform(0.7, 1.0)
+        X1 = np.stack([A, B])
+        X2 = np.stack([A + sa * (B - A), A + sb * (B - A)])
+        p1, ok1 = rig.view(X1, 1)
+        p2, ok2 = rig.view(X2, 2)
+        if ok1.all() and ok2.all() and np.linalg.norm(p1[1] - p1[0]) > 20 and np.linalg.norm(p2[1] - p2[0]) > 20:
+            Lc = rig.cameras[0].R @ (B - A)
+            out.append((p1, p2, Lc / np.linalg.norm(Lc)))
+            if len(out) == n:
+                break
+    p1, p2, L = (np.stack(x) for x in zip(*out))
+    return p1, p2, L
+
+
+def line_coverage(tally: _Tally, rig: Rig, counts: dict, progress: Callable[[str], None] | None = None) -> None:
+    """Line directions, line by line (module docstring)."""
+    K1, K2 = rig.cameras[0].intrinsics, rig.cameras[1].intrinsics
+    for kc, kind in enumerate(LINE_KINDS):
+        seed = [SEED, _CODES["lines"], kc]
+        rng = np.random.default_rng(seed)
+        sd = "/".join(map(str, seed))
+        p1, p2, Lt = _lines(rig, rng, counts["lines"], kind == "near_epipolar")
+        sig = rng.choice(SIGMAS, len(p1))
+        for s in SIGMAS:
+            sel = np.flatnonzero(sig == s)
+            if not len(sel):
+                continue
+            q1 = p1[sel] + rng.normal(0, s, p1[sel].shape)
+            q2 = p2[sel] + rng.normal(0, s, p2[sel].shape)
+            ans = assess_line_pose(q1, q2, K1, K2, rig.R_12, noise_px=float(s))
+            for k in range(len(sel)):
+                if ans.status[k] != "ok":
+                    tally.refused("line_pose_direction", ("angle",), kind, sd)
+                    continue
+                e = float(angle_between_deg(ans.directions[k], Lt[sel[k]]))
+                tally.answer("line_pose_direction", "angle", kind, sd, e <= ans.bound95_deg[k], bool(ans.warnings[k]),
+                             e > OFF_ANGLE_DEG)
+        if progress is not None:
+            progress(f"  coverage: line-pose kind {kind} done")
+
+
+# ------------------------------------------------------------------------------------------------ the study
+def coverage_study(rig: Rig | None = None, counts: dict | None = None,
+                   progress: Callable[[str], None] | None = None) -> tuple[pd.DataFrame, dict]:
+    """The whole study: ``(table, values)``; the table has one row per (estimate, parameter, kind) and an ``all``
+    row per (estimate, parameter); the values (area ``coverage``) are the ``all`` coverages, the refusal and warning
+    fractions and the count of answers more than 50 % off without a warning."""
+    rig = load_spec("pose_two_cameras") if rig is None else rig
+    counts = {**COUNTS, **(counts or {})}
+    tally = _Tally()
+    calibration_coverage(tally, counts, progress)
+    pose_coverage(tally, rig, counts, progress)
+    line_coverage(tally, rig, counts, progress)
+    df = tally.table()
+    allr = df[df.kind == "all"]
+    vals: dict = {}
+    for _, r in allr.iterrows():
+        key = f"{r.estimate}_{r.parameter}"
+        vals[f"coverage_{key}"] = {"value": float(r.coverage), "note": (
+            f"fraction of the {int(r.with_interval)} answered cases with an interval whose 95 % interval holds the "
+            f"truth ({r.estimate}, {r.parameter}; all kinds; target 0.95 +- 0.03)")}
+        vals[f"refused_{key}"] = {"value": float(r.refused / r.cases), "note": f"fraction of the {int(r.cases)} cases "
+                                  f"refused ({r.estimate}, {r.parameter})"}
+        vals[f"warned_{key}"] = {"value": float(r.warned / max(r.answered, 1)), "note": f"fraction of the "
+                                 f"{int(r.answered)} answers with a warning ({r.estimate}, {r.parameter})"}
+    vals["off50_unwarned_total"] = {"value": int(allr.off50_unwarned.sum()), "note": (
+        "answers more than 50 % off (kx, ky relative; u0, v0 by half the image; angles by 29 deg) without a warning, "
+        f"over every estimate and kind ({int(allr.answered.sum())} parameter answers); target 0")}
+    vals["off50_total"] = {"value": int(allr.off50.sum()), "note": "answers more than 50 % off, warned or not"}
+    vals["pp300_unwarned_total"] = {"value": int(allr.pp300_unwarned.sum()), "note": (
+        "principal points more than 300 px off without a warning; target 0")}
+    cov = allr.coverage.dropna()
+    vals["coverage_min"] = {"value": float(cov.min()), "note": "smallest coverage over the estimates (target >= 0.92)"}
+    vals["coverage_max"] = {"value": float(cov.max()), "note": "largest coverage over the estimates (target <= 0.98)"}
+    vals["cases_total"] = {"value": int(allr.cases.sum()), "note": "parameter cases of the study (all estimates)"}
+    return df, vals

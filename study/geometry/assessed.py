@@ -1,0 +1,620 @@
+"""Assessed answers (beyond the paper): each estimate with its uncertainty, the views or lines it used, the inputs
+it refused with a reason, and warnings in words.
+
+These are the pipelines behind the ``study`` command and the calibrated-error-bar study
+(:mod:`study.experiments.coverage`): screening of degenerate inputs
+(:func:`study.geometry.calibration.screen_views`), the paper's estimators, their first-order uncertainty
+(:mod:`study.geometry.uncertainty`) and the checks that turn a badly determined answer into a warning or a
+refusal:
+
+* :func:`assess_calibration`: the closed forms (12)-(21) and, optionally, the maximum-likelihood refinement
+  (:func:`study.geometry.refine.refine`, through its public API). Copies of a view (within ``DUPLICATE_PX``, or
+  within half the corner noise once it is known) and views too small to measure are rejected; with the noise known
+  (given, or estimated from the residuals in a first pass) a group of sides whose vanishing point lies within the
+  noise is rejected for the closed forms (a noise-aware form of the parallelism check (18)). An answer whose 95 %
+  interval of kx or ky reaches 0 is refused; one determined to worse than ``REL_WARN`` is answered with a warning
+  naming the likely cause (views nearly fronto-parallel, one group of sides nearly parallel in the image, a level
+  horizon in every view, few or small views).
+* :func:`assess_camera_pose`: ``R_cw`` of a rectangle in one or two cameras (Sec. IV-A) with angular standard
+  deviations, ``R_12``, the translation when the rectangle's size is known, and the corner-order checks: the
+  orientation of P1..P4 on screen (signed area) and the aspect ``b / a`` each camera sees (a list shifted by one
+  corner swaps a and b).
+* :func:`assess_line_pose`: line directions (30)-(35) answered line by line, with the Sec. VI-A uncertainty.
+
+Thresholds are module constants; every warning and refusal states the number it compares.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from study.errors import DegenerateGeometryError, InputError, StudyError
+from study.geometry.calibration import (DUPLICATE_PX, MIN_VIEWS, CalibrationResult, calibrate, check_corners,
+                                        check_model, screen_views)
+from study.geometry.camera import Intrinsics, rectangle_corners
+from study.geometry.pose import MIN_PLANE_ANGLE_DEG, interpretation_plane_angle_deg, line_direction, rotation_from_rectangle
+from study.geometry.refine import refine as ml_refine
+from study.geometry.uncertainty import (rectangle_aspect, NAMES, IntrinsicsUncertainty, angle_bound, closed_form_uncertainty,
+                                        distinct_pose_groups, line_direction_uncertainty, normal_quantile, relative_rotation_cov,
+                                        rotation_uncertainty, t_quantile, translation_from_rectangle)
+
+#: Warn when the 95 % interval of kx or ky is wider than +- this fraction of the value.
+REL_WARN = 0.10
+#: Warn when the 95 % interval of u0 or v0 is wider than +- this fraction of the image width / height (or of kx
+#: when no image size is known: PP_WARN_FRAC_K).
+PP_WARN_FRAC = 0.10
+PP_WARN_FRAC_K = 0.05
+#: Warn when a rotation or a direction is determined only to more than this (95 % bound of its error angle, deg).
+ANGLE_WARN_DEG = 5.0
+#: Refuse a line direction whose 95 % error bound exceeds this (deg): the first-order model no longer holds and
+#: the direction is not determined.
+LINE_REFUSE_DEG = 30.0
+#: Refuse a camera rotation whose 95 % error bound exceeds this (deg).
+ROTATION_REFUSE_DEG = 30.0
+#: Smallest corner noise (px) assumed when the noise is estimated, not given: sub-pixel corner detectors reach about
+#: 0.02-0.05 px on real images, and this package's renders give 0.025 px RMS; an estimate below the floor (e.g. from
+#: a few views that happen to agree, or noise-free input) would make the error bars and the screening of
+#: undetermined vanishing points meaningless.
+NOISE_FLOOR_PX = 0.01
+#: Default corner / point noise of the pose commands when none is given (px per coordinate).
+DEFAULT_POSE_NOISE_PX = 0.5
+#: An estimated noise more than this factor above a given one (with at least NOISE_CHECK_DOF degrees of freedom)
+#: means the given noise is too small or the model does not fit.
+NOISE_RATIO_WARN = 2.0
+NOISE_CHECK_DOF = 3.0
+
+
+def _fmt_pct(x: float) -> str:
+    return f"{100 * x:.0f} %" if x >= 0.1 else f"{100 * x:.1f} %"
+
+
+def _join(causes: list[str]) -> str:
+    return "; ".join(causes)
+
+
+# ------------------------------------------------------------------------------------------- diagnostics
+def _view_rotations(c: np.ndarray, K: np.ndarray) -> np.ndarray | None:
+    try:
+        return rotation_from_rectangle(c, K)
+    except StudyError:
+        return None
+
+
+def diagnose_views(c: np.ndarray, K: np.ndarray, model: int) -> list[str]:
+    """Likely causes, in words, of a badly determined calibration from views ``c`` (m, 4, 2) at intrinsics ``K``."""
+    causes = []
+    m = len(c)
+    R = _view_rotations(c, K)
+    if R is not None:
+        nz, oz, az = np.abs(R[:, 2, 0]), np.abs(R[:, 2, 1]), np.abs(R[:, 2, 2])
+        tilt = np.degrees(np.arccos(np.clip(az, 0.0, 1.0)))
+        if np.max(tilt) < 15.0:
+            causes.append(f"views nearly fronto-parallel (tilt at most {np.max(tilt):.1f} deg)")
+        else:
+            ratio = np.minimum(nz, oz) / np.maximum(np.maximum(nz, oz), 1e-300)
+            if np.median(ratio) < math.tan(math.radians(6.0)):
+                causes.append("one group of sides nearly parallel in the image in most views (the camera's azimuth "
+                              "near an axis of the rectangle)")
+        # roll: the direction of the horizon (vanishing line of the plane, l ~ K^-T a) in the image
+        a = R[:, :, 2]
+        psi = np.degrees(np.arctan2(a[:, 0] / K[0], -a[:, 1] / K[1])) % 180.0
+        ang = np.radians(2 * psi)
+        spread = np.degrees(0.5 * np.sqrt(max(0.0, -2 * np.log(max(np.hypot(np.mean(np.cos(ang)),
+                                                                           np.mean(np.sin(ang))), 1e-300)))))
+        if m >= 3 and spread < 5.0:
+            causes.append(f"the horizon has the same angle in every view (spread {spread:.1f} deg: vary the roll)")
+    if m <= MIN_VIEWS[model] + 1:
+        causes.append(f"only {m} views (model {model} needs {MIN_VIEWS[model]})")
+    ext = np.sqrt(np.abs(0.5 * np.sum(c[:, :, 0] * np.roll(c[:, :, 1], -1, 1) - np.roll(c[:, :, 0], -1, 1) * c[:, :, 1], 1)))
+    if np.median(ext) < 60.0:
+        causes.append(f"small rectangle images (median {np.median(ext):.0f} px across)")
+    return causes
+
+
+# ------------------------------------------------------------------------------------------ calibration
+@dataclass
+class AssessedCalibration:
+    """The answer of :func:`assess_calibration`.
+
+    ``values``, ``stderr`` (NaN: fixed or unknown), ``ci95`` (4, 2) of ``[kx, ky, u0, v0]`` (the refined ones when
+    refined), ``fixed`` (4,) bool; ``noise_px`` / ``noise_source`` ("given", "estimated", "unknown") / ``noise_dof``;
+    ``closed_form`` (the :class:`CalibrationResult`, indices of the input) and ``closed_form_uncertainty``;
+    ``refined`` (the refinement's result or None) with ``refined_stderr``, ``refined_ci95``; ``views_used`` (closed
+    form), ``views_refined`` (None without refinement), ``rejected_views`` ``[(index, reason)]`` (used by no
+    estimate), ``closed_form_excluded`` (used only by the refinement); per pose view (``pose_views``): ``R`` (m, 3, 3),
+    ``t`` (m, 3) in units of the half-side a, ``per_view_rms_px`` (m,); ``aspect`` b / a (``aspect_stderr``);
+    ``warnings`` in words.
+    """
+
+    model: int
+    values: np.ndarray
+    stderr: np.ndarray
+    ci95: np.ndarray
+    fixed: np.ndarray
+    noise_px: float
+    noise_source: str
+    noise_dof: float
+    closed_form: CalibrationResult
+    closed_form_uncertainty: IntrinsicsUncertainty
+    views_used: list[int]
+    rejected_views: list[tuple[int, str]]
+    warnings: list[str]
+    closed_form_excluded: list[tuple[int, str]] = field(default_factory=list)
+    refined: object | None = None
+    refined_stderr: np.ndarray | None = None
+    refined_ci95: np.ndarray | None = None
+    views_refined: list[int] | None = None
+    pose_views: list[int] = field(default_factory=list)
+    R: np.ndarray | None = None
+    t: np.ndarray | None = None
+    per_view_rms_px: np.ndarray | None = None
+    aspect: float = math.nan
+    aspect_stderr: float = math.nan
+    principal_point_given: bool = False
+
+
+def _screen(c, noise_px, n):
+    dup = DUPLICATE_PX if noise_px is None else max(DUPLICATE_PX, 0.5 * noise_px)
+    return screen_views(c, noise_px=noise_px, duplicate_px=dup)
+
+
+def _closed_form(c, model, principal_point, image_size, scr, n):
+    cand = np.flatnonzero(scr.closed_form_ok)
+    rejected = dict(scr.reasons)
+    if len(cand) < MIN_VIEWS[model]:
+        items = sorted(rejected.items())
+        rej = "; ".join(f"view {i}: {r}" for i, r in items[:3]) + (" ..." if len(items) > 3 else "")
+        raise DegenerateGeometryError(f"corners: only {len(cand)} of {n} views usable, model {model} needs at least "
+                                      f"{MIN_VIEWS[model]}" + (f" (rejected {rej})" if items else ""))
+    try:
+        res = calibrate(c[cand], model, principal_point=principal_point, image_size=image_size)
+    except DegenerateGeometryError as exc:
+        msg = str(exc).replace(f"of {len(cand)} views usable", f"of {n} views usable")
+        raise DegenerateGeometryError(msg) from None
+    for i, r in res.rejected_views:
+        rejected[int(cand[i])] = r
+    res_in = CalibrationResult(kx=res.kx, ky=res.ky, u0=res.u0, v0=res.v0, model=model,
+                               views_used=[int(cand[i]) for i in res.views_used],
+                               rejected_views=sorted(rejected.items()), principal_point_given=res.principal_point_given,
+                               cond=res.cond)
+    return res, res_in, cand
+
+
+def _floored(unc: IntrinsicsUncertainty, c, res, level) -> IntrinsicsUncertainty:
+    """``unc`` with an estimated noise below :data:`NOISE_FLOOR_PX` raised to it (same degrees of freedom)."""
+    if unc.sigma_source != "estimated" or unc.sigma_px >= NOISE_FLOOR_PX:
+        return unc
+    f = NOISE_FLOOR_PX / unc.sigma_px if unc.sigma_px > 0 else math.inf
+    if not math.isfinite(f):
+        out = closed_form_uncertainty(c, res, noise_px=NOISE_FLOOR_PX, level=level)
+        out.sigma_source, out.dof = "estimated", unc.dof
+        out.quantile = unc.quantile
+        hw = out.quantile * out.stderr
+        out.ci95 = np.stack([out.values - hw, out.values + hw], -1)
+        return out
+    unc.cov = unc.cov * f * f
+    unc.stderr = unc.stderr * f
+    unc.design_bias = None if unc.design_bias is None else unc.design_bias * f * f
+    unc.sigma_px = NOISE_FLOOR_PX
+    hw = unc.quantile * unc.stderr
+    unc.ci95 = np.stack([unc.values - hw, unc.values + hw], -1)
+    return unc
+
+
+def _quantile(source: str, dof: float, level: float) -> float:
+    if source == "given":
+        return normal_quantile(0.5 + level / 2)
+    if source == "estimated":
+        return t_quantile(0.5 + level / 2, dof)
+    return math.nan
+
+
+def _pose_outputs(c: np.ndarray, K: np.ndarray, aspect: float | None = None):
+    """Closed-form per-view poses at intrinsics ``K``: R by (27)-(29), the aspect b / a (median of the views'), t in
+    units of a by least squares at R, and each view's RMS reprojection error (px)."""
+    R = rotation_from_rectangle(c, K)
+    rho = float(np.median(rectangle_aspect(c, K))) if aspect is None else aspect
+    t = translation_from_rectangle(c, K, R, 1.0, rho)
+    return R, t, rho, reprojection_rms(c, K, R, t, rho)
+
+
+def reprojection_rms(c: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray, rho: float) -> np.ndarray:
+    """Per-view RMS corner reprojection error (px) of the rectangle ``[+-1, +-rho, 0]`` with poses ``R, t``."""
+    Xc = np.einsum("nij,kj->nki", R, rectangle_corners(1.0, rho)) + t[:, None, :]
+    z = Xc[..., 2]
+    if np.any(~(z > 0)):
+        return np.full(len(c), np.inf)
+    uv = np.stack([K[0] * Xc[..., 0] / z + K[2], K[1] * Xc[..., 1] / z + K[3]], -1)
+    return np.sqrt(np.mean(np.sum((uv - c) ** 2, -1), -1))
+
+
+def _precision_warnings(label: str, values, hw, fixed, image_size, causes) -> tuple[list[str], float]:
+    """Warnings for parameters determined worse than REL_WARN / PP_WARN_FRAC; returns them and the largest
+    relative half-width of kx, ky."""
+    out = []
+    rel = [hw[j] / values[j] for j in (0, 1)]
+    kx_bad = [NAMES[j] for j in (0, 1) if not fixed[j] and np.isfinite(rel[j]) and rel[j] > REL_WARN]
+    parts = []
+    if kx_bad:
+        parts.append(", ".join(f"{nm} is determined only to +- {_fmt_pct(rel[NAMES.index(nm)])}" for nm in kx_bad))
+    for j, nm in ((2, "u0"), (3, "v0")):
+        if fixed[j] or not np.isfinite(hw[j]):
+            continue
+        lim = (PP_WARN_FRAC * image_size[j - 2]) if image_size is not None else PP_WARN_FRAC_K * values[0]
+        if hw[j] > lim:
+            parts.append(f"{nm} only to +- {hw[j]:.0f} px")
+    if parts:
+        prefix = f"{_join(causes)}: " if causes else ""
+        out.append(f"{prefix}{label}{'; '.join(parts)} (95 %)")
+    return out, max(r for r in rel if np.isfinite(r)) if any(np.isfinite(r) for r in rel) else math.nan
+
+
+def assess_calibration(corners: np.ndarray, model: int, principal_point=None, image_size=None,
+                       noise_px: float | None = None, refine: bool = False, level: float = 0.95) -> AssessedCalibration:
+    """Self-calibration (Sec. III) with uncertainty, screening and warnings (module docstring).
+
+    Parameters
+    ----------
+    corners : (n, 4, 2) array
+        Rectangle corners P1..P4 of Fig. 1 in each view (px).
+    model : {1, 3, 4}
+        As :func:`study.geometry.calibration.calibrate`.
+    principal_point, image_size
+        As :func:`study.geometry.calibration.calibrate` (model 1's principal point, by default the image centre).
+    noise_px : float, optional
+        Corner noise sigma (px); estimated from the residuals when not given.
+    refine : bool
+        Also run the maximum-likelihood refinement (:func:`study.geometry.refine.refine`).
+    level : float
+        Coverage of the reported intervals.
+
+    Raises
+    ------
+    DegenerateGeometryError
+        Too few usable views, an ill-conditioned system, or an answer whose 95 % interval of kx or ky reaches 0
+        (the views do not determine it).
+    """
+    model = check_model(model)
+    c = check_corners(corners)
+    if c.ndim != 3:
+        raise InputError(f"corners: expected shape (n, 4, 2), got {list(c.shape)}")
+    n = len(c)
+    if noise_px is not None and not (math.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
+    warnings: list[str] = []
+    scr = _screen(c, NOISE_FLOOR_PX if noise_px is None else noise_px, n)
+    res, res_in, cand = _closed_form(c, model, principal_point, image_size, scr, n)
+    unc = _floored(closed_form_uncertainty(c[cand], res, noise_px=noise_px, level=level), c[cand], res, level)
+    if noise_px is None and unc.sigma_source == "estimated":
+        # second pass: copies and undetermined vanishing points at the estimated noise
+        scr2 = _screen(c, unc.sigma_px, n)
+        if not np.array_equal(scr2.closed_form_ok, scr.closed_form_ok):
+            scr = scr2
+            res, res_in, cand = _closed_form(c, model, principal_point, image_size, scr, n)
+            unc = _floored(closed_form_uncertainty(c[cand], res, noise_px=None, level=level), c[cand], res, level)
+    sigma, source, dof = unc.sigma_px, unc.sigma_source, unc.dof
+    if source != "unknown" and sigma > 0:
+        groups = distinct_pose_groups(c[res_in.views_used], unc.values, sigma)
+        k = int(groups.max()) + 1
+        if k < MIN_VIEWS[model]:
+            members = [[res_in.views_used[i] for i in np.flatnonzero(groups == g)] for g in range(k)]
+            raise DegenerateGeometryError(
+                f"corners: the {len(groups)} usable views show only {k} distinct poses (views whose rotations "
+                f"agree within the noise of {sigma:.3g} px: {members}); model {model} needs {MIN_VIEWS[model]}")
+        if k < len(groups):
+            warnings.append(f"{len(groups)} views show {k} distinct poses (some agree within the noise): only the "
+                            "differences between the poses determine the intrinsics")
+    if source == "given":
+        try:
+            est = closed_form_uncertainty(c[cand], res, noise_px=None, level=level)
+        except StudyError:
+            est = None
+        if est is not None and est.sigma_source == "estimated" and est.dof >= NOISE_CHECK_DOF \
+                and est.sigma_px > NOISE_RATIO_WARN * sigma:
+            warnings.append(f"the residuals imply {est.sigma_px:.3g} px of corner noise, more than the given "
+                            f"{sigma:.3g} px: the noise is larger or the views do not fit model {model}"
+                            + (" (kx != ky?)" if model != 4 else "") + "; the error bars use the larger value")
+            unc = closed_form_uncertainty(c[cand], res, noise_px=est.sigma_px, level=level)
+            sigma = est.sigma_px
+    values = unc.values
+    used_idx = res_in.views_used
+    Kcf = values.copy()
+    causes = diagnose_views(c[used_idx], Kcf, model)
+    if source == "unknown":
+        warnings.append(f"no error bars: {len(used_idx)} views leave no redundancy to estimate the corner noise for "
+                        f"model {model} (give the noise, --noise-px)")
+    elif source == "estimated" and dof < 3:
+        warnings.append(f"the corner noise ({sigma:.3g} px) is estimated from only {dof:.1f} residual degrees of "
+                        "freedom: wide error bars")
+    hw = unc.quantile * unc.stderr
+    if source != "unknown":
+        for j in (0, 1):
+            if not unc.fixed[j] and np.isfinite(hw[j]) and hw[j] >= values[j]:
+                cause = f" ({_join(causes)})" if causes else ""
+                raise DegenerateGeometryError(
+                    f"corners: the views do not determine {NAMES[j]}: its 95 % interval {values[j]:.4g} +- "
+                    f"{hw[j]:.3g} reaches 0{cause}")
+    w, _ = _precision_warnings("closed form: ", values, hw, unc.fixed, image_size, causes)
+    warnings += w
+    if model == 1 and principal_point is None:
+        warnings.append("the principal point is assumed at the image centre, not measured: k's error bar does not "
+                        "include its uncertainty")
+    rejected = dict(res_in.rejected_views)
+    out = AssessedCalibration(model=model, values=values, stderr=unc.stderr, ci95=unc.ci95, fixed=unc.fixed,
+                              noise_px=sigma, noise_source=source, noise_dof=dof, closed_form=res_in,
+                              closed_form_uncertainty=unc, views_used=used_idx, rejected_views=[],
+                              warnings=warnings, principal_point_given=principal_point is not None)
+    if refine:
+        _refine_into(out, c, scr, rejected, noise_px, image_size, causes, level)
+    else:
+        R, t, rho, rms = _pose_outputs(c[used_idx], Kcf)
+        out.pose_views, out.R, out.t, out.per_view_rms_px, out.aspect = used_idx, R, t, rms, rho
+    used_any = set(out.views_used) | set(out.views_refined or [])
+    out.rejected_views = sorted((i, r) for i, r in rejected.items() if i not in used_any)
+    out.closed_form_excluded = sorted((i, r) for i, r in rejected.items() if i in used_any)
+    return out
+
+
+def _refine_into(out: AssessedCalibration, c, scr, rejected, noise_px, image_size, causes, level) -> None:
+    model = out.model
+    idx = np.flatnonzero(scr.refine_ok)
+    cf = out.closed_form
+    ref = ml_refine(c[idx], Intrinsics(float(cf.kx), float(cf.ky), float(cf.u0), float(cf.v0)), model=model)
+    views = [int(idx[i]) for i in ref.views_used]
+    m = len(views)
+    g = {4: 5, 3: 4, 1: 2}[model]
+    dof = 8 * m - 6 * m - g
+    se = np.array([ref.stderr[k] for k in NAMES], dtype=float)
+    fixed = out.fixed.copy()
+    se = np.where(fixed, np.nan, se)
+    s_hat = ref.rms_reprojection_px * math.sqrt(4 * m / dof) if dof > 0 else math.nan
+    src = "given" if noise_px is not None else "estimated"
+    sigma = s_hat
+    if noise_px is not None and s_hat > 0:
+        sigma = noise_px
+        if dof >= NOISE_CHECK_DOF and s_hat > NOISE_RATIO_WARN * noise_px:
+            sigma = s_hat  # the warning was given by the closed form's check or is given here
+            out.warnings.append(f"refinement: the residuals imply {s_hat:.3g} px of corner noise, more than the "
+                                f"given {noise_px:.3g} px; the error bars use the larger value")
+        se = se * sigma / s_hat
+    q = _quantile(src, dof, level)
+    vals = ref.intrinsics.array
+    hw = q * se
+    for j in (0, 1):
+        if not fixed[j] and np.isfinite(hw[j]) and hw[j] >= vals[j]:
+            cause = f" ({_join(causes)})" if causes else ""
+            raise DegenerateGeometryError(f"corners: the refinement does not determine {NAMES[j]}: its 95 % interval "
+                                          f"{vals[j]:.4g} +- {hw[j]:.3g} reaches 0{cause}")
+    w, _ = _precision_warnings("refined: ", vals, hw, fixed, image_size, causes)
+    out.warnings += w
+    cf_vals = out.closed_form_uncertainty.values
+    cf_hw = out.closed_form_uncertainty.quantile * out.closed_form_uncertainty.stderr
+    moved = [NAMES[j] for j in range(4) if not fixed[j] and np.isfinite(cf_hw[j]) and abs(vals[j] - cf_vals[j]) > cf_hw[j]]
+    if moved:
+        out.warnings.append("the refinement moved " + ", ".join(moved) + " outside the closed form's 95 % interval: "
+                            "the likelihood may have a spurious maximum; compare both answers")
+    out.refined = ref
+    out.refined_stderr = se
+    out.refined_ci95 = np.stack([vals - hw, vals + hw], -1)
+    out.values, out.stderr, out.ci95 = vals, se, out.refined_ci95
+    out.noise_px, out.noise_source, out.noise_dof = float(sigma), src, float(dof) if src == "estimated" else math.inf
+    out.views_refined = views
+    out.pose_views = views
+    out.R, out.t, out.aspect = ref.R, ref.t, float(ref.aspect)
+    out.aspect_stderr = float(ref.stderr.get("aspect", math.nan)) * (sigma / s_hat if s_hat > 0 else 1.0)
+    out.per_view_rms_px = reprojection_rms(c[views], vals, ref.R, ref.t, float(ref.aspect))
+
+
+# ------------------------------------------------------------------------------------------ camera pose
+def signed_area(c: np.ndarray) -> float:
+    """Signed area of the quadrilateral P1..P4 in (u, v) (v down): negative when P1 -> P4 run counter-clockwise on
+    screen, as Fig. 1 seen from the rectangle's front (+z side)."""
+    c = np.asarray(c, dtype=float)
+    x, y = c[:, 0], c[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+@dataclass
+class AssessedPose:
+    """One camera's rectangle pose: the rotation with its covariance (rotation vector, rad^2), angular ``std_deg``
+    and ``bound95_deg``, the aspect b / a with its standard deviation, ``t`` (mm) and ``t_cov`` when the size is
+    known, ``front`` (P1..P4 counter-clockwise on screen)."""
+
+    R: np.ndarray
+    cov: np.ndarray
+    std_deg: float
+    bound95_deg: float
+    aspect: float
+    aspect_std: float
+    front: bool
+    t: np.ndarray | None = None
+    t_cov: np.ndarray | None = None
+
+
+@dataclass
+class AssessedCameraPose:
+    """The answer of :func:`assess_camera_pose`: ``cameras`` (one or two :class:`AssessedPose`), ``R12`` with its
+    ``R12_cov``, ``R12_std_deg``, ``R12_bound95_deg`` (two cameras), ``noise_px`` and ``warnings``."""
+
+    cameras: list[AssessedPose]
+    noise_px: float
+    warnings: list[str]
+    R12: np.ndarray | None = None
+    R12_cov: np.ndarray | None = None
+    R12_std_deg: float = math.nan
+    R12_bound95_deg: float = math.nan
+
+
+def _pose_causes(c: np.ndarray, R: np.ndarray) -> list[str]:
+    causes = []
+    tilt = math.degrees(math.acos(min(1.0, abs(float(R[2, 2])))))
+    if tilt < 15.0:
+        causes.append(f"rectangle nearly fronto-parallel (tilt {tilt:.1f} deg)")
+    ext = math.sqrt(abs(signed_area(c)))
+    if ext < 60.0:
+        causes.append(f"small rectangle image ({ext:.0f} px across)")
+    return causes
+
+
+def assess_camera_pose(corners1: np.ndarray, K1: Intrinsics | np.ndarray, corners2: np.ndarray | None = None,
+                       K2: Intrinsics | np.ndarray | None = None, noise_px: float = DEFAULT_POSE_NOISE_PX,
+                       half_sides: tuple[float, float] | None = None, method: str = "svd",
+                       K1_cov: np.ndarray | None = None, K2_cov: np.ndarray | None = None,
+                       level: float = 0.95) -> AssessedCameraPose:
+    """``R_cw`` of a rectangle in one or two cameras (Sec. IV-A), ``R_12``, t with a known size, and the checks.
+
+    Raises :class:`InputError` when the corner order is inconsistent: the two lists run in opposite directions on
+    screen (one is reversed), or the cameras see aspects ``b / a`` that disagree beyond their uncertainty (one list
+    is shifted by a corner when the two aspects are each other's inverse), or an aspect that disagrees with the given
+    half-sides. A rotation determined worse than :data:`ROTATION_REFUSE_DEG` is refused
+    (:class:`DegenerateGeometryError`).
+    """
+    if not (math.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
+    warnings: list[str] = []
+    lists = [("corners1", corners1, K1, K1_cov)] + ([("corners2", corners2, K2, K2_cov)] if corners2 is not None else [])
+    cams = []
+    for name, c, K, Kc in lists:
+        c = np.asarray(c, dtype=float)
+        try:
+            u = rotation_uncertainty(c, K, noise_px, method, half_sides=half_sides, K_cov=Kc, level=level)
+        except StudyError as exc:
+            raise type(exc)(f"{name}: {exc}") from None
+        front = signed_area(c) < 0
+        if u.bound95_deg > ROTATION_REFUSE_DEG:
+            causes = _pose_causes(c, u.R)
+            raise DegenerateGeometryError(
+                f"{name}: the rotation is not determined: its 95 % error bound is {u.bound95_deg:.0f} deg at "
+                f"{noise_px:g} px of corner noise" + (f" ({_join(causes)})" if causes else ""))
+        if u.bound95_deg > ANGLE_WARN_DEG:
+            causes = _pose_causes(c, u.R)
+            warnings.append((f"{_join(causes)}: " if causes else "") + f"R{name[-1]}w is determined only to "
+                            f"+- {u.bound95_deg:.1f} deg (95 %)")
+        cams.append(AssessedPose(R=u.R, cov=u.cov_rot, std_deg=u.std_deg, bound95_deg=u.bound95_deg, aspect=u.aspect,
+                                 aspect_std=u.aspect_std, front=front, t=u.t, t_cov=u.cov_t))
+    _check_order(cams, [n for n, *_ in lists], half_sides, warnings)
+    out = AssessedCameraPose(cameras=cams, noise_px=float(noise_px), warnings=warnings)
+    if len(cams) == 2:
+        R12 = cams[0].R @ cams[1].R.T
+        cov = relative_rotation_cov(cams[0].cov, cams[1].cov, R12)
+        out.R12, out.R12_cov = R12, cov
+        out.R12_std_deg = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
+        out.R12_bound95_deg = math.degrees(float(angle_bound(cov, level)))
+        if out.R12_bound95_deg > ANGLE_WARN_DEG:
+            warnings.append(f"R12 is determined only to +- {out.R12_bound95_deg:.1f} deg (95 %)")
+    return out
+
+
+def _check_order(cams: list[AssessedPose], names: list[str], half_sides, warnings: list[str]) -> None:
+    if len(cams) == 2 and cams[0].front != cams[1].front:
+        back = names[0] if not cams[0].front else names[1]
+        raise InputError(f"{back}: P1..P4 run clockwise on screen, the other list counter-clockwise: one list is in "
+                         "reversed order (both cameras must see the rectangle's corners in the order of Fig. 1)")
+    if all(not p.front for p in cams):
+        warnings.append(("both lists run" if len(cams) == 2 else "the corners run") + " clockwise on screen: the "
+                        "rectangle is seen from its back, or the order is reversed (P1..P4 counter-clockwise as in "
+                        "Fig. 1 seen from the front); " + ("R12 is unaffected, " if len(cams) == 2 else "")
+                        + "R_cw is then that of the frame with y and z reversed")
+    logs = [math.log(p.aspect) for p in cams]
+    sds = [p.aspect_std / p.aspect for p in cams]
+    if half_sides is not None:
+        a, b = half_sides
+        ref = math.log(b / a)
+        for nm, lg, sd in zip(names, logs, sds):
+            if abs(lg - ref) > 4.0 * sd + 0.02:
+                shifted = abs(lg + ref) <= 4.0 * sd + 0.02
+                raise InputError(f"{nm}: the corners show a rectangle of aspect b/a = {math.exp(lg):.3g} +- "
+                                 f"{math.exp(lg) * sd:.2g}, not the given {b / a:.3g}"
+                                 + (": the list is shifted by one corner (P1 must be [a, b, 0] of Fig. 1)" if shifted
+                                    else ""))
+    if len(cams) == 2:
+        diff = abs(logs[0] - logs[1])
+        comb = math.hypot(*sds)
+        if diff > 4.0 * comb + 0.02:
+            shifted = abs(logs[0] + logs[1]) <= 4.0 * comb + 0.02
+            raise InputError(f"{names[1]}: camera 2 sees a rectangle of aspect b/a = {math.exp(logs[1]):.3g}, camera 1 "
+                             f"{math.exp(logs[0]):.3g} (+- {comb:.2g} in log): "
+                             + ("one list is shifted by one corner against the other" if shifted
+                                else "the two lists do not show the same rectangle in the same order"))
+    if any(abs(lg) < 4.0 * sd + 0.02 for lg, sd in zip(logs, sds)):
+        warnings.append(f"the rectangle is nearly square (b/a = {math.exp(logs[0]):.3g}): a corner list shifted by one "
+                        "corner cannot be detected (it would turn the answer by 90 deg)")
+
+
+# ------------------------------------------------------------------------------------------ line pose
+@dataclass
+class AssessedLines:
+    """The answer of :func:`assess_line_pose`, line by line: ``directions`` (m, 3) (NaN rows for unanswered lines),
+    ``status`` ("ok" or the reason), ``std_deg``, ``bound95_deg``, ``plane_angle_deg``, ``warnings`` per line."""
+
+    directions: np.ndarray
+    status: list[str]
+    std_deg: np.ndarray
+    bound95_deg: np.ndarray
+    plane_angle_deg: np.ndarray
+    warnings: list[list[str]]
+    noise_px: float
+
+
+#: Largest accepted image coordinate (px) in line-pose input: beyond it, rays overflow to no direction.
+MAX_COORD_PX = 1e7
+
+
+def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.ndarray,
+                     noise_px: float = DEFAULT_POSE_NOISE_PX, min_plane_angle_deg: float | None = None,
+                     level: float = 0.95) -> AssessedLines:
+    """Line directions (30)-(35) in camera 1, line by line, with the uncertainty of the Sec. VI-A model.
+
+    A line whose two points coincide, whose coordinates exceed :data:`MAX_COORD_PX`, whose interpretation planes are
+    within ``min_plane_angle_deg`` (Sec. VII-B), or whose 95 % error bound exceeds :data:`LINE_REFUSE_DEG` is not
+    answered: its row is NaN and its status says why; the other lines are answered.
+    """
+    p1 = np.asarray(points1, dtype=float)
+    p2 = np.asarray(points2, dtype=float)
+    ang_min = MIN_PLANE_ANGLE_DEG if min_plane_angle_deg is None else float(min_plane_angle_deg)
+    if not (math.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
+    m = len(p1)
+    D = np.full((m, 3), np.nan)
+    std = np.full(m, np.nan)
+    b95 = np.full(m, np.nan)
+    status = ["ok"] * m
+    warns: list[list[str]] = [[] for _ in range(m)]
+    big = np.any(np.abs(p1) > MAX_COORD_PX, axis=(1, 2)) | np.any(np.abs(p2) > MAX_COORD_PX, axis=(1, 2))
+    with np.errstate(all="ignore"):
+        ang = interpretation_plane_angle_deg(np.where(big[:, None, None], 0.0, p1), np.where(big[:, None, None], 0.0, p2),
+                                             K1, K2, R12)
+    for i in range(m):
+        if big[i]:
+            status[i] = f"a point lies beyond {MAX_COORD_PX:g} px: no direction can be computed"
+            continue
+        try:
+            d = line_direction(p1[i], p2[i], K1, K2, R12, ang_min)
+        except StudyError as exc:
+            status[i] = str(exc)
+            continue
+        if not np.all(np.isfinite(d)) or not abs(np.linalg.norm(d) - 1.0) < 1e-6:
+            status[i] = "the direction is not finite (degenerate input)"
+            continue
+        try:
+            u = line_direction_uncertainty(p1[i:i + 1], p2[i:i + 1], K1, K2, R12, noise_px, level)
+        except StudyError as exc:
+            status[i] = f"no uncertainty: {exc}"
+            continue
+        sd, bd = float(u.std_deg[0]), float(u.bound95_deg[0])
+        if not np.isfinite(bd):
+            status[i] = "the direction's uncertainty is not finite (degenerate input)"
+            continue
+        if bd > LINE_REFUSE_DEG:
+            status[i] = (f"direction not determined: its 95 % error bound is {bd:.0f} deg at {noise_px:g} px of point "
+                         f"noise (interpretation planes {ang[i]:.2f} deg apart)")
+            std[i], b95[i] = sd, bd
+            continue
+        D[i], std[i], b95[i] = d, sd, bd
+        if bd > ANGLE_WARN_DEG:
+            warns[i].append(f"direction determined only to +- {bd:.1f} deg (95 %)"
+                            + (f": the interpretation planes are {ang[i]:.2f} deg apart" if ang[i] < 10 else ""))
+    return AssessedLines(directions=D, status=status, std_deg=std, bound95_deg=b95, plane_angle_deg=ang,
+                         warnings=warns, noise_px=float(noise_px))
