@@ -293,6 +293,11 @@ def screen_views(corners: np.ndarray, fp_eps: float = FP_EPS, *, noise_px: float
     vp_z_min = VP_Z_MIN if vp_z_min is None else vp_z_min
     if noise_px is not None and not (np.isfinite(noise_px) and noise_px >= 0):
         raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
+    with np.errstate(over="ignore", invalid="ignore"):  # huge coordinates are screened below, not warned about
+        return _screen(c, fp_eps, noise_px, duplicate_px, min_side_px, vp_z_min)
+
+
+def _screen(c, fp_eps, noise_px, duplicate_px, min_side_px, vp_z_min) -> ViewScreen:
     raw = _raw_terms(c, fp_eps)
     ok = raw.code == _OK
     terms = ViewTerms(**raw.m, vp_h=_dehom(raw.vh, ok), vp_v=_dehom(raw.vv, ok), fp_h=raw.fp_h, fp_v=raw.fp_v)

@@ -50,7 +50,7 @@ import numpy as np
 
 from study.errors import DegenerateGeometryError, InputError
 from study.geometry import sensitivity
-from study.geometry.calibration import CalibrationResult, check_corners, view_terms
+from study.geometry.calibration import CalibrationResult, check_corners, screen_views
 from study.geometry.camera import Intrinsics, as_k, back_project, rectangle_corners
 from study.geometry.pose import rays, rotation_from_rectangle
 from study.geometry.so3 import skew
@@ -497,7 +497,7 @@ class PoseUncertainty:
 def rectangle_aspect(corners: np.ndarray, K: Intrinsics | np.ndarray) -> np.ndarray:
     """The rectangle's aspect ``b / a`` from each view's homography ``H' ~ K [r1, (b/a) r2, t/a]`` (..., 4, 2)."""
     k = as_k(K)
-    H = view_terms(corners).homography
+    H = screen_views(corners, 0.0).terms.homography  # no vanishing point needed: a fronto-parallel view has an aspect
     G = np.stack([(H[..., 0, :] - k[..., 2, None] * H[..., 2, :]) / k[..., 0, None],
                   (H[..., 1, :] - k[..., 3, None] * H[..., 2, :]) / k[..., 1, None], H[..., 2, :]], -2)
     return np.linalg.norm(G[..., :, 1], axis=-1) / np.linalg.norm(G[..., :, 0], axis=-1)
