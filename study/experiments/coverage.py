@@ -69,7 +69,7 @@ POSE_KINDS: dict[str, dict] = {"normal": {"tilt": (20.0, 50.0), "scale": 1.0},
                                "small": {"tilt": (20.0, 50.0), "scale": 0.25}}
 LINE_KINDS = ("general", "near_epipolar")
 #: cases per kind (calibration, refinement subset, camera pose, line pose)
-COUNTS = {"calibration": 120, "refine": 50, "pose": 150, "lines": 400}
+COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000}
 _CODES = {"calibration": 1, "pose": 2, "lines": 3}
 
 COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",

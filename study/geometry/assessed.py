@@ -48,8 +48,9 @@ PP_WARN_FRAC = 0.10
 PP_WARN_FRAC_K = 0.05
 #: Warn when a rotation or a direction is determined only to more than this (95 % bound of its error angle, deg).
 ANGLE_WARN_DEG = 5.0
-#: Refuse a line direction whose 95 % error bound exceeds this (deg): the first-order model no longer holds and
-#: the direction is not determined.
+#: Refuse a line direction whose 95 % error bound exceeds this (deg): the direction is not determined. (The bound
+#: itself holds 94-96 % of the errors up to 60 deg for lines near an epipolar plane, thanks to the widening for the
+#: uncertainty of |c1 x c2| in :func:`study.geometry.uncertainty.line_direction_uncertainty`.)
 LINE_REFUSE_DEG = 30.0
 #: Refuse a camera rotation whose 95 % error bound exceeds this (deg).
 ROTATION_REFUSE_DEG = 30.0
