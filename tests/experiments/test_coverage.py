@@ -1,0 +1,21 @@
+"""The calibrated-error-bar study (study.experiments.coverage), in a reduced run through the same code: every
+kind and estimate present, no answer more than 50 % off without a warning, seeded (the same run twice is the same
+table), and the kinds the closed forms cannot determine refused."""
+import numpy as np
+
+from study.experiments.coverage import CAL_ESTIMATES, CAL_KINDS, calibration_case, coverage_study
+
+SMALL = {"calibration": 3, "refine": 1, "pose": 3, "lines": 30}
+
+
+def test_reduced_coverage_run():
+    df, vals = coverage_study(counts=SMALL)
+    kinds = set(df[df.estimate == "closed_form_4"].kind)
+    assert kinds == set(CAL_KINDS) | {"all"} and set(CAL_ESTIMATES) <= set(df.estimate)
+    assert vals["off50_unwarned_total"]["value"] == 0 and vals["pp300_unwarned_total"]["value"] == 0
+    assert np.all(df.covered <= df.with_interval) and np.all(df.answered + df.refused == df.cases)
+    tiny = df[(df.estimate == "closed_form_4") & (df.kind == "tiny")]
+    assert (tiny.refused == tiny.cases).all()
+    again = calibration_case("copies", 2)
+    assert np.array_equal(again["corners"], calibration_case("copies", 2)["corners"])
+    assert again["seed"].startswith("20060511/1/")
