@@ -30,7 +30,7 @@ from study.control import R_1R_ALIGNED, ControlSettings
 from study.errors import InputError
 from study.geometry.camera import C1, C2, IMAGE_SIZE, Camera, Intrinsics, look_at
 from study.geometry.so3 import from_euler_xyz_deg, rot
-from study.io import read_toml
+from study.io import image_size_of, read_toml
 from study.world.robot import pose_matrix
 from study.world.rig import Rig, RigBox, RigPlacements, RigRectangle
 from study.world.sampling import CalibrationSequence, ViewSampling
@@ -59,13 +59,72 @@ def spec_path(name_or_path: str | Path) -> Path:
 
 def load_spec(name_or_path: str | Path) -> Any:
     """Load a scene spec (a path, or a shipped spec's name such as ``"calibration_c1"``) into the object its
-    ``kind`` names (module docstring); bad specs raise :class:`InputError` naming the file and the key."""
+    ``kind`` names (module docstring); bad specs raise :class:`InputError` naming the file and the key, and so does
+    a key the kind does not know (a misspelt ``colour`` would otherwise be ignored: :data:`SCHEMAS`)."""
     path = spec_path(name_or_path)
     d = read_toml(path, "scene spec")
     kind = d.get("kind")
     if kind not in LOADERS:
         raise InputError(f"{path}: unknown or missing kind {kind!r} (known: {', '.join(KINDS)})")
+    check_keys(d, SCHEMAS[kind], str(path))
     return LOADERS[kind](d, path.stem)
+
+
+# ----------------------------------------------------------------------------------------------- schemas
+_CAMERA_KEYS = {"kx": None, "ky": None, "u0": None, "v0": None}
+_VIEWS = {"count": None, "distance_mm": None, "tilt_deg": None, "azimuth_margin_deg": None, "roll_deg": None,
+          "aim_jitter_px": None, "margin_px": None, "fp_max": None}
+_EXP_CAMERA = {"intrinsics": _CAMERA_KEYS, "eye_mm": None, "target_mm": None, "aligned_with_robot": None}
+_CONTROL = {k: None for k in ("k_theta", "k_s_mm", "constant_steps", "Kp", "Ki", "Kd", "step_limit_mm",
+                              "low_pass_alpha", "filter_moved", "r_zero_px", "reach_px", "dir_min_px",
+                              "theta_tol_deg", "position_tol_mm", "max_steps")}
+_EXPERIMENT = {"kind": None, "name": None, "seed": None, "noise_px": None, "image_size": None,
+               "cameras": {"C1": _EXP_CAMERA, "C2": _EXP_CAMERA},
+               "object": {k: None for k in ("normal", "x_hint", "half_sides_mm", "band_mm", "center_mm", "color",
+                                            "marker_color")},
+               "tool": {k: None for k in ("kind", "half_sides_mm", "length_mm", "radius_mm", "tip_color", "color")},
+               "start": {k: None for k in ("rotation_axis", "rotation_deg", "tcp_mm")},
+               "control": _CONTROL, "robot": {"exec_noise_mm": None, "exec_noise_deg": None},
+               "calibration": {k: None for k in ("half_sides_mm", "views", "distance_mm", "tilt_deg", "roll_deg",
+                                                 "r12_frames", "refine")},
+               "baseline": {k: None for k in ("intrinsic_rel_error", "extrinsic_deg", "extrinsic_mm")}}
+#: Every key each spec kind knows: a nested table is a dict, ``"*"`` stands for any table name, a list of tables
+#: is ``[schema]``, ``None`` a leaf (its value is checked by the loader). Camera intrinsics may be a name ("C1")
+#: or a table.
+SCHEMAS: dict[str, dict] = {
+    "calibration_sequence": {"kind": None, "name": None, "seed": None, "camera": _CAMERA_KEYS, "image_size": None,
+                             "rectangle": {"a": None, "b": None}, "views": _VIEWS},
+    "rig": {"kind": None, "name": None, "seed": None, "image_size": None,
+            "cameras": {"*": {"intrinsics": _CAMERA_KEYS, "eye_mm": None, "target_mm": None, "up": None}},
+            "rectangles": [{k: None for k in ("a", "b", "euler_xyz_deg", "center_mm", "color")}],
+            "boxes": [{k: None for k in ("size_mm", "euler_xyz_deg", "center_mm", "color")}],
+            "placements": {k: None for k in ("count", "a", "b", "center_mm", "center_jitter_mm", "tilt_deg",
+                                             "margin_px")}},
+    "pose_two_cameras": {"kind": None, "name": None, "seed": None, "image_size": None, "margin_px": None,
+                         "camera1": {"eye": None, "target": None, "intrinsics": _CAMERA_KEYS},
+                         "camera2": {"eye": None, "target": None, "intrinsics": _CAMERA_KEYS},
+                         "lines": {k: None for k in ("count", "center_min_mm", "center_max_mm", "length_mm",
+                                                     "camera2_start", "camera2_end")},
+                         "parallels": {k: None for k in ("a_mm", "b_mm", "tilt_deg", "azimuth_margin_deg",
+                                                         "center_jitter_mm")}},
+    "experiment1": _EXPERIMENT,
+    "experiment2": _EXPERIMENT,
+}
+
+
+def check_keys(d: Any, schema: Any, name: str) -> None:
+    """Refuse a key of the parsed spec ``d`` that ``schema`` does not know (:data:`SCHEMAS`), naming it and its
+    place, with the known keys."""
+    if isinstance(schema, dict) and isinstance(d, dict):
+        for k, v in d.items():
+            sub = schema[k] if k in schema else schema.get("*", KeyError)
+            if sub is KeyError:
+                known = ", ".join(sorted(x for x in schema if x != "*"))
+                raise InputError(f"{name}: unknown key {k!r} (known: {known})")
+            check_keys(v, sub, f"{name}.{k}")
+    elif isinstance(schema, list) and isinstance(d, list):
+        for i, x in enumerate(d):
+            check_keys(x, schema[0], f"{name}[{i}]")
 
 
 # ----------------------------------------------------------------------------------------------- readers
@@ -137,8 +196,9 @@ def _seed(d: dict, name: str) -> int:
         raise InputError(f"{name}: missing 'seed'") from None
 
 
-def _image_size(d: dict) -> tuple[int, int]:
-    return tuple(int(x) for x in d.get("image_size", IMAGE_SIZE))
+def _image_size(d: dict, name: str = "spec") -> tuple[int, int]:
+    """``image_size`` (default 768 x 576), read as every input reads it (:func:`study.io.image_size_of`)."""
+    return image_size_of(d.get("image_size", list(IMAGE_SIZE)), f"{name}.image_size")
 
 
 # ----------------------------------------------------------------------------------- calibration_sequence
@@ -253,7 +313,7 @@ def _experiment(d: dict, name: str) -> ExperimentSpec:
     for sec in ("cameras", "object", "tool", "start"):
         if not isinstance(d.get(sec), dict):
             raise InputError(f"{name}: missing table [{sec}]")
-    size = tuple(int(v) for v in d.get("image_size", (768, 576)))
+    size = _image_size(d, name)
     cams = d["cameras"]
     if not all(isinstance(cams.get(c), dict) for c in ("C1", "C2")):
         raise InputError(f"{name}.cameras: needs tables C1 and C2")
