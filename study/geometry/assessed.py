@@ -304,7 +304,7 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
             raise DegenerateGeometryError(
                 f"corners: the {len(groups)} usable views show only {k} distinct poses (views whose rotations "
                 f"agree within the noise of {sigma:.3g} px: {members}); model {model} needs {MIN_VIEWS[model]}")
-        if k < len(groups):
+        if k < len(groups) and (k <= MIN_VIEWS[model] + 1 or 2 * k < len(groups)):
             warnings.append(f"{len(groups)} views show {k} distinct poses (some agree within the noise): only the "
                             "differences between the poses determine the intrinsics")
     if source == "given":
@@ -364,6 +364,8 @@ def _refine_into(out: AssessedCalibration, c, scr, rejected, noise_px, image_siz
     cf = out.closed_form
     ref = ml_refine(c[idx], Intrinsics(float(cf.kx), float(cf.ky), float(cf.u0), float(cf.v0)), model=model)
     views = [int(idx[i]) for i in ref.views_used]
+    # the refinement's own warnings (a ``warnings`` field, when its version has one), its view indices mapped back
+    out.warnings += [f"refinement: {w}" for w in getattr(ref, "warnings", None) or []]
     m = len(views)
     g = {4: 5, 3: 4, 1: 2}[model]
     dof = 8 * m - 6 * m - g

@@ -51,15 +51,19 @@ def to_rgb8(im) -> np.ndarray:
 
 
 def read_png(path: str | os.PathLike) -> np.ndarray:
-    """An image file as ``(H, W, 3) uint8`` (8- or 16-bit, grey or colour: :func:`to_rgb8`); a missing or unreadable
-    file raises :class:`InputError`."""
+    """An image file (``-``: standard input) as ``(H, W, 3) uint8`` (8- or 16-bit, grey or colour: :func:`to_rgb8`);
+    a missing or unreadable file raises :class:`InputError`."""
     from PIL import Image, UnidentifiedImageError
 
 
+    import io
+    import sys
+
     p = Path(path)
-    name = shown(p)
+    name = shown(path)
     try:
-        with Image.open(p) as im:
+        src = io.BytesIO(sys.stdin.buffer.read()) if str(path) == "-" else p
+        with Image.open(src) as im:
             im.load()
             return to_rgb8(im)
     except FileNotFoundError:
