@@ -277,9 +277,9 @@ def test_render_views_replaces_out_exactly_and_flags_back_faces(tmp_path):
 
 
 @pytest.mark.render
-@pytest.mark.parametrize("delay", [0.3, 2.5])
+@pytest.mark.parametrize("delay", [0.3, 1.5])
 def test_sigint_at_any_time_exits_130_and_leaves_nothing(tmp_path, delay):
-    spec = _write(tmp_path, dict(SPEC, poses=SPEC["poses"] * 60))
+    spec = _write(tmp_path, dict(SPEC, poses=SPEC["poses"] * 400))
     out = tmp_path / "o"
     proc = subprocess.Popen([STUDY, "render-views", str(spec), "--out", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=ENV, start_new_session=True)
