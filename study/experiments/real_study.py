@@ -18,11 +18,10 @@ parallels (27)-(29) of every view and ``1R2`` of every pair against OpenCV's boa
 :func:`opencv_peer_study`: the synthetic views of ``scenes/calibration_c1.toml`` (the paper's C1, exact
 truth) with Gaussian corner noise; our closed form and refinement (no metric knowledge) against
 ``cv2.calibrateCamera`` on the same four corners per view given the metric rectangle, and given a unit square
-instead (what OpenCV does when the shape is not known), with accuracy and time per calibration.
+instead (what OpenCV does when the shape is not known), with the accuracy of each (times: ``make bench``).
 """
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Sequence
 
@@ -262,8 +261,9 @@ def opencv_peer_study(spec: str = "scenes/calibration_c1.toml", sigmas: Sequence
     """Our closed form and refinement against OpenCV on the same synthetic views (module doc).
 
     Per cell (noise sigma, number of views) and method: RMS over the trials of the kx, ky errors (%) and
-    principal-point errors (px), the failure count and the median time per calibration (ms; the ratio to
-    OpenCV given the metric rectangle is measured in the same run). Every draw from ``seed``."""
+    principal-point errors (px) and the failure count. Every draw from ``seed``. (Times are not part of a
+    reproduced table, whose bytes must not change between runs: ``make bench`` measures the refinement against
+    ``cv2.calibrateCamera``, scripts/bench_calibration.py.)"""
     seq = load_spec(spec)
     K0 = seq.camera.array
     obj_metric = np.c_[seq.corners_w[:, :2], np.zeros(4)]
@@ -273,13 +273,11 @@ def opencv_peer_study(spec: str = "scenes/calibration_c1.toml", sigmas: Sequence
     for n in n_views:
         for sigma in sigmas:
             errs = {m: [] for m in ("closed form", "refinement", "OpenCV, metric rectangle", "OpenCV, unit square")}
-            times = {m: [] for m in errs}
             fails = {m: 0 for m in errs}
             for _ in range(trials):
                 R, t = seq.sample(n, rng)
                 c = seq.project(R, t) + rng.normal(0.0, sigma, (n, 4, 2))
                 for m in errs:
-                    t0 = time.perf_counter()
                     try:
                         if m == "closed form":
                             K = calibrate(c, 4).array
@@ -292,16 +290,12 @@ def opencv_peer_study(spec: str = "scenes/calibration_c1.toml", sigmas: Sequence
                     except (StudyError, cv2.error):
                         fails[m] += 1
                         continue
-                    times[m].append(time.perf_counter() - t0)
                     errs[m].append(list(errors_vs(K, K0).values()))
-            t_ref = float(np.median(times["OpenCV, metric rectangle"]))
             for m, e in errs.items():
                 e = np.array(e) if e else np.full((1, 4), np.nan)
                 rms = np.sqrt(np.mean(e ** 2, axis=0))
-                tm = float(np.median(times[m])) if times[m] else np.nan
                 rows.append({"views": n, "sigma_px": sigma, "method": m, "trials": trials, "failures": fails[m],
-                             "kx_rms_pct": rms[0], "ky_rms_pct": rms[1], "u0_rms_px": rms[2], "v0_rms_px": rms[3],
-                             "time_ms": 1e3 * tm, "time_vs_opencv_metric": tm / t_ref})
+                             "kx_rms_pct": rms[0], "ky_rms_pct": rms[1], "u0_rms_px": rms[2], "v0_rms_px": rms[3]})
     df = pd.DataFrame(rows)
 
     n0, s0 = list(n_views)[len(n_views) // 2], list(sigmas)[len(sigmas) // 2]  # the values' cell: 12 views, 0.5 px
@@ -315,5 +309,4 @@ def opencv_peer_study(spec: str = "scenes/calibration_c1.toml", sigmas: Sequence
         r = cell(m)
         v[f"peer_{tag}_kx_rms_pct"] = {"value": float(r.kx_rms_pct), "note": f"{m}, {n0} views, {s0:g} px"}
         v[f"peer_{tag}_u0_rms_px"] = {"value": float(r.u0_rms_px), "note": f"{m}, {n0} views, {s0:g} px"}
-        v[f"peer_{tag}_time_ratio"] = {"value": float(r.time_vs_opencv_metric), "note": f"{m}: time per calibration / OpenCV metric"}
     return df, v

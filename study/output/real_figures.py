@@ -2,7 +2,7 @@
 
 * :func:`real_calibration_figure` (results/tables/real_calibration.csv): each method's error against OpenCV's
   metric calibration of the same photographs, chessboard and card, with the issue's targets shaded.
-* :func:`opencv_peer_figure` (results/tables/calibration_vs_opencv.csv): accuracy and time per calibration of
+* :func:`opencv_peer_figure` (results/tables/calibration_vs_opencv.csv): accuracy of
   the closed form, the refinement and OpenCV on the same synthetic views.
 * :func:`overlay` (an RGB image): a photograph with the measured points, the fitted lines (mapped back through
   the distortion, so they follow the bent edges) and, for a rejected view, the reason; :func:`overlays_figure`
@@ -62,9 +62,10 @@ def real_calibration_figure(df: pd.DataFrame) -> "plt.Figure":
 
 
 def opencv_peer_figure(df: pd.DataFrame) -> "plt.Figure":
-    """calibration_vs_opencv: RMS kx error and u0 error against the noise, per number of views; time per
-    calibration relative to OpenCV given the metric rectangle."""
+    """calibration_vs_opencv: RMS kx error and u0 error against the noise (the most views), and the RMS kx error
+    against the number of views (the middle noise level)."""
     views = sorted(set(df.views))
+    sig = sorted(set(df.sigma_px))[len(set(df.sigma_px)) // 2]
     fig, ax = plt.subplots(1, 3, figsize=(10, 3.2))
     styles = {"closed form": ("C1", "^"), "refinement": ("C0", "o"), "OpenCV, metric rectangle": ("C2", "s"),
               "OpenCV, unit square": ("C3", "x")}
@@ -73,8 +74,8 @@ def opencv_peer_figure(df: pd.DataFrame) -> "plt.Figure":
         d = df[(df.method == m) & (df.views == n)].sort_values("sigma_px")
         ax[0].plot(d.sigma_px, d.kx_rms_pct, mk + "-", color=c, label=m)
         ax[1].plot(d.sigma_px, d.u0_rms_px, mk + "-", color=c, label=m)
-        t = df[df.method == m].groupby("views").time_vs_opencv_metric.median()
-        ax[2].plot(t.index, t.values, mk + "-", color=c, label=m)
+        d = df[(df.method == m) & (df.sigma_px == sig)].sort_values("views")
+        ax[2].plot(d.views, d.kx_rms_pct, mk + "-", color=c, label=m)
     for a, lab in zip(ax[:2], ("kx error, RMS (%)", "u0 error, RMS (px)")):
         a.set_yscale("log")
         a.set_xlabel("corner noise sigma (px)")
@@ -82,7 +83,8 @@ def opencv_peer_figure(df: pd.DataFrame) -> "plt.Figure":
         a.set_title(f"{n} views", fontsize=9)
     ax[2].set_yscale("log")
     ax[2].set_xlabel("views")
-    ax[2].set_ylabel("time per calibration / OpenCV metric")
+    ax[2].set_ylabel("kx error, RMS (%)")
+    ax[2].set_title(f"sigma {sig:g} px", fontsize=9)
     ax[0].legend(fontsize=6)
     fig.suptitle("The same synthetic views: our self-calibration (no metric size) vs OpenCV calibrateCamera", fontsize=9)
     fig.tight_layout()

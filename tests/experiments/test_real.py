@@ -164,4 +164,4 @@ def test_opencv_as_a_peer_on_synthetic_views():
     assert by["OpenCV, metric rectangle"].kx_rms_pct < 1.5 and by["refinement"].kx_rms_pct < 1.5
     assert by["OpenCV, unit square"].kx_rms_pct > 10.0  # the wrong shape given: OpenCV has no way to know
     assert set(v) >= {"peer_ours_ref_kx_rms_pct", "peer_cv_metric_kx_rms_pct", "peer_cv_square_kx_rms_pct"}
-    assert np.all(np.isfinite(df.time_ms))
+    assert not any("time" in c for c in df.columns)  # a reproduced table holds no timings (make bench does)
