@@ -1,40 +1,60 @@
-"""Image features from an image alone: a rectangle's corners P1..P4, its edges, a bar's axis and tip.
+"""Image features from an image alone: a rectangle's corners P1..P4, its edges, a bar's axis and tip, a box's faces.
 
-Pipeline of :func:`detect_quad_edges` (Sec. VI-A: "the Hough transform and least square method"):
+Pipeline of :func:`detect_quad_edges` (Sec. VI-A: "the Hough transform and least square method"; a coarse
+polygon stands in for the Hough transform, the least-squares sub-pixel fit is the same). OpenCV does the
+pixel loops; numpy touches only profiles, contours and a few patches, never the whole image or region:
 
-1. *Segmentation*: pixels near the given colour (RGB distance < ``tol`` grey levels), or, with no colour,
-   pixels brighter than Otsu's threshold; the largest 8-connected component, holes filled (the P1 marker
-   and anything drawn inside the quad). A component touching the image border is refused (a corner may be
-   out of the image).
-2. *Coarse lines*: a sequential Hough transform (1 deg x 1 px, refined by TLS on its support) on the component's boundary pixels: the
-   strongest line, its supporting pixels removed, four times. Lines are ordered around the centroid and
-   intersected into coarse corners.
-3. *Sub-pixel edge points*: along each side, away from the corners, the image is sampled (bilinearly)
-   along the edge normal; with ``c_in`` and ``c_out`` the mean colours at the profile's two ends, the
-   coverage ``alpha(d) = (I(d) - c_out).(c_in - c_out) / |c_in - c_out|^2`` is a ramp from 1 to 0, and
-   the edge point is its 50 % crossing. For a box-filtered (anti-aliased) straight edge the ramp is
-   symmetric about the true edge, so the crossing is unbiased; pixel centres are at integer (u, v).
-4. *Lines*: total least squares on the edge points with two rounds of outlier rejection (3 MAD).
+1. *Coarse locate* (1/4 resolution): every 4th pixel of every 4th row (``cv2.resize``, nearest); pixels
+   brighter than Otsu's threshold of the grey (or within ``tol`` grey levels of ``color``, RGB distance);
+   the largest outer contour gives a region of interest (ROI): its box grown by 4 + 8 px + ``half_width``.
+2. *Region* (full resolution, in the ROI): the same test; the largest outer contour (``cv2.findContours``,
+   8-connected) filled (``cv2.drawContours``): the component with its holes filled (the P1 marker, anything
+   drawn inside the quad), the same mask as scipy's ``binary_fill_holes`` of the 8-connected component
+   (tested). A region touching the image border is refused (a corner may be out of the image). Grey is
+   BT.601 luma (``cv2.cvtColor``); on renders only anti-aliased boundary pixels can differ from a channel mean.
+3. *Coarse lines*: the convex hull of the contour simplified by ``cv2.approxPolyDP`` (2 % of its perimeter);
+   of its sides, the four with the most contour pixels within 2 px (a cut corner or a bridge over a notch
+   loses, like a weak Hough line), each refitted by total least squares (TLS) on the contour pixels of its
+   middle 80 %. Lines are ordered by the direction of their outward normals and intersected into coarse corners.
+4. *Sub-pixel edge points* (:func:`edge_points`, all four sides in one ``cv2.remap``): along each side, away
+   from the corners, the image is sampled bilinearly along the edge normal, every 1 px along the side and
+   every 0.5 px across it over +-``half_width``. With ``c_out`` the mean colour of a profile's 3 outer samples
+   and ``c_in`` the quad's colour, the coverage ``alpha(d) = (I(d) - c_out).(c_in - c_out) / |c_in - c_out|^2``
+   is a ramp from 1 to 0 and the edge point is its single 50 % crossing. For a box-filtered (anti-aliased)
+   straight edge the ramp is symmetric about the true edge, so the crossing is unbiased; pixel centres are at
+   integer (u, v). ``c_in`` is the per-channel median of the samples 3-4 px inside the coarse sides over their
+   central 70 % (:data:`INNER_DEPTH`): as far from the edge as the ``c_out`` samples, so that a blur biases
+   both alike and the biases cancel.
+5. *Lines*: TLS on the edge points with two rounds of outlier rejection (3 MAD, floor 0.25 px).
    *Corners*: intersections of adjacent lines.
-5. *Order*: P1 is the corner nearest the marker patch (pixels inside the quad whose colour differs from the
-   quad's); P1 -> P2 -> P3 -> P4 runs so that the signed area ``sum(u_i v_{i+1} - u_{i+1} v_i)`` is
-   negative. That is the order of Fig. 1's P1..P4 = [a,b], [-a,b], [-a,-b], [a,-b] when the rectangle is
-   seen from its front (+z) side, in an image with v pointing down. Without a marker, ``marker=False``
-   starts at the corner with the smallest ``u + v``.
+6. *Checks and order*: the coverage check (:func:`coverage_check`: the fitted quadrilateral must explain the
+   segmented region; occluders are tolerated if every side keeps half of its edge points, background-
+   coloured notches are not), then P1 is the corner at the marker patch (:func:`_marker_corner`: pixels
+   inside the quad whose colour differs from the quad's) and P1 -> P2 -> P3 -> P4 runs so that the signed
+   area ``sum(u_i v_{i+1} - u_{i+1} v_i)`` is negative. That is the order of Fig. 1's P1..P4 = [a,b], [-a,b],
+   [-a,-b], [a,-b] when the rectangle is seen from its front (+z) side, in an image with v pointing down.
+   Without a marker, ``marker=False`` starts at the corner with the smallest ``u + v``.
 
-A check that the fitted quadrilateral covers the segmented region (area agreement) rejects occluded or
-non-quadrilateral regions. Every failure raises :class:`FeatureError` naming the image and the reason.
+Every failure raises :class:`FeatureError` naming the image and the reason; bad input raises
+:class:`InputError`. On clean 768x576 renders the corners are within 0.025 px RMS of the analytic
+projection, like the previous scipy/Hough implementation of this module, at about 10x its speed
+(``make bench``: results/bench/detection.csv).
 """
 from __future__ import annotations
 
+import itertools
+import math
 from typing import Any, Sequence
 
+import cv2
 import numpy as np
 
 from study.errors import FeatureError, InputError
 from study.world.primitives import MARKER_INSET, MARKER_SIZE
 
 MIN_AREA_PX = 150
+COARSE_STEP = 4  # subsampling of the coarse locate (pixels)
+REGION = 8  # value of the region's pixels in its filled mask
 
 
 # ------------------------------------------------------------------------------------------------ helpers
@@ -44,7 +64,7 @@ def _check_image(rgb: Any, name: str) -> np.ndarray:
         raise InputError(f"{name}: expected an (H, W, 3) RGB image, got shape {list(img.shape)}")
     if img.dtype != np.uint8:
         raise InputError(f"{name}: expected uint8 pixels, got {img.dtype}")
-    return img[..., :3]
+    return np.ascontiguousarray(img[..., :3])
 
 
 def _color255(color: Sequence[float], name: str) -> np.ndarray:
@@ -54,281 +74,499 @@ def _color255(color: Sequence[float], name: str) -> np.ndarray:
     return c * 255.0
 
 
-def color_mask(img: np.ndarray, color255: np.ndarray, tol: float) -> np.ndarray:
-    """Pixels whose RGB distance to ``color255`` is below ``tol`` grey levels."""
-    d = img.astype(np.float32) - color255.astype(np.float32)
-    return np.einsum("...i,...i->...", d, d) < tol * tol
+def _grey(img: np.ndarray) -> np.ndarray:
+    """The grey of the segmentation: BT.601 luma ``0.299 r + 0.587 g + 0.114 b`` (``cv2.cvtColor``, 5x
+    faster here than the channel mean ``(r + g + b) // 3``)."""
+    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
 
 
-def _otsu(gray: np.ndarray) -> float:
-    hist = np.bincount(gray.ravel(), minlength=256).astype(float)
-    p = hist / hist.sum()
-    w = np.cumsum(p)
-    mu = np.cumsum(p * np.arange(256))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = (mu[-1] * w - mu) ** 2 / (w * (1 - w))
-    s[~np.isfinite(s)] = 0
-    return float(np.argmax(s)) + 0.5
+def _color_mask(img: np.ndarray, color255: np.ndarray, tol: float) -> np.ndarray:
+    """uint8 mask (255) of the pixels whose RGB distance to ``color255`` is below ``tol`` grey levels."""
+    lut = ((np.arange(256, dtype=np.float32)[:, None] - color255.astype(np.float32)[None, :]) ** 2)[None]
+    d2 = cv2.transform(cv2.LUT(img, lut), np.ones((1, 3)))
+    return cv2.compare(d2, float(tol * tol), cv2.CMP_LT)
 
 
-def _largest_component(mask: np.ndarray, name: str, what: str,
-                       min_area: int = MIN_AREA_PX) -> tuple[np.ndarray, tuple[int, int]]:
-    """The largest 8-connected component of ``mask``, cropped to its bounding box grown by 6 px (clamped
-    to the image), and the crop's offset ``(v0, u0)``. Refuses a component touching the image border."""
-    from scipy import ndimage
-
-    lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
-    if n == 0:
-        raise FeatureError(f"{name}: no {what} found")
-    sizes = np.bincount(lab.ravel())
-    sizes[0] = 0
-    k = int(np.argmax(sizes))
-    if sizes[k] < min_area:
-        raise FeatureError(f"{name}: no {what} found (largest region {int(sizes[k])} px)")
-    sv, su = ndimage.find_objects(lab)[k - 1]
-    H, W = mask.shape
-    if sv.start == 0 or su.start == 0 or sv.stop == H or su.stop == W:
-        raise FeatureError(f"{name}: the {what} touches the image border (a corner may be out of the image)")
-    v0, u0 = max(sv.start - 6, 0), max(su.start - 6, 0)
-    v1, u1 = min(sv.stop + 6, H), min(su.stop + 6, W)
-    return lab[v0:v1, u0:u1] == k, (v0, u0)
+def _otsu_level(grey: np.ndarray) -> int:
+    """Otsu's threshold ``k`` of a uint8 image: the bright class is ``grey > k``."""
+    k, _ = cv2.threshold(grey, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+    return int(k)
 
 
-def _region(img: np.ndarray, color: Sequence[float] | None, tol: float, name: str) -> tuple[np.ndarray, tuple[int, int]]:
-    from scipy import ndimage
+def _outer_contours(mask: np.ndarray) -> tuple:
+    return cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]
 
+
+def _filled_px(c: np.ndarray) -> float:
+    """Pixel count of the filled region of an outer contour (Pick: area + perimeter / 2 + 1)."""
+    return cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True) + 1.0
+
+
+def _segment(img: np.ndarray, color255: np.ndarray | None, tol: float, grey_level: int | None) -> np.ndarray:
+    """uint8 mask (255) of the region's pixels: grey > ``grey_level``, or within ``tol`` of ``color255``."""
+    if color255 is None:
+        return cv2.compare(_grey(img), grey_level, cv2.CMP_GT)
+    return _color_mask(img, color255, tol)
+
+
+def _region(img: np.ndarray, color: Sequence[float] | None, tol: float, margin: int,
+            name: str) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """The region (module doc, steps 1-2): its outer contour (N, 2) in full-image pixels, its filled mask
+    (uint8, :data:`REGION` inside) over the ROI, and the ROI's offset ``(v0, u0)``."""
+    H, W = img.shape[:2]
+    s = COARSE_STEP
+    small = cv2.resize(img, (W // s, H // s), interpolation=cv2.INTER_NEAREST)  # pixel (s*j, s*i)
+    level = c255 = None
     if color is None:
-        gray = (img[..., 0].astype(np.uint16) + img[..., 1] + img[..., 2]) // 3
         what = "bright quadrilateral"
-        if int(gray.max()) - int(gray.min()) < 40:
+        grey = _grey(small)
+        lo, hi, _, _ = cv2.minMaxLoc(grey)
+        if hi - lo < 40:
             raise FeatureError(f"{name}: no {what} found (no contrast)")
-        mask = gray > _otsu(gray.astype(np.uint8))
+        level = _otsu_level(grey)
+        small_mask = cv2.compare(grey, level, cv2.CMP_GT)
     else:
-        mask = color_mask(img, _color255(color, "color"), tol)
+        c255 = _color255(color, "color")
         what = f"region of colour {tuple(round(float(c), 3) for c in color)}"
-    comp, off = _largest_component(mask, name, what)
-    return ndimage.binary_fill_holes(comp), off
-
-
-def _hough_lines(pts: np.ndarray, n_lines: int, name: str) -> list[tuple[float, float]]:
-    """Sequential Hough transform: ``n_lines`` lines ``(theta, rho)``, ``u cos + v sin = rho``."""
-    thetas = np.deg2rad(np.arange(0.0, 180.0, 1.0))
-    cs, sn = np.cos(thetas), np.sin(thetas)
-    lines = []
-    if len(pts) > 1000:  # the coarse lines do not need every boundary pixel; a fixed random subset
-        # (a regular stride would alias with the row-major order and drop whole sides)
-        pts = pts[np.sort(np.random.default_rng(0).choice(len(pts), 1000, replace=False))]
-    rho_all = pts[:, :1] * cs + pts[:, 1:] * sn  # (N, T), computed once
-    off = np.floor(rho_all.min()) - 1
-    ri_all = np.rint(rho_all - off).astype(np.int64)
-    nr = int(ri_all.max()) + 1
-    flat_all = ri_all + nr * np.arange(len(thetas))
-    left = np.ones(len(pts), bool)
-    for _ in range(n_lines):
-        if left.sum() < 10:
-            raise FeatureError(f"{name}: the region is not a quadrilateral (found {len(lines)} sides)")
-        acc = np.bincount(flat_all[left].ravel(), minlength=nr * len(thetas))
-        j = int(np.argmax(acc))
-        ti, rj = divmod(j, nr)
-        th, r = thetas[ti], rj + off
-        # refine (theta, rho) on the supporting points by total least squares
-        d = pts[:, 0] * np.cos(th) + pts[:, 1] * np.sin(th) - r
-        sup = left & (np.abs(d) < 1.5)
-        if sup.sum() >= 5:
-            q = pts[sup]
-            c = q.mean(axis=0)
-            _, _, vt = np.linalg.svd(q - c, full_matrices=False)
-            nrm = vt[1]
-            th, r = float(np.arctan2(nrm[1], nrm[0])), float(nrm @ c)
-        lines.append((th, r))
-        d = pts[:, 0] * np.cos(th) + pts[:, 1] * np.sin(th) - r
-        left &= np.abs(d) > 2.5
-    return lines
-
-
-def _intersect(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
-    """Intersection of lines ``n . x = c`` given as ``[nx, ny, c]``."""
-    A = np.array([l1[:2], l2[:2]])
-    det = np.linalg.det(A)
-    if abs(det) < 1e-6:
-        raise FeatureError("adjacent sides are parallel in the image")
-    return np.linalg.solve(A, np.array([l1[2], l2[2]]))
+        small_mask = _color_mask(small, c255, tol)
+    cs = _outer_contours(small_mask)
+    if not cs:
+        raise FeatureError(f"{name}: no {what} found")
+    x, y, w, h = cv2.boundingRect(max(cs, key=_filled_px))
+    g = s + margin
+    box = (max(y * s - g, 0), max(x * s - g, 0), min((y + h) * s + g, H), min((x + w) * s + g, W))
+    for _ in range(2):
+        v0, u0, v1, u1 = box
+        mask = _segment(img[v0:v1, u0:u1], c255, tol, level)
+        cs = _outer_contours(mask)
+        if not cs:
+            raise FeatureError(f"{name}: no {what} found")
+        cnt = max(cs, key=_filled_px)
+        bx, by, bw, bh = cv2.boundingRect(cnt)
+        # the region reaches the ROI's edge inside the image: the coarse stage missed part of it
+        cut = ((bx == 0 and u0 > 0) or (by == 0 and v0 > 0) or (bx + bw == u1 - u0 and u1 < W)
+               or (by + bh == v1 - v0 and v1 < H))
+        if not cut:
+            break
+        box = (0, 0, H, W)
+    filled = np.zeros_like(mask)
+    cv2.drawContours(filled, [cnt], -1, REGION, cv2.FILLED)
+    # the region's pixel count (holes not filled); a contour pixel is visited at most 4 times by the trace
+    n_px = len(cnt) // 4 if len(cnt) // 4 >= MIN_AREA_PX else cv2.countNonZero(cv2.bitwise_and(mask, filled))
+    if n_px < MIN_AREA_PX:
+        raise FeatureError(f"{name}: no {what} found (largest region {int(n_px)} px)")
+    if bx + u0 == 0 or by + v0 == 0 or bx + bw + u0 == W or by + bh + v0 == H:
+        raise FeatureError(f"{name}: the {what} touches the image border (a corner may be out of the image)")
+    return cnt.reshape(-1, 2) + np.array([u0, v0]), filled, (v0, u0)
 
 
 def _tls(p: np.ndarray) -> np.ndarray:
-    c = p.mean(axis=0)
-    _, _, vt = np.linalg.svd(p - c, full_matrices=False)
-    n = vt[1]
-    return np.array([n[0], n[1], n @ c])
+    """Total-least-squares line ``[nx, ny, c]`` (unit normal, ``n . x = c``) of points (n, 2), closed form."""
+    n = len(p)
+    q = p - p[0]  # moments about a point of the set (no cancellation)
+    M = q.T @ q
+    m0, m1 = (np.ones(n) @ q) / n
+    sxx, syy, sxy = M[0, 0] - n * m0 * m0, M[1, 1] - n * m1 * m1, M[0, 1] - n * m0 * m1
+    th = 0.5 * math.atan2(2.0 * sxy, sxx - syy)  # direction of the largest spread
+    n0, n1 = -math.sin(th), math.cos(th)
+    return np.array([n0, n1, n0 * (p[0, 0] + m0) + n1 * (p[0, 1] + m1)])
 
 
-def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Bilinear samples ``(..., 3)`` of ``img`` at (u, v) (pixel centres at integers), clamped at borders."""
-    H, W = img.shape[:2]
-    u = np.clip(u, 0, W - 1.000001)
-    v = np.clip(v, 0, H - 1.000001)
-    u0 = np.floor(u).astype(np.int64)
-    v0 = np.floor(v).astype(np.int64)
-    fu = (u - u0)[..., None]
-    fv = (v - v0)[..., None]
-    f = img
-    g = np.float32
-    return ((1 - fu) * (1 - fv) * f[v0, u0].astype(g) + fu * (1 - fv) * f[v0, u0 + 1].astype(g)
-            + (1 - fu) * fv * f[v0 + 1, u0].astype(g) + fu * fv * f[v0 + 1, u0 + 1].astype(g))
+def _intersect(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
+    """Intersection of lines ``n . x = c`` given as ``[nx, ny, c]`` (Cramer's rule)."""
+    det = l1[0] * l2[1] - l1[1] * l2[0]
+    if abs(det) < 1e-6:
+        raise FeatureError("adjacent sides are parallel in the image")
+    return np.array([(l1[2] * l2[1] - l1[1] * l2[2]) / det, (l1[0] * l2[2] - l1[2] * l2[0]) / det])
 
 
-def subpixel_edge_points(img: np.ndarray, a: np.ndarray, b: np.ndarray, outward: np.ndarray,
-                         half_width: float = 5.0, corner_margin: float = 6.0, step: float = 1.0,
-                         min_contrast: float = 30.0, c_in: np.ndarray | None = None) -> np.ndarray:
-    """50 %-crossing edge points along the side from corner ``a`` to ``b`` (see the module doc, step 3).
+def _coarse_lines(contour: np.ndarray, name: str) -> list[np.ndarray]:
+    """Four coarse lines ``[nx, ny, c]`` (module doc, step 3), unoriented and unordered.
 
-    Samples every ``step`` px along the side, skipping ``corner_margin`` px (and at least 8 % of the side)
-    at each end; ``outward`` is the unit normal pointing out of the quad. Profiles with a colour contrast
-    below ``min_contrast`` grey levels (occlusion, the marker) or without a single clean crossing are
-    dropped. ``c_in`` (the quad's colour) replaces the profile's inner-end mean when given, so that the
-    marker or another object inside the quad cannot bias the crossing (such profiles cross twice).
+    The region's convex hull, simplified by ``cv2.approxPolyDP`` (tolerance 2 % of its perimeter), gives
+    candidate sides; like the strongest lines of a Hough transform, the four sides with the most contour
+    pixels within 2 px are kept (a cut corner or a short bridge over a notch loses) and refitted by TLS on
+    those pixels away from their ends.
     """
-    L = float(np.linalg.norm(b - a))
-    tdir = (b - a) / L
-    m = max(corner_margin, 0.08 * L)
-    if L - 2 * m < 3:
-        return np.zeros((0, 2))
-    s = np.arange(m, L - m + 1e-9, step)
+    hull = cv2.convexHull(contour.astype(np.int32))
+    poly = cv2.approxPolyDP(hull, 0.02 * cv2.arcLength(hull, True), True).reshape(-1, 2).astype(float)
+    if len(poly) < 4:
+        raise FeatureError(f"{name}: the region is not a quadrilateral (found {len(poly)} sides)")
+    pts = contour.astype(float)
+    cands = []
+    for i in range(len(poly)):  # side i from poly[i] to poly[i + 1]
+        a, b = poly[i], poly[(i + 1) % len(poly)]
+        L = math.hypot(b[0] - a[0], b[1] - a[1])
+        if L < 2:
+            continue
+        t = (b - a) / L
+        q = pts - a
+        along = q @ t
+        near = np.abs(q @ [-t[1], t[0]]) < 2.0
+        support = np.count_nonzero(near & (along > -0.1 * L) & (along < 1.1 * L))
+        inner = near & (along > 0.1 * L) & (along < 0.9 * L)
+        line = _tls(pts[inner]) if np.count_nonzero(inner) >= 5 else np.array([-t[1], t[0], -t[1] * a[0] + t[0] * a[1]])
+        cands.append((support, line))
+    if len(cands) < 4:
+        raise FeatureError(f"{name}: the region is not a quadrilateral (found {len(cands)} sides)")
+    return [ln for _, ln in sorted(cands, key=lambda c: -c[0])[:4]]
+
+
+def _pixel_colors(img: np.ndarray, px: np.ndarray) -> np.ndarray:
+    """RGB float32 (n, 3) of the pixels ``px`` (n, 2) integer (u, v) of ``img`` (one flat gather)."""
+    return np.take(img.reshape(-1, 3), px[:, 1] * img.shape[1] + px[:, 0], axis=0).astype(np.float32)
+
+
+def _sample(img: np.ndarray, off: tuple[int, int], u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Bilinear RGB samples ``(..., 3)`` of the ROI ``img`` (offset ``off = (v0, u0)``) at full-image
+    ``(u, v)`` (pixel centres at integers), by ``cv2.remap``; outside the ROI the border pixel is repeated.
+    A uint8 image gives samples rounded to integer grey levels (corners move by <= 0.001 px, measured); a
+    float32 image gives exact bilinear interpolation (within 2e-5 grey levels)."""
+    shp = u.shape
+    mx = np.asarray(u - off[1], np.float32).reshape(shp if u.ndim == 2 else (-1, 1))
+    my = np.asarray(v - off[0], np.float32).reshape(shp if v.ndim == 2 else (-1, 1))
+    out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(shp + (3,))
+
+
+#: depth (px inside the coarse side) of the samples whose median is the quad's colour ``c_in``: with the
+#: coarse line ~0.5 px inside the edge they lie 3.5-4.5 px from it, like the 3 outer samples of ``c_out``
+INNER_DEPTH = (3.0, 4.0)
+
+
+def edge_points(img: np.ndarray, off: tuple[int, int], corners: np.ndarray, normals: np.ndarray,
+                c_in: np.ndarray | None = None, half_width: float = 5.0, corner_margin: float = 6.0,
+                step: float = 1.0, min_contrast: float = 30.0) -> tuple[list[np.ndarray], np.ndarray]:
+    """50 %-crossing edge points of the four sides at once (module doc, step 4).
+
+    Side ``k`` runs from ``corners[k - 1]`` to ``corners[k]`` with outward unit normal ``normals[k]``. The
+    rules (module doc, step 4): ``corner_margin`` px
+    (and at least 8 % of the side) skipped at each end; profiles with a colour contrast below
+    ``min_contrast`` or without exactly one crossing (occlusion, the marker) are dropped; the crossing must
+    lie within ``half_width - 1.5`` px of the coarse line. Returns 4 arrays (n_k, 2) of full-image points.
+    """
     d = np.arange(-half_width, half_width + 1e-9, 0.5)
-    base = a + s[:, None] * tdir
-    P = base[:, None, :] + d[None, :, None] * outward
-    prof = _bilinear(img, P[..., 0], P[..., 1])  # (S, D, 3)
-    k = 3  # samples (1.5 px) averaged at each end
-    c_in = prof[:, :k].mean(axis=1) if c_in is None else np.broadcast_to(np.asarray(c_in, np.float32), (len(s), 3))
-    c_out = prof[:, -k:].mean(axis=1)
-    dc = c_in - c_out
+    a = corners[[3, 0, 1, 2]]  # side k from a[k] = corners[k - 1] to corners[k]
+    e = corners - a
+    L = np.hypot(e[:, 0], e[:, 1])
+    m = np.maximum(corner_margin, 0.08 * L)
+    count = np.where(L - 2 * m < 3, 0, np.floor((L - 2 * m + 1e-9) / step).astype(int) + 1)
+    if count.sum() == 0:
+        return [np.zeros((0, 2))] * 4, np.asarray(c_in if c_in is not None else np.zeros(3), np.float32)
+    side = np.repeat(np.arange(4), count)
+    s = m[side] + step * (np.arange(len(side)) - np.repeat(np.cumsum(count) - count, count))
+    base = a[side] + (s / L[side])[:, None] * e[side]
+    nrm = normals[side]
+    d32 = d.astype(np.float32)
+    pu = base[:, :1].astype(np.float32) + d32 * nrm[:, :1].astype(np.float32)
+    pv = base[:, 1:].astype(np.float32) + d32 * nrm[:, 1:].astype(np.float32)
+    prof = _sample(img, off, pu, pv).astype(np.float32)  # (S, D, 3)
+    c_out = (prof[:, -1] + prof[:, -2] + prof[:, -3]) / 3  # 3 samples (1.5 px) at the outer end
+    if c_in is None:  # the quad's colour: median over the central 70 % of the sides of the inner samples
+        f = s / L[side]
+        win = (d >= -INNER_DEPTH[1] - 1e-9) & (d <= -INNER_DEPTH[0] + 1e-9)
+        if not win.any():  # a profile shorter than INNER_DEPTH: its innermost sample
+            win = d == d[0]
+        central = (f > 0.15) & (f < 0.85)
+        inner = (prof[central] if central.any() else prof)[:, win].reshape(-1, 3)
+        c_in = np.array([_median(c) for c in inner.T], np.float32)
+    dc = np.asarray(c_in, np.float32) - c_out
     nn = np.einsum("si,si->s", dc, dc)
     ok = nn > min_contrast ** 2
-    alpha = np.einsum("sdi,si->sd", prof - c_out[:, None, :], dc) / np.where(ok, nn, 1.0)[:, None]
-    # the crossing nearest the profile centre where alpha goes from >= 0.5 to < 0.5
-    above = alpha >= 0.5
+    # alpha = (I - c_out).dc / |dc|^2 >= 0.5  <=>  I.dc >= c_out.dc + |dc|^2 / 2 (no division of the profile)
+    g = np.matmul(prof, dc[:, :, None])[..., 0]  # I.dc, (S, D)
+    g0 = np.einsum("si,si->s", c_out, dc)
+    above = g >= (g0 + 0.5 * nn)[:, None]
     cross = above[:, :-1] & ~above[:, 1:]
-    ncross = cross.sum(axis=1)
-    ok &= ncross >= 1
+    ncross = np.count_nonzero(cross, axis=1)
     idx = np.argmax(cross, axis=1)
-    a0 = alpha[np.arange(len(s)), idx]
-    a1 = alpha[np.arange(len(s)), idx + 1]
-    frac = (a0 - 0.5) / np.where(a0 - a1 == 0, 1.0, a0 - a1)
-    dd = d[idx] + frac * (d[1] - d[0])
+    r = np.arange(len(base))
+    nn1 = np.where(ok, nn, 1.0)
+    a0, a1 = (g[r, idx] - g0) / nn1, (g[r, idx + 1] - g0) / nn1
+    dd = d[idx] + (a0 - 0.5) / np.where(a0 == a1, 1.0, a0 - a1) * (d[1] - d[0])
     ok &= (ncross == 1) & (np.abs(dd) < half_width - 1.5)
-    return (base + dd[:, None] * outward)[ok]
+    pts = (base + dd[:, None] * nrm)[ok]
+    return np.split(pts, np.searchsorted(side[ok], [1, 2, 3])), np.asarray(c_in, np.float32)
+
+
+def _median(x: np.ndarray) -> float:
+    """Median of a 1-D array (``np.median`` without its overhead)."""
+    n = len(x)
+    k = n // 2
+    if n % 2:
+        return float(np.partition(x, k)[k])
+    p = np.partition(x, (k - 1, k))
+    return 0.5 * float(p[k - 1] + p[k])
 
 
 def _fit_line(pts: np.ndarray, name: str, side: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """TLS line of one side with two rounds of 3-MAD outlier rejection (floor 0.25 px)."""
     if len(pts) < 4:
         raise FeatureError(f"{name}: side {side} has too few clean edge points ({len(pts)}); occluded or too small")
     keep = np.ones(len(pts), bool)
+    ln = _tls(pts)
     for _ in range(2):
-        ln = _tls(pts[keep])
         r = pts @ ln[:2] - ln[2]
-        mad = 1.4826 * np.median(np.abs(r[keep] - np.median(r[keep])))
-        keep = np.abs(r) <= max(3 * mad, 0.25)
-        if keep.sum() < 4:
+        rk = r[keep]
+        mad = 1.4826 * _median(np.abs(rk - _median(rk)))
+        new = np.abs(r) <= max(3 * mad, 0.25)
+        if np.count_nonzero(new) < 4:
             raise FeatureError(f"{name}: side {side} is not straight (edge points scatter)")
-    ln = _tls(pts[keep])
-    r = pts[keep] @ ln[:2] - ln[2]
-    return ln, pts[keep], float(np.sqrt(np.mean(r ** 2)))
+        if np.array_equal(new, keep):  # nothing changed: the next round (and the final fit) would repeat this one
+            break
+        keep = new
+        ln = _tls(pts[keep])
+    kept = pts[keep]
+    r = kept @ ln[:2] - ln[2]
+    return ln, kept, math.sqrt(r @ r / len(r))
 
 
 def _signed_area(c: np.ndarray) -> float:
-    u, v = c[:, 0], c[:, 1]
-    return float(np.sum(u * np.roll(v, -1) - np.roll(u, -1) * v) / 2)
+    """Shoelace area of a polygon (n, 2); negative for P1 -> P4 clockwise on screen (v down)."""
+    nxt = np.r_[1:len(c), 0]
+    return 0.5 * float(c[:, 0] @ c[nxt, 1] - c[nxt, 0] @ c[:, 1])
+
+
+_UNIT_SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], np.float32)
 
 
 def homography_unit_square(quad: np.ndarray) -> np.ndarray:
-    """The 3x3 homography taking (0,0), (1,0), (1,1), (0,1) to the 4 image points ``quad`` (4-point DLT)."""
-    src = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
-    A = []
-    for (x, y), (u, v) in zip(src, quad):
-        A.append([x, y, 1, 0, 0, 0, -u * x, -u * y, -u])
-        A.append([0, 0, 0, x, y, 1, -v * x, -v * y, -v])
-    _, _, vt = np.linalg.svd(np.array(A))
-    return vt[-1].reshape(3, 3)
+    """The 3x3 homography taking (0,0), (1,0), (1,1), (0,1) to the 4 image points ``quad`` (4-point
+    solve, ``cv2.getPerspectiveTransform``; scaled so that ``H[2, 2] = 1``)."""
+    return cv2.getPerspectiveTransform(_UNIT_SQUARE, np.asarray(quad, np.float32))
 
 
-def _marker_corner(differs: np.ndarray, gu: np.ndarray, gv: np.ndarray, corners: np.ndarray,
-                   name: str) -> tuple[int, np.ndarray]:
-    """Index of the corner that carries the P1 marker and the marker's centroid.
+def _quad_corners(lines: Sequence[np.ndarray], delta: float) -> np.ndarray:
+    """Corners (4, 2) of the fitted quad with every side moved out by ``delta`` px (lines cyclically
+    ordered, normals outward): ``{x : max_k (n_k . x - c_k) < delta}`` for a convex quad."""
+    q = [np.array([ln[0], ln[1], ln[2] + delta]) for ln in lines]
+    return np.array([_intersect(q[i], q[(i + 1) % 4]) for i in range(4)])
 
-    For each corner ``C_i`` taken as P1, the homography of the quad (``C_i, C_i+1, C_i+2, C_i-1`` from the
-    unit square) maps pixels to rectangle coordinates ``(s, t)``; the marker of :class:`study.world.render.Quad`
-    is the patch ``s, t`` in ``[MARKER_INSET, MARKER_INSET + MARKER_SIZE]``. The score is the fraction of
-    that patch (shrunk by 15 % of its size against anti-aliasing) whose colour differs from the quad's; the
-    best corner must score >= 0.6 and the runner-up < 0.35, else the marker is missing or ambiguous.
+
+RASTER_SLACK = 1.0  # px: cv2.fillConvexPoly (shift 8) also fills pixels whose centres lie up to 0.61 px outside
+
+
+def _dist(lines: Sequence[np.ndarray], u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Signed distance ``max_k (n_k . x - c_k)`` of points ``(u, v)`` to the quad (< 0 inside)."""
+    u, v = u.astype(float), v.astype(float)
+    d = u * lines[0][0] + v * lines[0][1] - lines[0][2]
+    for ln in lines[1:]:
+        np.maximum(d, u * ln[0] + v * ln[1] - ln[2], out=d)
+    return d
+
+
+def _exact(nz: np.ndarray | None, lines: Sequence[np.ndarray], off: tuple[int, int], d_lo: float,
+           d_hi: float) -> np.ndarray:
+    """Full-image pixels (n, 2) of ``cv2.findNonZero`` output ``nz`` (ROI offset ``off``) with
+    ``d_lo < dist < d_hi``."""
+    if nz is None:
+        return np.zeros((0, 2), np.int64)
+    nz = nz.reshape(-1, 2)
+    u, v = nz[:, 0] + off[1], nz[:, 1] + off[0]
+    d = _dist(lines, u, v)
+    sel = (d > d_lo) & (d < d_hi)
+    return np.stack([u[sel], v[sel]], axis=1).astype(np.int64)
+
+
+def _polyline_dist_range(lines: Sequence[np.ndarray], contour: np.ndarray) -> tuple[float, float]:
+    """Exact minimum and maximum of ``dist`` (``_dist``) over the closed polyline through the contour pixels.
+
+    ``dist`` is convex and piecewise linear along each step: its maximum is at an end, and so is its
+    minimum where one line is the largest at both ends (that line is then the largest all along); the few
+    steps around a corner are minimised over their ends and the points where two lines' values cross."""
+    u, v = contour[:, 0].astype(float), contour[:, 1].astype(float)
+    F = [u * ln[0] + v * ln[1] - ln[2] for ln in lines]  # line values at the contour pixels
+    d = np.maximum(np.maximum(F[0], F[1]), np.maximum(F[2], F[3]))
+    turn = np.zeros(len(d), bool)  # steps i -> i + 1 whose largest line changes
+    for f in F:
+        top = f >= d
+        turn |= top != np.roll(top, -1)
+    lo = float(d.min())
+    idx = np.nonzero(turn)[0]
+    if len(idx):
+        Fm = np.stack(F, axis=1)
+        a = Fm[idx]  # line values at the step's start and their slopes along the step
+        b = Fm[(idx + 1) % len(d)] - a
+        i, j = np.array(list(itertools.combinations(range(4), 2))).T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross = np.clip(np.nan_to_num((a[:, j] - a[:, i]) / (b[:, i] - b[:, j]), nan=0.0), 0.0, 1.0)
+        tau = np.concatenate([np.zeros((len(a), 1)), np.ones((len(a), 1)), cross], axis=1)  # (m, 8) candidates
+        lo = min(lo, float((a[:, None, :] + tau[..., None] * b[:, None, :]).max(axis=2).min()))
+    return lo, float(d.max())
+
+
+def coverage_check(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.ndarray, contour: np.ndarray,
+                   comp: np.ndarray, off: tuple[int, int], thr: float, poly_area: float, name: str,
+                   fast_path: bool = True) -> None:
+    """The coverage check (module doc, step 6): raises :class:`FeatureError` unless the fitted quad explains
+    the region. With ``dist`` the distance to the fitted quad (``_dist``) and ``comp`` the region over the ROI:
+
+    * ``ring`` (not in the region, ``2 < dist < 5``) must hold >= 10 pixels (background around the quad);
+    * ``extra`` (in the region, ``dist > 1.5``) plus ``notch`` (not in the region, ``dist < -1.5``, within
+      ``thr`` grey levels of the background colour: the median of every other ring pixel) must not exceed
+      2 % of the quad's area + 10 px.
+
+    The decisions are those of the exact sets, but no distance map of the whole ROI is made:
+
+    * Fast path (the usual case): ``extra`` is empty if every contour pixel has ``dist <= 1.5`` (``dist`` is
+      convex, the region lies in the contour's hull); no pixel of ``Q(-1.5) = {dist < -1.5}`` is outside the
+      region (no ``hole``, so no ``notch``) if the closed polyline through the contour pixels (the region's
+      boundary) stays at ``dist >= -1.5`` (:func:`_polyline_dist_range`) and the quad's centre, inside
+      ``Q(-1.5)``, is in the region; the ring has >= 10 pixels if 10 of 40 probe pixels 3.5 px outside the
+      sides are ring pixels.
+    * Otherwise nested offset quads are rasterised into one level map (0 outside ``Q(5)``, 1 in ``Q(5)``, 2 in
+      ``Q(2 - s)``, 3 in ``Q(1.5 - s)``, 4 in ``Q(-1.5)``, ``s`` the raster slack); with the region bit it gives
+      a superset of each set, whose pixels are then tested by their exact distance.
     """
+    shape = comp.shape
+    f = np.linspace(0.1, 0.9, 10)[:, None]
+    probe = np.rint(np.concatenate([corners[k - 1] + f * (corners[k] - corners[k - 1]) + 3.5 * lines[k][:2]
+                                    for k in range(4)])).astype(np.int64) - [off[1], off[0]]
+    probe = probe[(probe >= 0).all(axis=1) & (probe[:, 0] < shape[1]) & (probe[:, 1] < shape[0])]
+    dp = _dist(lines, probe[:, 0] + off[1], probe[:, 1] + off[0])
+    n_ring = np.count_nonzero((dp > 2.0) & (dp < 5.0) & (comp[probe[:, 1], probe[:, 0]] == 0))
+    cen = np.rint(corners.mean(axis=0)).astype(int) - [off[1], off[0]]
+    d_lo, d_hi = _polyline_dist_range(lines, contour)
+    if fast_path and (n_ring >= 10 and d_hi <= 1.5 and d_lo >= -1.5
+            and 0 <= cen[0] < shape[1] and 0 <= cen[1] < shape[0] and comp[cen[1], cen[0]]
+            and _dist(lines, np.array([cen[0] + off[1]]), np.array([cen[1] + off[0]]))[0] < -1.5):
+        return
+    level = np.zeros(comp.shape, np.uint8)
+    for value, delta in ((1, 5.0), (2, 2.0 - RASTER_SLACK), (3, 1.5 - RASTER_SLACK), (4, -1.5)):
+        pts = _quad_corners(lines, delta) - [off[1], off[0]]
+        cv2.fillConvexPoly(level, np.rint(pts * 256).astype(np.int32), value, cv2.LINE_8, 8)
+    code = cv2.bitwise_or(level, comp)  # + REGION (8) in the region
+    ring_c = cv2.findNonZero(cv2.inRange(code, 1, 1))
+    # >= 10 exact ring pixels among a subsample of the candidates suffices; else count them all
+    if ring_c is None or (len(_exact(ring_c[::8], lines, off, 2.0, 5.0)) < 10
+                          and len(_exact(ring_c, lines, off, 2.0, 5.0)) < 10):
+        raise FeatureError(f"{name}: the quadrilateral fills its surroundings (no background around it)")
+    extra_c, hole_c = cv2.inRange(code, REGION, REGION + 2), cv2.inRange(code, 4, 4)
+    limit = 0.02 * poly_area + 10
+    if cv2.countNonZero(extra_c) + cv2.countNonZero(hole_c) <= limit:  # upper bounds of extra and notch
+        return
+    extra = len(_exact(cv2.findNonZero(extra_c), lines, off, 1.5, np.inf))
+    hole = _exact(cv2.findNonZero(hole_c), lines, off, -np.inf, -1.5)
+    ring = _exact(ring_c, lines, off, 2.0, 5.0)
+    c_bg = np.array([_median(c) for c in _pixel_colors(img, ring[::2]).T], np.float32)
+    hc = _pixel_colors(img, hole) - c_bg
+    notch = int((np.einsum("ij,ij->i", hc, hc) < thr ** 2).sum())
+    if extra + notch > limit:
+        raise FeatureError(f"{name}: the region is not a quadrilateral")
 
+
+def _marker_corner(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.ndarray, c_quad: np.ndarray,
+                   thr: float, name: str) -> tuple[int, np.ndarray | None]:
+    """Index of the corner that carries the P1 marker and the marker's centroid (full-image pixels).
+
+    For each corner taken as P1 the quad's homography maps pixels to
+    rectangle coordinates ``(s, t)``; the score is the fraction of the marker patch ``s, t`` in
+    ``[MARKER_INSET, MARKER_INSET + MARKER_SIZE]`` (shrunk by 15 % of its size) whose pixels lie > 1 px
+    inside the fitted quad and differ from the quad's colour by more than ``thr`` grey levels. Only the
+    pixels of the rasterised patch (a superset) are tested. Best >= 0.6 and runner-up < 0.35, else refused.
+    """
+    H, W = img.shape[:2]
     lo, hi = MARKER_INSET + 0.15 * MARKER_SIZE, MARKER_INSET + 0.85 * MARKER_SIZE
     sq_unit = np.array([[lo, lo, 1.0], [hi, lo, 1.0], [hi, hi, 1.0], [lo, hi, 1.0]])
-    u_org, v_org = gu[0, 0], gv[0, 0]
-    scores, cents = [], []
+    turn = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # (x, y) -> (1 - y, x)
+    turn_inv = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    Lm = np.asarray(lines)
+    Hm = homography_unit_square(corners)
+    Hi = np.linalg.inv(Hm)
+    flat = img.reshape(-1, 3)
+    scores, hits = [], []
     for i in range(4):
-        Hm = homography_unit_square(corners[[i, (i + 1) % 4, (i + 2) % 4, (i + 3) % 4]])
-        img_sq = sq_unit @ Hm.T
-        img_sq = img_sq[:, :2] / img_sq[:, 2:]
-        # only the pixels in the bounding box of the marker square's image
-        c0 = int(max(np.floor(img_sq[:, 0].min()) - u_org, 0))
-        c1 = int(min(np.ceil(img_sq[:, 0].max()) - u_org + 1, gu.shape[1]))
-        r0 = int(max(np.floor(img_sq[:, 1].min()) - v_org, 0))
-        r1 = int(min(np.ceil(img_sq[:, 1].max()) - v_org + 1, gu.shape[0]))
+        if i:  # corners[i] as P1: the unit square's vertices shifted by one
+            Hm, Hi = Hm @ turn, turn_inv @ Hi
+        q = sq_unit @ Hm.T
+        q = q[:, :2] / q[:, 2:]  # the patch in the image (convex)
+        c0, r0 = np.maximum(np.floor(q.min(axis=0)).astype(int) - 1, 0)
+        c1, r1 = np.minimum(np.ceil(q.max(axis=0)).astype(int) + 2, [W, H])
         if c1 - c0 < 2 or r1 - r0 < 2:
             scores.append(0.0)
-            cents.append(None)
+            hits.append(None)
             continue
-        bu, bv, bd = gu[r0:r1, c0:c1], gv[r0:r1, c0:c1], differs[r0:r1, c0:c1]
-        Hi = np.linalg.inv(Hm)
-        w = Hi[2, 0] * bu + Hi[2, 1] * bv + Hi[2, 2]
-        s_ = (Hi[0, 0] * bu + Hi[0, 1] * bv + Hi[0, 2]) / w
-        t_ = (Hi[1, 0] * bu + Hi[1, 1] * bv + Hi[1, 2]) / w
+        blk = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        cv2.fillConvexPoly(blk, np.rint((q - [c0, r0]) * 256).astype(np.int32), 255, cv2.LINE_8, 8)
+        nz = cv2.findNonZero(blk)  # a superset of the patch (RASTER_SLACK), tested exactly:
+        if nz is None:
+            scores.append(0.0)
+            hits.append(None)
+            continue
+        nz = nz.reshape(-1, 2)
+        u, v = nz[:, 0] + float(c0), nz[:, 1] + float(r0)
+        w = Hi[2, 0] * u + Hi[2, 1] * v + Hi[2, 2]
+        s_ = (Hi[0, 0] * u + Hi[0, 1] * v + Hi[0, 2]) / w
+        t_ = (Hi[1, 0] * u + Hi[1, 1] * v + Hi[1, 2]) / w
         sq = (s_ > lo) & (s_ < hi) & (t_ > lo) & (t_ < hi)
-        n = sq.sum()
-        hit = sq & bd
-        scores.append(hit.sum() / n if n >= 4 else 0.0)
-        cents.append(np.array([bu[hit].mean(), bv[hit].mean()]) if hit.any() else None)
+        u, v = u[sq], v[sq]
+        n = len(u)
+        if (q @ Lm[:, :2].T - Lm[:, 2]).max() >= -1.0:  # only pixels > 1 px inside the quad count (the
+            inside = _dist(lines, u, v) < -1.0  # patch is convex: all are if its corners are)
+            u, v = u[inside], v[inside]
+        col = np.take(flat, (v * W + u).astype(np.int64), axis=0).astype(np.float32) - c_quad
+        hit = np.einsum("ij,ij->i", col, col) > thr * thr
+        scores.append(np.count_nonzero(hit) / n if n >= 4 else 0.0)
+        hits.append((u[hit], v[hit]))
     order = np.argsort(scores)[::-1]
     best, second = scores[order[0]], scores[order[1]]
     if best < 0.6:
         raise FeatureError(f"{name}: no P1 marker inside the quadrilateral (seen from the back, or unmarked)")
     if second >= 0.35:
         raise FeatureError(f"{name}: the P1 marker is ambiguous (off-colour patches at two corners)")
-    return int(order[0]), cents[order[0]]
+    u, v = hits[order[0]]
+    return int(order[0]), np.array([u.mean(), v.mean()])
 
 
 # ------------------------------------------------------------------------------------------- public API
 def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, marker: bool = True,
                       tol: float = 60.0, half_width: float = 5.0, min_contrast: float = 30.0,
                       name: str = "image") -> dict:
-    """A quadrilateral's four sides and corners P1..P4 from an image (module doc, steps 1-5).
+    """A quadrilateral's four sides and corners P1..P4 from an image (module doc, steps 1-6).
 
-    Returns ``{"corners": (4, 2) P1..P4, "lines": (4, 3) [nx, ny, c] with nx u + ny v = c for the sides
-    P1P2, P2P3, P3P4, P4P1, "edge_points": 4 arrays (n_i, 2), "line_rms": (4,) px, "marker_uv": (2,) or
-    None, "area_px": float}``. Raises :class:`FeatureError` when no clean quadrilateral is found.
+    Parameters
+    ----------
+    rgb : (H, W, 3) or (H, W, 4) uint8 array
+        The image.
+    color : (r, g, b) floats in [0, 1], optional
+        The region's colour (RGB distance < ``tol`` grey levels); default: the largest region brighter than
+        Otsu's threshold of the grey.
+    marker : bool
+        Order the corners by the P1 marker patch; ``False`` starts at the corner with the smallest ``u + v``.
+    tol : float
+        Colour tolerance (grey levels) of the segmentation and of the marker and notch tests (at least 40).
+    half_width : float
+        Half length (px) of the edge profiles across each side.
+    min_contrast : float
+        Least colour contrast (grey levels) between a profile's two ends.
+    name : str
+        Name of the image in error messages.
+
+    Returns
+    -------
+    dict
+        ``{"corners": (4, 2) P1..P4, "lines": (4, 3) [nx, ny, c] with nx u + ny v = c for the sides P1P2,
+        P2P3, P3P4, P4P1, "edge_points": 4 arrays (n_i, 2), "line_rms": (4,) px, "marker_uv": (2,) or None,
+        "area_px": float}``.
+
+    Raises
+    ------
+    FeatureError
+        No clean quadrilateral (no region, a region touching the border, not four sides, an occluded side,
+        a missing or ambiguous marker, ...), with the image's name and the reason.
+    InputError
+        ``rgb`` is not an 8-bit RGB image or ``color`` is not a colour.
     """
-    from scipy import ndimage
-
     img = _check_image(rgb, name)
     H, W = img.shape[:2]
-    comp, (ov, ou) = _region(img, color, tol, name)
-    boundary = comp & ~ndimage.binary_erosion(comp, structure=np.ones((3, 3), bool))
-    vv, uu = np.nonzero(boundary)
-    pts = np.stack([uu + ou, vv + ov], axis=1).astype(float)
-    lines = _hough_lines(pts, 4, name)
-    cv, cu = np.nonzero(comp)
-    cen = np.array([cu.mean() + ou, cv.mean() + ov])
-    # outward normals (centroid on the negative side), lines ordered by the normal's direction
+    margin = 8 + int(np.ceil(half_width))
+    contour, comp, off = _region(img, color, tol, margin, name)
+    cen = contour.mean(axis=0)
+    # outward normals (region inside), lines ordered by the normal's direction
     L = []
-    for th, r in lines:
-        n = np.array([np.cos(th), np.sin(th)])
-        c = r
-        if n @ cen > c:
-            n, c = -n, -c
-        L.append(np.array([n[0], n[1], c]))
-    ang = [np.arctan2(l[1], l[0]) for l in L]
-    L = [L[i] for i in np.argsort(ang)]
+    for ln in _coarse_lines(contour, name):
+        L.append(-ln if ln[:2] @ cen > ln[2] else ln)
+    L = [L[i] for i in np.argsort([np.arctan2(ln[1], ln[0]) for ln in L])]
     try:
         corners = np.array([_intersect(L[i], L[(i + 1) % 4]) for i in range(4)])
     except FeatureError:
@@ -339,43 +577,21 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     if (corners[:, 0].min() < 0 or corners[:, 1].min() < 0 or corners[:, 0].max() > W - 1
             or corners[:, 1].max() > H - 1):
         raise FeatureError(f"{name}: a corner is out of the image")
-    # the quad's colour: median of samples 3 px inside the coarse sides (robust to the marker, to a hole
-    # in the middle of a frame-shaped object and to what shows through it)
-    inner = []
-    for k in range(4):
-        a, b = corners[k - 1], corners[k]
-        f = np.linspace(0.15, 0.85, 24)[:, None]
-        inner.append(a + f * (b - a) - 3.0 * L[k][:2])
-    inner = np.concatenate(inner)
-    c_quad = np.median(_bilinear(img, inner[:, 0], inner[:, 1]), axis=0)
     # sub-pixel edges and least-squares lines
+    normals = np.array([ln[:2] for ln in L])
+    pts, c_quad = edge_points(img, (0, 0), corners, normals, half_width=half_width, min_contrast=min_contrast)
     fitted, epts, rms = [], [], []
     for k in range(4):
-        a, b = corners[k - 1], corners[k]
-        e = subpixel_edge_points(img, a, b, L[k][:2], half_width=half_width, c_in=c_quad,
-                                 min_contrast=min_contrast)
-        ln, kept, r = _fit_line(e, name, f"{k + 1}")
-        if ln[:2] @ L[k][:2] < 0:
-            ln = -ln
-        fitted.append(ln)
+        ln, kept, r = _fit_line(pts[k], name, f"{k + 1}")
+        fitted.append(-ln if ln[:2] @ normals[k] < 0 else ln)
         epts.append(kept)
         rms.append(r)
     corners = np.array([_intersect(fitted[i], fitted[(i + 1) % 4]) for i in range(4)])
     # coverage check: the quad must explain the region; occluders are tolerated if every side keeps at
     # least half of its edge points, background-coloured notches (not a quadrilateral) are not
-    gv, gu = np.mgrid[ov:ov + comp.shape[0], ou:ou + comp.shape[1]]
-    dist = np.max([ln[0] * gu + ln[1] * gv - ln[2] for ln in fitted], axis=0)  # < 0 inside
     poly_area = abs(_signed_area(corners))
-    crop = img[ov:ov + comp.shape[0], ou:ou + comp.shape[1]]
-    ring = (dist > 2.0) & (dist < 5.0) & ~comp
-    if ring.sum() < 10:
-        raise FeatureError(f"{name}: the quadrilateral fills its surroundings (no background around it)")
-    c_bg = np.median(crop[ring][::2].astype(np.float32), axis=0)
-    extra = int((comp & (dist > 1.5)).sum())
-    hole = ~comp & (dist < -1.5)
-    notch = int((((crop[hole].astype(np.float32) - c_bg) ** 2).sum(axis=1) < max(tol, 40.0) ** 2).sum())
-    if extra + notch > 0.02 * poly_area + 10:
-        raise FeatureError(f"{name}: the region is not a quadrilateral")
+    thr = max(tol, 40.0)
+    coverage_check(img, fitted, corners, contour, comp, off, thr, poly_area, name)
     for k in range(4):
         usable = max(float(np.linalg.norm(corners[k] - corners[k - 1])) * 0.84 - 12.0, 1.0)
         if len(epts[k]) < 0.5 * usable:
@@ -385,9 +601,7 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
         corners = corners[::-1].copy()
     marker_uv = None
     if marker:
-        differs = dist < -1.0
-        differs[differs] = ((crop[differs].astype(np.float32) - c_quad) ** 2).sum(axis=1) > max(tol, 40.0) ** 2
-        start, marker_uv = _marker_corner(differs, gu, gv, corners, name)
+        start, marker_uv = _marker_corner(img, fitted, corners, c_quad, thr, name)
     else:
         start = int(np.argmin(corners.sum(axis=1)))
     corners = corners[[(start + i) % 4 for i in range(4)]]
@@ -439,6 +653,51 @@ def detect_rectangle(rgb: np.ndarray, color: Sequence[float] | None = None, *, m
     :func:`detect_quad_edges` describes the pipeline.
     """
     return detect_quad_edges(rgb, color, marker=marker, tol=tol, name=name)["corners"]
+
+
+# ----------------------------------------------------------------------------------------- bars and boxes
+def color_mask(img: np.ndarray, color255: np.ndarray, tol: float) -> np.ndarray:
+    """Boolean mask of the pixels whose RGB distance to ``color255`` is below ``tol`` grey levels."""
+    d = img.astype(np.float32) - color255.astype(np.float32)
+    return np.einsum("...i,...i->...", d, d) < tol * tol
+
+
+def _largest_component(mask: np.ndarray, name: str, what: str,
+                       min_area: int = MIN_AREA_PX) -> tuple[np.ndarray, tuple[int, int]]:
+    """The largest 8-connected component of ``mask``, cropped to its bounding box grown by 6 px (clamped
+    to the image), and the crop's offset ``(v0, u0)``. Refuses a component touching the image border."""
+    from scipy import ndimage
+
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
+    if n == 0:
+        raise FeatureError(f"{name}: no {what} found")
+    sizes = np.bincount(lab.ravel())
+    sizes[0] = 0
+    k = int(np.argmax(sizes))
+    if sizes[k] < min_area:
+        raise FeatureError(f"{name}: no {what} found (largest region {int(sizes[k])} px)")
+    sv, su = ndimage.find_objects(lab)[k - 1]
+    H, W = mask.shape
+    if sv.start == 0 or su.start == 0 or sv.stop == H or su.stop == W:
+        raise FeatureError(f"{name}: the {what} touches the image border (a corner may be out of the image)")
+    v0, u0 = max(sv.start - 6, 0), max(su.start - 6, 0)
+    v1, u1 = min(sv.stop + 6, H), min(su.stop + 6, W)
+    return lab[v0:v1, u0:u1] == k, (v0, u0)
+
+
+def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Bilinear samples ``(..., 3)`` of ``img`` at (u, v) (pixel centres at integers), clamped at borders."""
+    H, W = img.shape[:2]
+    u = np.clip(u, 0, W - 1.000001)
+    v = np.clip(v, 0, H - 1.000001)
+    u0 = np.floor(u).astype(np.int64)
+    v0 = np.floor(v).astype(np.int64)
+    fu = (u - u0)[..., None]
+    fv = (v - v0)[..., None]
+    f = img
+    g = np.float32
+    return ((1 - fu) * (1 - fv) * f[v0, u0].astype(g) + fu * (1 - fv) * f[v0, u0 + 1].astype(g)
+            + (1 - fu) * fv * f[v0 + 1, u0].astype(g) + fu * fv * f[v0 + 1, u0 + 1].astype(g))
 
 
 def _disk_centre(img: np.ndarray, mask: np.ndarray, c_disk: np.ndarray, c_skip: np.ndarray, tol: float,

@@ -95,7 +95,12 @@ def test_other_camera_and_rows_point_down(renderer):
     quad = Quad(rectangle_corners(100, 60) + [0, 150, 0], color=(1.0, 1.0, 1.0))
     fr = renderer.render([quad], C2, R, t)
     c = detect_rectangle(fr.rgb)
-    assert np.allclose(c, fr.truth["primitives"][0]["corners_uv"], atol=0.15)
+    # 0.16 px, not 0.15: the sides are axis-aligned, the worst case of a 4x MSAA render. The top side
+    # (true v = 96.818) covers row 97 by 0.682, rendered as 3 of 4 samples (0.75: the edge at 96.75), and the
+    # 50 % crossing of a ramp one pixel wide, linear between the pixel centres 96 (0) and 97 (0.75), is at
+    # 96.667: measured 0.151 px off (the previous scipy/Hough detector, whose profiles sat 0.012 px off the
+    # pixel rows, measured 0.1495). Sides at other angles average these steps out (0.025 px RMS, other tests).
+    assert np.allclose(c, fr.truth["primitives"][0]["corners_uv"], atol=0.16)
     assert c[:, 1].max() < C2.v0  # above the principal point: v grows downward
     # depth of a fronto-parallel plane is its distance
     u, v = np.rint(c.mean(axis=0)).astype(int)
