@@ -2,13 +2,18 @@
 
 A file maps a value id (referred to by ``paper/claims.toml``) to ``{"value": number | str | list,
 "note": str}``. Writing is atomic and merges with what the area wrote before, so several scripts of one
-area can each contribute their ids.
+area can each contribute their ids. The read-modify-write holds an exclusive lock on the directory
+(``flock``), so scripts of one area may run at the same time (``make -j``, as ``make reproduce`` does)
+without losing each other's ids.
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
+import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from study.io import write_json
 
@@ -18,10 +23,23 @@ VALUES_DIR = Path("results/values")
 def write_values(area: str, values: dict[str, Any], directory: Path = VALUES_DIR) -> Path:
     """Merge ``{id: value | {"value", "note"}}`` into ``directory/area.json`` (atomic)."""
     path = Path(directory) / f"{area}.json"
-    old = json.loads(path.read_text()) if path.exists() else {}
-    for k, v in values.items():
-        old[k] = v if isinstance(v, dict) else {"value": v, "note": ""}
-    return write_json(path, dict(sorted(old.items())))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with _locked(path.parent):
+        old = json.loads(path.read_text()) if path.exists() else {}
+        for k, v in values.items():
+            old[k] = v if isinstance(v, dict) else {"value": v, "note": ""}
+        return write_json(path, dict(sorted(old.items())))
+
+
+@contextlib.contextmanager
+def _locked(directory: Path) -> Iterator[None]:
+    """An exclusive ``flock`` on ``directory`` for the duration (released when the descriptor closes)."""
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
 
 
 def read_values(directory: Path = VALUES_DIR) -> dict[str, dict[str, Any]]:
