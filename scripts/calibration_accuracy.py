@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from study.experiments.calibration import FMT, accuracy_study
+from study.experiments.engine import add_engine_arguments, engine_from_args
 from study.io import write_csv
 from study.output.values import write_values
 from study.world.specs import load_spec
@@ -25,14 +26,19 @@ def main(argv=None) -> int:
     ap.add_argument("--refine-trials", type=int, default=200, help="trials per refined cell")
     ap.add_argument("--tilt-refine-trials", type=int, default=200, help="trials per refined cell of the tilt sweep")
     ap.add_argument("--out", default="results/tables")
+    ap.add_argument("--values", default="calibration", help="area of results/values/ to write ('' = none)")
+    add_engine_arguments(ap)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    tables, vals = accuracy_study(load_spec("scenes/calibration_c1.toml"), load_spec("scenes/calibration_c2.toml"),
-                                  load_spec("scenes/calibration_c1_square.toml"), args.trials, args.refine_trials,
-                                  args.tilt_refine_trials, progress=lambda m: print(m, flush=True))
+    with engine_from_args(args) as eng:
+        print(f"calibration accuracy on {eng.describe()}", flush=True)
+        tables, vals = accuracy_study(load_spec("scenes/calibration_c1.toml"), load_spec("scenes/calibration_c2.toml"),
+                                      load_spec("scenes/calibration_c1_square.toml"), args.trials, args.refine_trials,
+                                      args.tilt_refine_trials, progress=lambda m: print(m, flush=True), engine=eng)
     for name, df in tables.items():
         write_csv(Path(args.out) / f"{name}.csv", df, float_format=FMT)
-    write_values("calibration", vals)
+    if args.values:
+        write_values(args.values, vals)
     n = sum(len(df) for df in tables.values())
     print(f"calibration_accuracy: {n} rows in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 
+from study.experiments.engine import add_engine_arguments, engine_from_args
 from study.experiments.robustness import robustness_study
 from study.io import write_csv
 from study.output.values import write_values
@@ -16,10 +17,15 @@ def main() -> int:
     p.add_argument("--seeds", type=int, default=50)
     p.add_argument("--base-seed", type=int, default=5000)
     p.add_argument("--out", default="results/tables/robustness.csv")
+    p.add_argument("--values", default="experiments", help="area of results/values/ to write ('' = none)")
+    add_engine_arguments(p)
     args = p.parse_args()
-    df, values = robustness_study(args.seeds, args.base_seed, progress=lambda m: print(m, flush=True))
+    with engine_from_args(args) as eng:
+        print(f"robustness: {args.seeds} seeds per cell on {eng.describe()}", flush=True)
+        df, values = robustness_study(args.seeds, args.base_seed, progress=lambda m: print(m, flush=True), engine=eng)
     write_csv(args.out, df)
-    write_values("experiments", values)
+    if args.values:
+        write_values(args.values, values)
     print(df[["experiment", "axis", "level", "method", "accept_frac", "pos_median_mm", "ori_median_deg"]].to_string())
     return 0
 

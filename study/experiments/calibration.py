@@ -7,6 +7,10 @@ Errors: relative for kx, ky (``k_hat / k - 1``), absolute (px) for u0, v0; RMS a
 absolute error over the trials whose estimate exists (``valid``). The bound's row gives the RMS over trials
 of each trial's Cramer-Rao standard deviation (``sqrt(mean sigma_CRB^2)``: the lower limit of the RMS error
 of an unbiased estimator over the same geometries).
+
+Each cell is one task of :mod:`study.experiments.engine` (:func:`accuracy_cell`, :func:`tilt_cell`,
+:func:`noise_free_cell`, :func:`roll_cell`): a cell draws from its own seeds, so the tables are the same
+whatever the number of workers.
 """
 from __future__ import annotations
 
@@ -17,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from study.errors import DegenerateGeometryError, StudyError
+from study.experiments.engine import Engine
 from study.geometry.calibration import calibrate
 from study.geometry.camera import Intrinsics, look_at, project_world, rectangle_corners
 from study.geometry.refine import cramer_rao_bound, refine
@@ -155,42 +160,60 @@ TILT_SIGMA = 0.2  # in the regime where the refinement reaches the bound (see th
 TILTS = ((5.0, 10.0), (10.0, 20.0), (20.0, 30.0), (30.0, 40.0), (40.0, 50.0), (50.0, 60.0), (60.0, 70.0))
 
 
+def accuracy_cell(task: tuple[CalibrationSequence, str, int, float, int, int]) -> list[dict]:
+    """Rows of one (views, sigma) cell of :func:`accuracy_table`, a task of :mod:`study.experiments.engine`:
+    ``(seq, role, n_views, sigma, trials, refine_trials)``; role ``"c1"``: closed forms 4, 3, 1, the model-4
+    bound and (in :data:`REFINE_CELLS`) the refinement; role ``"square"``: closed forms and bounds 4, 3, 1."""
+    seq, role, n, s, trials, refine_trials = task
+    cell = make_cell(seq, n, s, trials)
+    rows = closed_form_rows(cell, (4, 3, 1))
+    if role == "c1":
+        rows += bound_rows(cell, (4,))
+        if (n, s) in REFINE_CELLS:
+            rows += refine_rows(cell, refine_trials)
+    else:
+        rows += bound_rows(cell, (4, 3, 1))
+    return rows
+
+
 def accuracy_table(c1: CalibrationSequence, c1sq: CalibrationSequence, trials: int, refine_trials: int,
-                   progress: Callable[[str], None] | None = None) -> pd.DataFrame:
-    """Closed forms (models 4, 3, 1), bound and ML refinement in every (views, sigma) cell of C1 and square-pixel C1."""
+                   progress: Callable[[str], None] | None = None, engine: Engine | None = None) -> pd.DataFrame:
+    """Closed forms (models 4, 3, 1), bound and ML refinement in every (views, sigma) cell of C1 and square-pixel
+    C1; one task per cell and camera (:func:`accuracy_cell`) on ``engine`` (default: serial)."""
+    tasks = [(seq, role, n, s, trials, refine_trials) for n in N_VIEWS for s in SIGMAS
+             for seq, role in ((c1, "c1"), (c1sq, "square"))]
+    out = (engine or Engine(workers=1)).map(accuracy_cell, tasks, desc="calibration accuracy", chunksize=1)
+    if progress is not None:
+        progress(f"  calibration accuracy: {len(tasks)} cells done ({len(N_VIEWS)} view counts x {len(SIGMAS)} sigmas x 2)")
+    return pd.DataFrame([r for rows in out for r in rows], columns=COLUMNS)
+
+
+def tilt_cell(task: tuple[CalibrationSequence, int, tuple[float, float], int, int, int, float]) -> list[dict]:
+    """Rows of one tilt bin of :func:`tilt_table` (an engine task): ``(seq, code, tilt, trials, refine_trials,
+    n, sigma)``."""
+    c1, code, tilt, trials, refine_trials, n, sigma = task
+    seq = with_tilt(c1, tilt)
+    cell = make_cell(seq, n, sigma, trials, tilt_code=code)
+    tilt_s = f"{tilt[0]:g}-{tilt[1]:g}"
+    measured = view_tilts_deg(cell.R)
+    extra = f"measured tilt {measured.min():.1f}-{measured.max():.1f} deg"
     rows = []
-    for n in N_VIEWS:
-        for s in SIGMAS:
-            cell = make_cell(c1, n, s, trials)
-            rows += closed_form_rows(cell, (4, 3, 1))
-            rows += bound_rows(cell, (4,))
-            if (n, s) in REFINE_CELLS:
-                rows += refine_rows(cell, refine_trials)
-            sq = make_cell(c1sq, n, s, trials)
-            rows += closed_form_rows(sq, (4, 3, 1))
-            rows += bound_rows(sq, (4, 3, 1))
-        if progress is not None:
-            progress(f"  calibration accuracy: {n} views done ({len(N_VIEWS)} view counts)")
-    return pd.DataFrame(rows, columns=COLUMNS)
+    for r in closed_form_rows(cell, (4,)) + bound_rows(cell, (4,)) + refine_rows(cell, refine_trials):
+        r["tilt_deg"] = tilt_s
+        r["note"] = (r["note"] + "; " if r["note"] else "") + extra
+        rows.append(r)
+    return rows
 
 
 def tilt_table(c1: CalibrationSequence, trials: int, refine_trials: int, n: int = 12, sigma: float = TILT_SIGMA,
-               progress: Callable[[str], None] | None = None) -> pd.DataFrame:
-    """Closed form, bound and refinement (model 4, ``n`` views, ``sigma`` px) against the views' tilt bins."""
-    rows = []
-    for code, tilt in enumerate(TILTS, start=1):
-        seq = with_tilt(c1, tilt)
-        cell = make_cell(seq, n, sigma, trials, tilt_code=code)
-        tilt_s = f"{tilt[0]:g}-{tilt[1]:g}"
-        measured = view_tilts_deg(cell.R)
-        extra = f"measured tilt {measured.min():.1f}-{measured.max():.1f} deg"
-        for r in closed_form_rows(cell, (4,)) + bound_rows(cell, (4,)) + refine_rows(cell, refine_trials):
-            r["tilt_deg"] = tilt_s
-            r["note"] = (r["note"] + "; " if r["note"] else "") + extra
-            rows.append(r)
-        if progress is not None:
-            progress(f"  calibration tilt: {tilt_s} deg done")
-    return pd.DataFrame(rows, columns=COLUMNS)
+               progress: Callable[[str], None] | None = None, engine: Engine | None = None) -> pd.DataFrame:
+    """Closed form, bound and refinement (model 4, ``n`` views, ``sigma`` px) against the views' tilt bins; one
+    task per bin (:func:`tilt_cell`) on ``engine`` (default: serial)."""
+    tasks = [(c1, code, tilt, trials, refine_trials, n, sigma) for code, tilt in enumerate(TILTS, start=1)]
+    out = (engine or Engine(workers=1)).map(tilt_cell, tasks, desc="calibration tilt", chunksize=1)
+    if progress is not None:
+        progress(f"  calibration tilt: {len(tasks)} tilt bins done")
+    return pd.DataFrame([r for rows in out for r in rows], columns=COLUMNS)
 
 
 def one_trial(seq, sigma: float = 0.2, n: int = 20) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
@@ -252,19 +275,27 @@ def degenerate_check(seq) -> dict:
                                          "views still give the exact intrinsics"}}
 
 
-def noise_free_sweep(c1, c1sq, trials: int) -> tuple[float, float, float]:
+def noise_free_cell(task: tuple[CalibrationSequence, int, int, int]) -> tuple[float, float, float]:
+    """``(max relative error, max error / (cond eps), cond of the worst trial)`` of model ``model``'s noise-free
+    closed form on the ``trials`` trials of the (``n`` views, sigma 0) cell of ``seq`` (an engine task)."""
+    seq, model, n, trials = task
+    cell = make_cell(seq, n, 0.0, trials)
+    K = seq.camera
+    res = calibrate(cell.uv, model, principal_point=(K.u0, K.v0) if model == 1 else None)
+    err = np.max(np.abs(res.array / K.array - 1), -1)
+    i = int(np.argmax(err))
+    ratio = float(np.max(err / (np.asarray(res.cond) * np.finfo(float).eps)))
+    return float(err[i]), ratio, float(np.asarray(res.cond)[i])
+
+
+def noise_free_sweep(c1, c1sq, trials: int, engine: Engine | None = None) -> tuple[float, float, float]:
     """Max relative error, max error / (cond eps), and the cond of the worst trial, over the sigma = 0 cells."""
+    tasks = [(seq, model, n, trials) for n in N_VIEWS for seq, model in ((c1, 4), (c1sq, 3), (c1sq, 1))]
     worst, ratio, cond = 0.0, 0.0, 1.0
-    for n in N_VIEWS:
-        for seq, model in ((c1, 4), (c1sq, 3), (c1sq, 1)):
-            cell = make_cell(seq, n, 0.0, trials)
-            K = seq.camera
-            res = calibrate(cell.uv, model, principal_point=(K.u0, K.v0) if model == 1 else None)
-            err = np.max(np.abs(res.array / K.array - 1), -1)
-            i = int(np.argmax(err))
-            if err[i] > worst:
-                worst, cond = float(err[i]), float(np.asarray(res.cond)[i])
-            ratio = max(ratio, float(np.max(err / (np.asarray(res.cond) * np.finfo(float).eps))))
+    for err, r, c in (engine or Engine(workers=1)).map(noise_free_cell, tasks, desc="noise-free", chunksize=1):
+        if err > worst:
+            worst, cond = err, c
+        ratio = max(ratio, r)
     return worst, ratio, cond
 
 
@@ -284,16 +315,17 @@ def headline(df: pd.DataFrame) -> dict:
 
 def accuracy_study(c1: CalibrationSequence, c2: CalibrationSequence, c1sq: CalibrationSequence, trials: int = 1000,
                    refine_trials: int = 200, tilt_refine_trials: int = 200,
-                   progress: Callable[[str], None] | None = None) -> tuple[dict[str, pd.DataFrame], dict]:
+                   progress: Callable[[str], None] | None = None,
+                   engine: Engine | None = None) -> tuple[dict[str, pd.DataFrame], dict]:
     """The whole calibration-accuracy study: ``({table name: DataFrame}, values)``.
 
     Tables ``calibration_accuracy`` (sigma x views, closed forms, bound, ML refinement), ``calibration_tilt``
     and ``calibration_single_trial``; values: the single seeded trials of C1 and C2 (closed form, refined,
     Cramer-Rao sd), the minimal view counts, the degenerate-view check, the noise-free exactness and the
-    headline cells.
+    headline cells. The cells are tasks of ``engine`` (:mod:`study.experiments.engine`; default: serial).
     """
-    acc = accuracy_table(c1, c1sq, trials, refine_trials, progress)
-    tilt = tilt_table(c1, trials, tilt_refine_trials, progress=progress)
+    acc = accuracy_table(c1, c1sq, trials, refine_trials, progress, engine)
+    tilt = tilt_table(c1, trials, tilt_refine_trials, progress=progress, engine=engine)
     vals: dict = {}
     est_rows = []
     for tag, seq in (("c1", c1), ("c2", c2)):
@@ -308,7 +340,7 @@ def accuracy_study(c1: CalibrationSequence, c2: CalibrationSequence, c1sq: Calib
                      for m, e in (("closed_form", cf), ("ml_refined", ml))]
     mv = minimal_views(c1, c1sq)
     worst = max(mv.pop("_worst1"), mv.pop("_worst3"), mv.pop("_worst4"))
-    nf_max, nf_ratio, nf_cond = noise_free_sweep(c1, c1sq, trials)
+    nf_max, nf_ratio, nf_cond = noise_free_sweep(c1, c1sq, trials, engine)
     vals.update(mv)
     vals.update(degenerate_check(c1))
     vals["noise_free_max_rel_error"] = {
@@ -329,23 +361,29 @@ def accuracy_study(c1: CalibrationSequence, c2: CalibrationSequence, c1sq: Calib
 ROLLS = (0.0, 20.0, 45.0, 90.0, 180.0)
 
 
-def roll_table(seq: CalibrationSequence, progress: Callable[[str], None] | None = None) -> pd.DataFrame:
+def roll_cell(task: tuple[CalibrationSequence, int, float]) -> list[dict]:
+    """Rows of roll range ``i`` (+-``r`` deg) of :func:`roll_table` (an engine task)."""
+    seq, i, r = task
+    s = dataclasses.replace(seq, views=dataclasses.replace(seq.views, roll_deg=(-r, r)))
+    cell = make_cell(s, 12, 0.2, 1000, tilt_code=100 + i)
+    return [{"roll_range_deg": r, **row} for row in closed_form_rows(cell, [4]) + bound_rows(cell, [4])]
+
+
+def roll_table(seq: CalibrationSequence, progress: Callable[[str], None] | None = None,
+               engine: Engine | None = None) -> pd.DataFrame:
     """Model-4 closed form and Cramer-Rao bound against the spread of the views' roll about the optical axis.
 
     With the paper's narrow field of view (kx ~ 2500 px over 768 px) every vanishing point lies far outside the
     image; when all views keep the horizon of the rectangle's plane level (small roll), the principal point's
     coordinate across the horizon trades off against the focal length and is nearly unobservable. 12 views,
-    0.2 px, 1000 trials per roll range, ``seq``'s sampler otherwise.
+    0.2 px, 1000 trials per roll range, ``seq``'s sampler otherwise; one task per roll range on ``engine``.
     """
-    rows = []
-    for i, r in enumerate(ROLLS):
-        s = dataclasses.replace(seq, views=dataclasses.replace(seq.views, roll_deg=(-r, r)))
-        cell = make_cell(s, 12, 0.2, 1000, tilt_code=100 + i)
-        for row in closed_form_rows(cell, [4]) + bound_rows(cell, [4]):
-            rows.append({"roll_range_deg": r, **row})
-        if progress is not None:
+    out = (engine or Engine(workers=1)).map(roll_cell, [(seq, i, r) for i, r in enumerate(ROLLS)],
+                                            desc="calibration roll", chunksize=1)
+    if progress is not None:
+        for r in ROLLS:
             progress(f"  roll +-{r:g} deg done")
-    return pd.DataFrame(rows, columns=["roll_range_deg"] + COLUMNS)
+    return pd.DataFrame([row for rows in out for row in rows], columns=["roll_range_deg"] + COLUMNS)
 
 
 #: the reduced run of the CI accuracy regression (scripts/reference_calibration.py, tests/test_reference_calibration.py)

@@ -13,6 +13,8 @@ views, the calibration-error draws and the robot's execution noise of a run):
   to W_r, so its C1 is physically rotated by the same ``d`` degrees (self-calibrated, nominal noise).
 
 A run that raises a :class:`StudyError` (a failed calibration, a degenerate measurement) counts as failed.
+Every run (cell, seed) is one task of :mod:`study.experiments.engine` (:func:`run_one`), so the table is the
+same whatever the number of workers.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from study.errors import StudyError
+from study.experiments.engine import Engine
 from study.experiments.visual_control import RunConfig, load_experiment, run_pose_based, run_position_based
 from study.world.workcell import ExperimentSpec
 
@@ -43,20 +46,24 @@ def run_config(spec: ExperimentSpec, axis: str, level: float, seed: int) -> RunC
     raise ValueError(f"unknown axis {axis!r}")
 
 
-def run_cell(spec: ExperimentSpec, axis: str, level: float, seeds: list[int], method: str) -> list[dict]:
-    """One row per seed: ``converged, steps, final_position_error_mm, final_orientation_error_deg, failed``."""
+def run_one(task: tuple[ExperimentSpec, str, float, str, int]) -> dict:
+    """One seeded run ``(spec, axis, level, method, seed)``: ``{seed, failed, converged, steps, pos, ori}``
+    (and ``error`` for a failed run). The task function of the sweep (:mod:`study.experiments.engine`)."""
+    spec, axis, level, method, s = task
     fn = run_pose_based if method == "pose_based" else run_position_based
-    out = []
-    for s in seeds:
-        cfg = run_config(spec, axis, level, s)
-        try:
-            r = fn(spec, cfg).summary
-            out.append({"seed": s, "failed": False, "converged": r["converged"], "steps": r["steps"],
-                        "pos": r["final_position_error_mm"], "ori": r["final_orientation_error_deg"]})
-        except StudyError as exc:
-            out.append({"seed": s, "failed": True, "converged": False, "steps": 0, "pos": np.nan, "ori": np.nan,
-                        "error": str(exc).splitlines()[0]})
-    return out
+    try:
+        r = fn(spec, run_config(spec, axis, level, s)).summary
+        return {"seed": s, "failed": False, "converged": r["converged"], "steps": r["steps"],
+                "pos": r["final_position_error_mm"], "ori": r["final_orientation_error_deg"]}
+    except StudyError as exc:
+        return {"seed": s, "failed": True, "converged": False, "steps": 0, "pos": np.nan, "ori": np.nan,
+                "error": str(exc).splitlines()[0]}
+
+
+def run_cell(spec: ExperimentSpec, axis: str, level: float, seeds: list[int], method: str,
+             engine: Engine | None = None) -> list[dict]:
+    """One row per seed: ``converged, steps, final_position_error_mm, final_orientation_error_deg, failed``."""
+    return (engine or Engine(workers=1)).map(run_one, [(spec, axis, level, method, s) for s in seeds])
 
 
 def cell_stats(runs: list[dict], pos_tol: float = 2.0, ori_tol: float = 1.0) -> dict:
@@ -79,35 +86,61 @@ def cell_stats(runs: list[dict], pos_tol: float = 2.0, ori_tol: float = 1.0) -> 
             "steps_median": q(np.array([r["steps"] for r in ok], dtype=float), 50) if ok else np.nan}
 
 
-def sweep(spec: ExperimentSpec, n_seeds: int, base_seed: int, axes: dict[str, tuple[float, ...]] | None = None,
-          methods: tuple[str, ...] = ("pose_based", "position_based"),
-          progress: Callable[[str], None] | None = None) -> list[dict]:
-    """Rows ``{experiment, axis, level, unit, method, observer, ...cell_stats}`` for every cell;
-    ``progress`` (e.g. ``print``) is told of each finished cell."""
+Cell = tuple[ExperimentSpec, str, float, str]  # (spec, axis, level, method)
+
+
+def cells_of(spec: ExperimentSpec, axes: dict[str, tuple[float, ...]] | None = None,
+             methods: tuple[str, ...] = ("pose_based", "position_based")) -> list[Cell]:
+    """The cells ``(spec, axis, level, method)`` of ``axes`` (default :data:`LEVELS`) x ``methods``."""
     axes = LEVELS if axes is None else axes
+    return [(spec, axis, level, m) for axis, levels in axes.items() for level in levels for m in methods]
+
+
+def run_cells(cells: list[Cell], n_seeds: int, base_seed: int, engine: Engine | None = None,
+              progress: Callable[[str], None] | None = None) -> list[dict]:
+    """Rows ``{experiment, axis, level, unit, method, observer, ...cell_stats}`` of every cell, each from the
+    runs of the seeds ``base_seed .. base_seed + n_seeds - 1``; all runs of all cells are the tasks of one
+    map of ``engine`` (default: serial), so the rows do not depend on the number of workers."""
     seeds = [base_seed + k for k in range(n_seeds)]
+    tasks = [(spec, axis, level, m, s) for spec, axis, level, m in cells for s in seeds]
+    eng = engine or Engine(workers=1)
+    runs = eng.map(run_one, tasks, desc=f"robustness ({len(cells)} cells x {n_seeds} seeds)")
     rows = []
-    for axis, levels in axes.items():
-        for level in levels:
-            for m in methods:
-                st = cell_stats(run_cell(spec, axis, level, seeds, m))
-                rows.append({"experiment": spec.number, "axis": axis, "level": level, "unit": UNITS[axis],
-                             "method": m, "observer": "analytic", **st})
-                if progress is not None:
-                    progress(f"  robustness: experiment {spec.number}, {axis} {level:g}, {m}: "
-                             f"accept {st['accept_frac']:.2f}")
+    for i, (spec, axis, level, m) in enumerate(cells):
+        st = cell_stats(runs[i * n_seeds:(i + 1) * n_seeds])
+        rows.append({"experiment": spec.number, "axis": axis, "level": level, "unit": UNITS[axis],
+                     "method": m, "observer": "analytic", **st})
+        if progress is not None:
+            progress(f"  robustness: experiment {spec.number}, {axis} {level:g}, {m}: accept {st['accept_frac']:.2f}")
     return rows
 
 
+def sweep(spec: ExperimentSpec, n_seeds: int, base_seed: int, axes: dict[str, tuple[float, ...]] | None = None,
+          methods: tuple[str, ...] = ("pose_based", "position_based"),
+          progress: Callable[[str], None] | None = None, engine: Engine | None = None) -> list[dict]:
+    """Rows ``{experiment, axis, level, unit, method, observer, ...cell_stats}`` for every cell of one
+    experiment; ``progress`` (e.g. ``print``) is told of each cell."""
+    return run_cells(cells_of(spec, axes, methods), n_seeds, base_seed, engine, progress)
+
+
+#: the cells of Experiment 1 in the study (pose-based only)
+EXP1_AXES = {"noise": (0.1, 0.2), "extrinsic": (1.0, 2.0)}
+
+
+def study_cells() -> list[Cell]:
+    """The cells of :func:`robustness_study`: Experiment 2 on every axis of :data:`LEVELS` with both methods,
+    then Experiment 1 (pose-based) on :data:`EXP1_AXES`."""
+    return cells_of(load_experiment(2)) + cells_of(load_experiment(1), EXP1_AXES, ("pose_based",))
+
+
 def robustness_study(n_seeds: int = 50, base_seed: int = 5000,
-                     progress: Callable[[str], None] | None = None) -> tuple[pd.DataFrame, dict]:
+                     progress: Callable[[str], None] | None = None,
+                     engine: Engine | None = None) -> tuple[pd.DataFrame, dict]:
     """The robustness sweep: Experiment 2's geometry for both methods on every axis of :data:`LEVELS`, and
     Experiment 1 (pose-based) at 0.1/0.2 px and with C1 misaligned by 1 and 2 deg; ``n_seeds`` runs per cell with
-    the seeds ``base_seed .. base_seed + n_seeds - 1``. Returns ``(table, values)``."""
-    rows = sweep(load_experiment(2), n_seeds, base_seed, progress=progress)
-    rows += sweep(load_experiment(1), n_seeds, base_seed,
-                  axes={"noise": (0.1, 0.2), "extrinsic": (1.0, 2.0)}, methods=("pose_based",), progress=progress)
-    df = pd.DataFrame(rows)
+    the seeds ``base_seed .. base_seed + n_seeds - 1``, one task per run on ``engine`` (default: serial).
+    Returns ``(table, values)``."""
+    df = pd.DataFrame(run_cells(study_cells(), n_seeds, base_seed, engine, progress))
 
     def cell(exp: int, axis: str, level: float, method: str) -> pd.Series:
         return df[(df.experiment == exp) & (df.axis == axis) & (df.level == level) & (df.method == method)].iloc[0]
@@ -138,8 +171,8 @@ def robustness_study(n_seeds: int = 50, base_seed: int = 5000,
     return df, vals
 
 
-__all__ = ["EXTRINSIC_MM_PER_DEG", "LEVELS", "run_config", "run_cell", "cell_stats", "sweep", "robustness_study",
-           "reference_metrics"]
+__all__ = ["EXTRINSIC_MM_PER_DEG", "LEVELS", "EXP1_AXES", "run_config", "run_one", "run_cell", "cell_stats",
+           "cells_of", "run_cells", "sweep", "study_cells", "robustness_study", "reference_metrics"]
 
 
 #: The reduced run of the CI accuracy regression (scripts/reference_experiments.py, tests/test_reference_experiments.py).
