@@ -45,15 +45,29 @@ include $(filter-out mk/deps.mk,$(sort $(wildcard mk/*.mk)))
 
 results: setup $(RESULTS) $(FIGURES)
 
+# make reproduce, in three steps (each a no-op for what is up to date):
+# 1. the studies: every table, values file and CI reference, JOBS at a time (default: one per core). Scripts of
+#    one area share results/values/AREA.json under a lock (study.output.values); the Monte-Carlo sweeps also
+#    spread their own tasks over the cores (study.experiments.engine; STUDY_WORKERS, STUDY_SCHEDULER).
+# 2. the figures, in two worker processes that import matplotlib once (make figures);
+# 3. the report, and a last make pass that only confirms that nothing is left.
+# The bytes do not depend on JOBS or on the number of workers.
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+STUDIES = $(filter-out $(FIGURES),$(RESULTS)) $(wildcard results/reference/*.json)
+
 reproduce: setup
 	@start=$$(date +%s); \
+	$(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
+	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s"
 
-# Tables first, one at a time (study scripts read-modify-write results/values/*.json; a no-op when they are
-# cached). Then the figure scripts make finds out of date run in two worker processes that import matplotlib
-# once (scripts/run_figures.py; no figure script writes values or any other shared file); the last make call
-# only confirms that nothing is left.
+.PHONY: studies
+studies: $(STUDIES)
+
+# Tables first (a no-op when they are cached). Then the figure scripts make finds out of date run in two worker
+# processes that import matplotlib once (scripts/run_figures.py; no figure script writes values or any other
+# shared file); the last make call only confirms that nothing is left.
 figures: setup
 	@$(MAKE) -s --no-print-directory $(filter results/tables/%,$(RESULTS))
 	@$(PY) scripts/run_figures.py $$($(MAKE) -n --no-print-directory $(FIGURES) 2>/dev/null | grep -o 'scripts/[A-Za-z0-9_]*\.py')
