@@ -1,0 +1,11 @@
+# Benchmarks against a peer measured in the same run, on the same inputs (make bench; study/experiments/benchmarks.py).
+# Ratios are what is reported (README): absolute times depend on the machine and its load.
+#   results/bench/detection.csv   the rectangle detector vs OpenCV's contour + cornerSubPix and LSD + line-fit
+#                                 pipelines on the 128 rendered views of render_corners (~40 s)
+#   results/bench/refinement.csv  (issue 12, item 1: the ML refinement vs cv2.calibrateCamera on the same views,
+#                                 with the refinement's work; its rule goes here)
+BENCH += results/bench/detection.csv
+
+results/bench/detection.csv: $(call py,scripts/bench_detection.py)
+	@echo "bench: detection vs OpenCV pipelines"
+	@OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 nice $(PY) scripts/bench_detection.py
