@@ -657,32 +657,44 @@ def detect_rectangle(rgb: np.ndarray, color: Sequence[float] | None = None, *, m
 
 # ----------------------------------------------------------------------------------------- bars and boxes
 def color_mask(img: np.ndarray, color255: np.ndarray, tol: float) -> np.ndarray:
-    """Boolean mask of the pixels whose RGB distance to ``color255`` is below ``tol`` grey levels."""
-    d = img.astype(np.float32) - color255.astype(np.float32)
-    return np.einsum("...i,...i->...", d, d) < tol * tol
+    """Boolean mask of the pixels whose RGB distance to ``color255`` is below ``tol`` grey levels.
+
+    The float32 squared difference of each channel comes from a 256-entry table per channel (``cv2.LUT``), the
+    three are summed in channel order: the float32 values of ``sum((img - color255) ** 2)`` without a float
+    copy of the image."""
+    c = np.asarray(color255, np.float32).reshape(3)
+    lut = np.ascontiguousarray(((np.arange(256, dtype=np.float32)[:, None] - c[None, :]) ** 2)[None])
+    sq = cv2.LUT(np.ascontiguousarray(img[..., :3]), lut)
+    return (sq[..., 0] + sq[..., 1]) + sq[..., 2] < np.float32(tol) * np.float32(tol)
 
 
 def _largest_component(mask: np.ndarray, name: str, what: str,
                        min_area: int = MIN_AREA_PX) -> tuple[np.ndarray, tuple[int, int]]:
-    """The largest 8-connected component of ``mask``, cropped to its bounding box grown by 6 px (clamped
-    to the image), and the crop's offset ``(v0, u0)``. Refuses a component touching the image border."""
-    from scipy import ndimage
-
-    lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
-    if n == 0:
+    """The largest 8-connected component of ``mask`` (``cv2.connectedComponentsWithStats``; labels in raster
+    order of their first pixel, the first of equal sizes wins), cropped to its bounding box grown by 6 px
+    (clamped to the image), and the crop's offset ``(v0, u0)``. Refuses a component touching the image border."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(np.asarray(mask, np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    if n <= 1:
         raise FeatureError(f"{name}: no {what} found")
-    sizes = np.bincount(lab.ravel())
-    sizes[0] = 0
-    k = int(np.argmax(sizes))
-    if sizes[k] < min_area:
-        raise FeatureError(f"{name}: no {what} found (largest region {int(sizes[k])} px)")
-    sv, su = ndimage.find_objects(lab)[k - 1]
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    size = int(stats[k, cv2.CC_STAT_AREA])
+    if size < min_area:
+        raise FeatureError(f"{name}: no {what} found (largest region {size} px)")
+    u, v, w, h = (int(x) for x in stats[k, :4])
     H, W = mask.shape
-    if sv.start == 0 or su.start == 0 or sv.stop == H or su.stop == W:
+    if v == 0 or u == 0 or v + h == H or u + w == W:
         raise FeatureError(f"{name}: the {what} touches the image border (a corner may be out of the image)")
-    v0, u0 = max(sv.start - 6, 0), max(su.start - 6, 0)
-    v1, u1 = min(sv.stop + 6, H), min(su.stop + 6, W)
+    v0, u0 = max(v - 6, 0), max(u - 6, 0)
+    v1, u1 = min(v + h + 6, H), min(u + w + 6, W)
     return lab[v0:v1, u0:u1] == k, (v0, u0)
+
+
+def _dilate(mask: np.ndarray, iterations: int) -> np.ndarray:
+    """Binary dilation by the 3x3 cross, ``iterations`` times (scipy.ndimage.binary_dilation's default)."""
+    return cv2.dilate(mask.astype(np.uint8), _CROSS, iterations=iterations).astype(bool)
+
+
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
 def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -700,13 +712,14 @@ def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
             + (1 - fu) * fv * f[v0 + 1, u0].astype(g) + fu * fv * f[v0 + 1, u0 + 1].astype(g))
 
 
-def _disk_centre(img: np.ndarray, mask: np.ndarray, c_disk: np.ndarray, c_skip: np.ndarray, tol: float,
-                 name: str) -> np.ndarray:
-    """Centre of a disk-shaped blob: 50 %-crossing edge points on 72 radial profiles from the blob's
-    centroid, skipping directions where the outside is ``c_skip`` (the bar entering the tip sphere), then an
-    algebraic least-squares circle fit; twice, from the refined centre."""
+def _disk_centre(img: np.ndarray, mask: np.ndarray, off: tuple[int, int], c_disk: np.ndarray, c_skip: np.ndarray,
+                 tol: float, name: str) -> np.ndarray:
+    """Centre of a disk-shaped blob (``mask``, a window of ``img`` at offset ``off = (v0, u0)``): 50 %-crossing
+    edge points on 72 radial profiles from the blob's centroid, skipping directions where the outside is
+    ``c_skip`` (the bar entering the tip sphere), then an algebraic least-squares circle fit; twice, from the
+    refined centre."""
     vv, uu = np.nonzero(mask)
-    c = np.array([uu.mean(), vv.mean()])
+    c = np.array([(uu + off[1]).mean(), (vv + off[0]).mean()])
     r0 = np.sqrt(mask.sum() / np.pi)
     ang = np.linspace(0, 2 * np.pi, 72, endpoint=False)
     dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
@@ -741,25 +754,33 @@ def _disk_centre(img: np.ndarray, mask: np.ndarray, c_disk: np.ndarray, c_skip: 
     return c
 
 
-def _full(crop: np.ndarray, off: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
-    m = np.zeros(shape, bool)
-    m[off[0]:off[0] + crop.shape[0], off[1]:off[1] + crop.shape[1]] = crop
-    return m
+def _window(crops: Sequence[tuple[np.ndarray, tuple[int, int]]]) -> tuple[tuple[int, int, int, int], list[np.ndarray]]:
+    """The bounding window ``(v0, u0, v1, u1)`` of cropped masks ``(crop, (v0, u0))`` and each mask placed in it."""
+    v0 = min(off[0] for _, off in crops)
+    u0 = min(off[1] for _, off in crops)
+    v1 = max(off[0] + c.shape[0] for c, off in crops)
+    u1 = max(off[1] + c.shape[1] for c, off in crops)
+    out = []
+    for c, off in crops:
+        m = np.zeros((v1 - v0, u1 - u0), bool)
+        m[off[0] - v0:off[0] - v0 + c.shape[0], off[1] - u0:off[1] - u0 + c.shape[1]] = c
+        out.append(m)
+    return (v0, u0, v1, u1), out
 
 
-def _weighted_blob(img: np.ndarray, mask: np.ndarray, color255: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel coordinates around ``mask`` and their coverage weights of ``color255`` against the local
+def _weighted_blob(img: np.ndarray, mask: np.ndarray, off: tuple[int, int],
+                   color255: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates (full image) around ``mask`` (a window of ``img`` at offset ``off``, at least 5 px
+    inside the window or at the image's edge) and their coverage weights of ``color255`` against the local
     background (the median colour of a ring around the mask)."""
-    from scipy import ndimage
-
-    grown = ndimage.binary_dilation(mask, iterations=2)
-    ring = ndimage.binary_dilation(grown, iterations=3) & ~grown
+    grown = _dilate(mask, 2)
+    ring = _dilate(grown, 3) & ~grown
     bg = np.median(img[ring].astype(float), axis=0) if ring.any() else np.zeros(3)
     vv, uu = np.nonzero(grown)
     pix = img[vv, uu].astype(float)
     dc = color255 - bg
     w = np.clip((pix - bg) @ dc / max(dc @ dc, 1.0), 0.0, 1.0)
-    return np.stack([uu, vv], axis=1).astype(float), w
+    return np.stack([uu + off[1], vv + off[0]], axis=1).astype(float), w
 
 
 def detect_bar(rgb: np.ndarray, color: Sequence[float], tip_color: Sequence[float], *, tol: float = 60.0,
@@ -772,17 +793,17 @@ def detect_bar(rgb: np.ndarray, color: Sequence[float], tip_color: Sequence[floa
     from the principal point); the base point is the axis point at the far end of the bar's pixels.
     Raises :class:`FeatureError` when the bar or its tip is not found.
     """
-    from scipy import ndimage
-
     img = _check_image(rgb, name)
     c_bar = _color255(color, "color")
     c_tip = _color255(tip_color, "tip_color")
-    tip = _full(*_largest_component(color_mask(img, c_tip, tol), name, "bar tip", 12), img.shape[:2])
-    bar = _full(*_largest_component(color_mask(img, c_bar, tol), name, "bar", 20), img.shape[:2])
-    if not (ndimage.binary_dilation(tip, iterations=3) & bar).any():
+    # both components in one window of the image (each crop has a 6 px margin: every dilation below stays
+    # inside it, or stops at the image's edge as a dilation of the whole image would)
+    (v0, u0, v1, u1), (tip, bar) = _window([_largest_component(color_mask(img, c_tip, tol), name, "bar tip", 12),
+                                           _largest_component(color_mask(img, c_bar, tol), name, "bar", 20)])
+    if not (_dilate(tip, 3) & bar).any():
         raise FeatureError(f"{name}: the bar tip does not touch the bar")
-    tip_uv = _disk_centre(img, tip, c_tip, c_bar, tol, name)
-    bp, bw = _weighted_blob(img, bar & ~ndimage.binary_dilation(tip, iterations=2), c_bar)
+    tip_uv = _disk_centre(img, tip, (v0, u0), c_tip, c_bar, tol, name)
+    bp, bw = _weighted_blob(img[v0:v1, u0:u1], bar & ~_dilate(tip, 2), (v0, u0), c_bar)
     c = (bp * bw[:, None]).sum(axis=0) / bw.sum()
     C = ((bp - c) * bw[:, None]).T @ (bp - c) / bw.sum()
     evals, evecs = np.linalg.eigh(C)

@@ -263,3 +263,35 @@ def test_sampling_and_fits_against_closed_forms():
                             for i in range(90)])
     d = ff._dist(lines, dense[:, 0], dense[:, 1])
     assert lo <= d.min() + 1e-9 and lo >= d.min() - 0.02 and hi == pytest.approx(d.max(), abs=1e-9)
+
+
+def test_colour_mask_and_components_are_the_numpy_and_scipy_ones():
+    """color_mask (a LUT per channel) is the float32 RGB distance test; _largest_component (cv2) is scipy's
+    8-connected labelling's largest component; _dilate is scipy's binary_dilation (3x3 cross)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(3)
+    img = rng.integers(0, 256, (60, 80, 3), dtype=np.uint8)
+    for c in ((242.25, 127.5, 25.5), (0.0, 0.0, 255.0), (100.3, 100.3, 100.3)):
+        d = img.astype(np.float32) - np.asarray(c, np.float32)
+        for tol in (40.0, 60.0, 150.0):
+            assert np.array_equal(ff.color_mask(img, np.array(c), tol), np.einsum("...i,...i->...", d, d) < tol * tol)
+    for k in range(20):
+        mask = ndimage.binary_opening(rng.random((70, 90)) < 0.55)
+        mask[[0, -1]] = False
+        mask[:, [0, -1]] = False
+        lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
+        sizes = np.bincount(lab.ravel())
+        sizes[0] = 0
+        big = int(np.argmax(sizes))
+        try:
+            comp, (v0, u0) = ff._largest_component(mask, "m", "blob", 1)
+        except FeatureError as exc:  # the largest touches the border: scipy's too
+            sv, su = ndimage.find_objects(lab)[big - 1]
+            assert "border" in str(exc) and (sv.start == 0 or su.start == 0 or sv.stop == 70 or su.stop == 90)
+            continue
+        full = np.zeros_like(mask)
+        full[v0:v0 + comp.shape[0], u0:u0 + comp.shape[1]] = comp
+        assert np.array_equal(full, lab == big)
+        for it in (1, 2, 3):
+            assert np.array_equal(ff._dilate(mask, it), ndimage.binary_dilation(mask, iterations=it))
