@@ -5,9 +5,13 @@ from W_r."""
 from __future__ import annotations
 
 import argparse
+import sys
+import time
+
+import pandas as pd
 
 from study.experiments.engine import add_engine_arguments, engine_from_args
-from study.experiments.robustness import robustness_study
+from study.experiments.robustness import robustness_study, run_cells, study_cells
 from study.io import write_csv
 from study.output.values import write_values
 
@@ -18,14 +22,26 @@ def main() -> int:
     p.add_argument("--base-seed", type=int, default=5000)
     p.add_argument("--out", default="results/tables/robustness.csv")
     p.add_argument("--values", default="experiments", help="area of results/values/ to write ('' = none)")
+    p.add_argument("--experiment", type=int, action="append", choices=(1, 2),
+                   help="only the cells of this experiment (repeatable; a subset writes the table only, no values)")
+    p.add_argument("--axis", action="append", choices=("noise", "intrinsic", "extrinsic"),
+                   help="only the cells of this axis (repeatable; a subset writes the table only, no values)")
     add_engine_arguments(p)
     args = p.parse_args()
+    cells = [c for c in study_cells() if (not args.experiment or c[0].number in args.experiment)
+             and (not args.axis or c[1] in args.axis)]
+    t0 = time.perf_counter()
     with engine_from_args(args) as eng:
-        print(f"robustness: {args.seeds} seeds per cell on {eng.describe()}", flush=True)
-        df, values = robustness_study(args.seeds, args.base_seed, progress=lambda m: print(m, flush=True), engine=eng)
+        print(f"robustness: {len(cells)} cells x {args.seeds} seeds on {eng.describe()}", flush=True)
+        if args.experiment or args.axis:
+            df, values = pd.DataFrame(run_cells(cells, args.seeds, args.base_seed, eng)), {}
+        else:
+            df, values = robustness_study(args.seeds, args.base_seed, progress=lambda m: print(m, flush=True),
+                                          engine=eng)
     write_csv(args.out, df)
-    if args.values:
+    if args.values and values:
         write_values(args.values, values)
+    print(f"robustness: {len(cells) * args.seeds} runs in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     print(df[["experiment", "axis", "level", "method", "accept_frac", "pos_median_mm", "ori_median_deg"]].to_string())
     return 0
 

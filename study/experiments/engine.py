@@ -33,7 +33,15 @@ dask task is long enough to pay for its scheduling; chunking does not change any
 (tqdm, on stderr) counts finished tasks when stderr is a terminal (``progress=True`` forces it).
 
 Scripts get ``--workers N`` and ``--scheduler ADDRESS`` from :func:`add_engine_arguments` and build the
-engine with :func:`engine_from_args`. Environment: :data:`ENV_WORKERS` (``STUDY_WORKERS``) sets the default
+engine with :func:`engine_from_args`. The local workers are spawned processes that import the main script
+as a module: its work must sit under ``if __name__ == "__main__":`` (as every ``scripts/*.py`` does).
+
+To move a sweep onto the engine: make its unit of work a module-level function of one picklable task that
+carries its own seed(s) (a cell of a table, or one seeded run), build the task list in the table's row order,
+call ``engine.map`` once for all of them (better balance than one map per cell), and assemble the table from
+the results in that order; give the study function an ``engine: Engine | None = None`` parameter (``None``:
+serial) and its script :func:`add_engine_arguments`. :mod:`study.experiments.calibration` (one task per cell)
+and :mod:`study.experiments.robustness` (one task per run) are the two patterns. Environment: :data:`ENV_WORKERS` (``STUDY_WORKERS``) sets the default
 worker count (``make reproduce`` runs its studies concurrently and gives each a share of the cores).
 """
 from __future__ import annotations
