@@ -47,17 +47,21 @@ results: setup $(RESULTS) $(FIGURES)
 
 # make reproduce, in three steps (each a no-op for what is up to date):
 # 1. the studies: every table, values file and CI reference, JOBS at a time (default: one per core). Scripts of
-#    one area share results/values/AREA.json under a lock (study.output.values); the Monte-Carlo sweeps also
-#    spread their own tasks over the cores (study.experiments.engine; STUDY_WORKERS, STUDY_SCHEDULER).
+#    one area share results/values/AREA.json under a lock (study.output.values). The Monte-Carlo sweeps run
+#    on SWEEP_WORKERS worker processes each (study.experiments.engine; STUDY_SCHEDULER for a dask cluster).
+#    Default: STUDY_WORKERS if set, else 1 (in-process): make's JOBS already fill the cores, more workers only
+#    oversubscribe them, and a task costs ~30 % more CPU in a dask worker than in-process (README, "Speed and
+#    scale"; on the 2-core machine: 137 s with 1, 180 s with 2). With more cores than studies, raise it.
 # 2. the figures, in two worker processes that import matplotlib once (make figures);
 # 3. the report, and a last make pass that only confirms that nothing is left.
-# The bytes do not depend on JOBS or on the number of workers.
+# The bytes do not depend on JOBS, SWEEP_WORKERS or the scheduler.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+SWEEP_WORKERS ?= $(or $(STUDY_WORKERS),1)
 STUDIES = $(filter-out $(FIGURES),$(RESULTS)) $(wildcard results/reference/*.json)
 
 reproduce: setup
 	@start=$$(date +%s); \
-	$(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
+	STUDY_WORKERS=$(SWEEP_WORKERS) $(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
 	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s"
