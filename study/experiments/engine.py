@@ -152,8 +152,10 @@ class Engine:
             if self.scheduler is not None:
                 self._client = Client(self.scheduler, set_as_default=False)
             else:
+                # no dashboard; the scheduler's small HTTP server (health routes) on a free port, not 8787
                 self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=None, silence_logs=logging.ERROR)
+                                             dashboard_address=None, silence_logs=logging.ERROR,
+                                             scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
                 self._client = Client(self._cluster, set_as_default=False)
         return self._client
 
