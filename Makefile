@@ -57,7 +57,9 @@ results: setup $(RESULTS) $(FIGURES)
 # The bytes do not depend on JOBS, SWEEP_WORKERS or the scheduler.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 SWEEP_WORKERS ?= $(or $(STUDY_WORKERS),1)
-STUDIES = $(filter-out $(FIGURES),$(RESULTS)) $(wildcard results/reference/*.json)
+# the two longest studies first, so that they start at once and the short ones fill the other job slots
+LONG_STUDIES := results/tables/calibration_accuracy.csv results/tables/robustness.csv
+STUDIES = $(LONG_STUDIES) $(filter-out $(FIGURES) $(LONG_STUDIES),$(RESULTS)) $(wildcard results/reference/*.json)
 
 reproduce: setup
 	@start=$$(date +%s); \
