@@ -64,15 +64,35 @@ include $(filter-out mk/deps.mk,$(sort $(wildcard mk/*.mk)))
 
 results: setup $(RESULTS) $(FIGURES)
 
+# make reproduce, in three steps (each a no-op for what is up to date):
+# 1. the studies: every table, values file and CI reference, JOBS at a time (default: one per core). Scripts of
+#    one area share results/values/AREA.json under a lock (study.output.values). The Monte-Carlo sweeps run
+#    on SWEEP_WORKERS worker processes each (study.experiments.engine; STUDY_SCHEDULER for a dask cluster).
+#    Default: STUDY_WORKERS if set, else 1 (in-process): make's JOBS already fill the cores, more workers only
+#    oversubscribe them, and a task costs ~30 % more CPU in a dask worker than in-process (README, "Speed and
+#    scale"; on the 2-core machine: 137 s with 1, 180 s with 2). With more cores than studies, raise it.
+# 2. the figures, in two worker processes that import matplotlib once (make figures);
+# 3. the report, and a last make pass that only confirms that nothing is left.
+# The bytes do not depend on JOBS, SWEEP_WORKERS or the scheduler.
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+SWEEP_WORKERS ?= $(or $(STUDY_WORKERS),1)
+# the two longest studies first, so that they start at once and the short ones fill the other job slots
+LONG_STUDIES := results/tables/calibration_accuracy.csv results/tables/robustness.csv
+STUDIES = $(LONG_STUDIES) $(filter-out $(FIGURES) $(LONG_STUDIES),$(RESULTS)) $(wildcard results/reference/*.json)
+
 reproduce: setup
 	@start=$$(date +%s); \
+	STUDY_WORKERS=$(SWEEP_WORKERS) $(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
+	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s"
 
-# Tables first, one at a time (study scripts read-modify-write results/values/*.json; a no-op when they are
-# cached). Then the figure scripts make finds out of date run in two worker processes that import matplotlib
-# once (scripts/run_figures.py; no figure script writes values or any other shared file); the last make call
-# only confirms that nothing is left.
+.PHONY: studies
+studies: $(STUDIES)
+
+# Tables first (a no-op when they are cached). Then the figure scripts make finds out of date run in two worker
+# processes that import matplotlib once (scripts/run_figures.py; no figure script writes values or any other
+# shared file); the last make call only confirms that nothing is left.
 figures: setup
 	@$(MAKE) -s --no-print-directory $(filter results/tables/%,$(RESULTS))
 	@$(PY) scripts/run_figures.py $$($(MAKE) -n --no-print-directory $(FIGURES) 2>/dev/null | grep -o 'scripts/[A-Za-z0-9_]*\.py')
