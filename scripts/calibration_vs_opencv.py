@@ -2,12 +2,12 @@
 rectangle, and given a unit square instead, against our closed form and refinement (no metric size)
 (:func:`study.experiments.real_study.opencv_peer_study`).
 
-Writes results/tables/calibration_vs_opencv.csv (accuracy and median time per calibration; the times, and their
-ratio to OpenCV given the metric rectangle measured in the same run, are the only columns that change between
-runs) and the peer_* values of area "real"; scripts/fig_calibration_vs_opencv.py draws the figure.
+Writes results/tables/calibration_vs_opencv.csv (accuracy per cell and method; the times are make bench's) and the
+peer_* values of area "real"; scripts/fig_calibration_vs_opencv.py draws the figure.
 """
 import argparse
 
+from study.experiments.engine import add_engine_arguments, engine_from_args
 from study.experiments.real_study import opencv_peer_study
 from study.io import write_csv
 from study.output.values import write_values
@@ -18,8 +18,10 @@ def main() -> None:
     ap.add_argument("--spec", default="scenes/calibration_c1.toml")
     ap.add_argument("--trials", type=int, default=40)
     ap.add_argument("--seed", type=int, default=20061001)
+    add_engine_arguments(ap)
     args = ap.parse_args()
-    df, values = opencv_peer_study(args.spec, trials=args.trials, seed=args.seed)
+    with engine_from_args(args) as engine:
+        df, values = opencv_peer_study(args.spec, trials=args.trials, seed=args.seed, engine=engine)
     write_csv("results/tables/calibration_vs_opencv.csv", df)
     write_values("real", values)
 

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from study.experiments.coverage import COUNTS, coverage_study
+from study.experiments.engine import add_engine_arguments, engine_from_args
 from study.io import write_csv
 from study.output.values import write_values
 
@@ -23,9 +24,11 @@ def main(argv=None) -> int:
         ap.add_argument(f"--{k}", type=int, default=v, help=f"cases per kind ({k}; default {v})")
     ap.add_argument("--out", default="results/tables")
     ap.add_argument("--no-values", action="store_true", help="do not write results/values/coverage.json")
+    add_engine_arguments(ap)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    df, vals = coverage_study(counts={k: getattr(args, k) for k in COUNTS}, progress=lambda m: print(m, flush=True))
+    with engine_from_args(args) as engine:
+        df, vals = coverage_study(counts={k: getattr(args, k) for k in COUNTS}, engine=engine)
     write_csv(Path(args.out) / "coverage.csv", df, float_format="%.6g")
     if not args.no_values:
         write_values("coverage", vals)

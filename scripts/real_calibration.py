@@ -8,6 +8,7 @@ and the values of area "real"; scripts/fig_real_calibration.py draws the figure 
 """
 import argparse
 
+from study.experiments.engine import add_engine_arguments, engine_from_args
 from study.experiments.real_study import real_calibration_study
 from study.io import write_csv
 from study.output.values import write_values
@@ -16,8 +17,10 @@ from study.output.values import write_values
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--images", default=None, help="folder of left01.jpg..left14.jpg (default: the mvtb-data package)")
+    add_engine_arguments(ap)
     args = ap.parse_args()
-    out = real_calibration_study(args.images)
+    with engine_from_args(args) as engine:
+        out = real_calibration_study(args.images, engine=engine)
     write_csv("results/tables/real_calibration.csv", out["calibration"])
     write_csv("results/tables/real_detection.csv", out["detection"])
     write_csv("results/tables/real_rotation.csv", out["rotation"])

@@ -31,7 +31,6 @@ table. Cost on the project's 2-core machine: about half a minute with the defaul
 from __future__ import annotations
 
 import math
-from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -40,6 +39,7 @@ from study.errors import StudyError
 from study.geometry.assessed import assess_calibration, assess_camera_pose, assess_line_pose
 from study.geometry.camera import C1, Intrinsics, project_world, rectangle_corners
 from study.geometry.so3 import angle_between_deg, angle_deg, exp, rot
+from study.experiments.engine import Engine
 from study.world.rig import Rig
 from study.world.specs import load_spec
 
@@ -180,6 +180,24 @@ class _Tally:
         return df[COLUMNS]
 
 
+class _Events:
+    """Records a task's :class:`_Tally` calls, to be replayed in task order into the one tally (the sweep runs its
+    tasks on :class:`study.experiments.engine.Engine`, possibly in other processes)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, tuple, dict]] = []
+
+    def refused(self, *args, **kw) -> None:
+        self.calls.append(("refused", args, kw))
+
+    def answer(self, *args, **kw) -> None:
+        self.calls.append(("answer", args, kw))
+
+    def replay(self, tally: _Tally) -> None:
+        for name, args, kw in self.calls:
+            getattr(tally, name)(*args, **kw)
+
+
 def _score_intrinsics(tally: _Tally, est: str, kind: str, seed: str, K: Intrinsics, values, ci, fixed,
                       warned: bool) -> None:
     truth = K.array
@@ -206,24 +224,27 @@ CAL_ESTIMATES = {  # name: (model, noise given, refine, camera)
 }
 
 
-def calibration_coverage(tally: _Tally, counts: dict, progress: Callable[[str], None] | None = None) -> None:
-    """Every calibration estimate on every kind (module docstring)."""
-    for kind in CAL_KINDS:
-        for case in range(counts["calibration"]):
-            for est, (model, given, ref, K) in CAL_ESTIMATES.items():
-                if ref and case >= counts["refine"]:
-                    continue
-                sc = calibration_case(kind, case, K)
-                pars = ("kx", "ky", "u0", "v0") if model != 1 else ("kx", "ky")
-                try:
-                    a = assess_calibration(sc["corners"], model, principal_point=(K.u0, K.v0) if model == 1 else None,
-                                           image_size=IMAGE_SIZE, noise_px=sc["sigma"] if given else None, refine=ref)
-                except StudyError:
-                    tally.refused(est, pars, kind, sc["seed"])
-                    continue
-                _score_intrinsics(tally, est, kind, sc["seed"], K, a.values, a.ci95, a.fixed, bool(a.warnings))
-        if progress is not None:
-            progress(f"  coverage: calibration kind {kind} done")
+def calibration_tasks(counts: dict) -> list[tuple[str, int, str]]:
+    """``(kind, case, estimate)`` of every calibration case, in the table's order."""
+    return [(kind, case, est) for kind in CAL_KINDS for case in range(counts["calibration"])
+            for est, (_, _, ref, _) in CAL_ESTIMATES.items() if not (ref and case >= counts["refine"])]
+
+
+def calibration_task(task: tuple[str, int, str]) -> _Events:
+    """One calibration estimate on one seeded scene (its seed comes from the kind and the case)."""
+    kind, case, est = task
+    model, given, ref, K = CAL_ESTIMATES[est]
+    ev = _Events()
+    sc = calibration_case(kind, case, K)
+    pars = ("kx", "ky", "u0", "v0") if model != 1 else ("kx", "ky")
+    try:
+        a = assess_calibration(sc["corners"], model, principal_point=(K.u0, K.v0) if model == 1 else None,
+                               image_size=IMAGE_SIZE, noise_px=sc["sigma"] if given else None, refine=ref)
+    except StudyError:
+        ev.refused(est, pars, kind, sc["seed"])
+        return ev
+    _score_intrinsics(ev, est, kind, sc["seed"], K, a.values, a.ci95, a.fixed, bool(a.warnings))
+    return ev
 
 
 # ------------------------------------------------------------------------------------------------ poses
@@ -256,47 +277,52 @@ def _rect_in_rig(rig: Rig, rng: np.random.Generator, a: float, b: float, tilt):
     raise StudyError("coverage: could not place a rectangle in both cameras")
 
 
-def pose_coverage(tally: _Tally, rig: Rig, counts: dict, progress: Callable[[str], None] | None = None) -> None:
-    """R_1w, R_12 (two cameras) and t_1 (one camera, size given) of seeded rectangles (module docstring)."""
+def pose_tasks(counts: dict) -> list[tuple[int, int]]:
+    """``(kind index, case)`` of every camera-pose case, in the table's order."""
+    return [(kc, case) for kc in range(len(POSE_KINDS)) for case in range(counts["pose"])]
+
+
+def pose_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
+    """R_1w, R_12 (two cameras) and t_1 (one camera, size given) of one seeded rectangle (module docstring)."""
+    kc, case = task
+    rig = load_spec("pose_two_cameras") if rig is None else rig
+    kind, p = list(POSE_KINDS.items())[kc]
     K1, K2 = rig.cameras[0].intrinsics, rig.cameras[1].intrinsics
-    for kc, (kind, p) in enumerate(POSE_KINDS.items()):
-        for case in range(counts["pose"]):
-            seed = [SEED, _CODES["pose"], kc, case]
-            rng = np.random.default_rng(seed)
-            sd = "/".join(map(str, seed))
-            sigma = float(rng.choice(SIGMAS))
-            a, b = 150.0 * p["scale"], 100.0 * p["scale"]
-            R, ctr, X = _rect_in_rig(rig, rng, a, b, p["tilt"])
-            uv1 = rig.view(X, 1)[0] + rng.normal(0, sigma, (4, 2))
-            uv2 = rig.view(X, 2)[0] + rng.normal(0, sigma, (4, 2))
-            R1w = rig.cameras[0].R @ R  # rectangle axes in camera 1
-            R2w = rig.cameras[1].R @ R
-            try:
-                ans = assess_camera_pose(uv1, K1, uv2, K2, noise_px=sigma)
-            except StudyError:
-                tally.refused("camera_pose_R1w", ("angle",), kind, sd)
-                tally.refused("camera_pose_R12", ("angle",), kind, sd)
-            else:
-                w = bool(ans.warnings)
-                e1 = float(angle_deg(ans.cameras[0].R, R1w))
-                tally.answer("camera_pose_R1w", "angle", kind, sd, e1 <= ans.cameras[0].bound95_deg, w,
-                             e1 > OFF_ANGLE_DEG)
-                e12 = float(angle_deg(ans.R12, R1w @ R2w.T))
-                tally.answer("camera_pose_R12", "angle", kind, sd, e12 <= ans.R12_bound95_deg, w, e12 > OFF_ANGLE_DEG)
-            t1 = rig.cameras[0].R @ ctr + rig.cameras[0].t
-            try:
-                one = assess_camera_pose(uv1, K1, noise_px=sigma, half_sides=(a, b))
-            except StudyError:
-                tally.refused("camera_pose_t1", ("t",), kind, sd)
-                continue
-            cam = one.cameras[0]
-            d = cam.t - t1
-            m2 = float(d @ np.linalg.solve(cam.t_cov, d)) if np.all(np.isfinite(cam.t_cov)) else math.inf
-            # 95 % ellipsoid of a 3-D Gaussian: chi2_3(0.95) = 7.815
-            tally.answer("camera_pose_t1", "t", kind, sd, m2 <= 7.8147, bool(one.warnings),
-                         float(np.linalg.norm(d) / np.linalg.norm(t1)) > 0.5)
-        if progress is not None:
-            progress(f"  coverage: camera-pose kind {kind} done")
+    ev = _Events()
+    seed = [SEED, _CODES["pose"], kc, case]
+    rng = np.random.default_rng(seed)
+    sd = "/".join(map(str, seed))
+    sigma = float(rng.choice(SIGMAS))
+    a, b = 150.0 * p["scale"], 100.0 * p["scale"]
+    R, ctr, X = _rect_in_rig(rig, rng, a, b, p["tilt"])
+    uv1 = rig.view(X, 1)[0] + rng.normal(0, sigma, (4, 2))
+    uv2 = rig.view(X, 2)[0] + rng.normal(0, sigma, (4, 2))
+    R1w = rig.cameras[0].R @ R  # rectangle axes in camera 1
+    R2w = rig.cameras[1].R @ R
+    try:
+        ans = assess_camera_pose(uv1, K1, uv2, K2, noise_px=sigma)
+    except StudyError:
+        ev.refused("camera_pose_R1w", ("angle",), kind, sd)
+        ev.refused("camera_pose_R12", ("angle",), kind, sd)
+    else:
+        w = bool(ans.warnings)
+        e1 = float(angle_deg(ans.cameras[0].R, R1w))
+        ev.answer("camera_pose_R1w", "angle", kind, sd, e1 <= ans.cameras[0].bound95_deg, w, e1 > OFF_ANGLE_DEG)
+        e12 = float(angle_deg(ans.R12, R1w @ R2w.T))
+        ev.answer("camera_pose_R12", "angle", kind, sd, e12 <= ans.R12_bound95_deg, w, e12 > OFF_ANGLE_DEG)
+    t1 = rig.cameras[0].R @ ctr + rig.cameras[0].t
+    try:
+        one = assess_camera_pose(uv1, K1, noise_px=sigma, half_sides=(a, b))
+    except StudyError:
+        ev.refused("camera_pose_t1", ("t",), kind, sd)
+        return ev
+    cam = one.cameras[0]
+    d = cam.t - t1
+    m2 = float(d @ np.linalg.solve(cam.t_cov, d)) if np.all(np.isfinite(cam.t_cov)) else math.inf
+    # 95 % ellipsoid of a 3-D Gaussian: chi2_3(0.95) = 7.815
+    ev.answer("camera_pose_t1", "t", kind, sd, m2 <= 7.8147, bool(one.warnings),
+              float(np.linalg.norm(d) / np.linalg.norm(t1)) > 0.5)
+    return ev
 
 
 def _lines(rig: Rig, rng: np.random.Generator, n: int, near_epipolar: bool):
@@ -334,45 +360,58 @@ def _lines(rig: Rig, rng: np.random.Generator, n: int, near_epipolar: bool):
     return p1, p2, L
 
 
-def line_coverage(tally: _Tally, rig: Rig, counts: dict, progress: Callable[[str], None] | None = None) -> None:
-    """Line directions, line by line (module docstring)."""
+def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
+    """Line directions of one kind, line by line (module docstring); ``task = (kind index, lines)``."""
+    kc, n_lines = task
+    rig = load_spec("pose_two_cameras") if rig is None else rig
+    kind = LINE_KINDS[kc]
     K1, K2 = rig.cameras[0].intrinsics, rig.cameras[1].intrinsics
-    for kc, kind in enumerate(LINE_KINDS):
-        seed = [SEED, _CODES["lines"], kc]
-        rng = np.random.default_rng(seed)
-        sd = "/".join(map(str, seed))
-        p1, p2, Lt = _lines(rig, rng, counts["lines"], kind == "near_epipolar")
-        sig = rng.choice(SIGMAS, len(p1))
-        for s in SIGMAS:
-            sel = np.flatnonzero(sig == s)
-            if not len(sel):
+    counts = {"lines": n_lines}
+    ev = _Events()
+    seed = [SEED, _CODES["lines"], kc]
+    rng = np.random.default_rng(seed)
+    sd = "/".join(map(str, seed))
+    p1, p2, Lt = _lines(rig, rng, counts["lines"], kind == "near_epipolar")
+    sig = rng.choice(SIGMAS, len(p1))
+    for s in SIGMAS:
+        sel = np.flatnonzero(sig == s)
+        if not len(sel):
+            continue
+        q1 = p1[sel] + rng.normal(0, s, p1[sel].shape)
+        q2 = p2[sel] + rng.normal(0, s, p2[sel].shape)
+        ans = assess_line_pose(q1, q2, K1, K2, rig.R_12, noise_px=float(s))
+        for k in range(len(sel)):
+            if ans.status[k] != "ok":
+                ev.refused("line_pose_direction", ("angle",), kind, sd)
                 continue
-            q1 = p1[sel] + rng.normal(0, s, p1[sel].shape)
-            q2 = p2[sel] + rng.normal(0, s, p2[sel].shape)
-            ans = assess_line_pose(q1, q2, K1, K2, rig.R_12, noise_px=float(s))
-            for k in range(len(sel)):
-                if ans.status[k] != "ok":
-                    tally.refused("line_pose_direction", ("angle",), kind, sd)
-                    continue
-                e = float(angle_between_deg(ans.directions[k], Lt[sel[k]]))
-                tally.answer("line_pose_direction", "angle", kind, sd, e <= ans.bound95_deg[k], bool(ans.warnings[k]),
-                             e > OFF_ANGLE_DEG)
-        if progress is not None:
-            progress(f"  coverage: line-pose kind {kind} done")
+            e = float(angle_between_deg(ans.directions[k], Lt[sel[k]]))
+            ev.answer("line_pose_direction", "angle", kind, sd, e <= ans.bound95_deg[k], bool(ans.warnings[k]),
+                         e > OFF_ANGLE_DEG)
+    return ev
+
+
+def _task(task: tuple) -> _Events:
+    """The engine's task function: ``("calibration" | "pose" | "lines", sub-task)``."""
+    what, sub = task
+    return {"calibration": calibration_task, "pose": pose_task, "lines": line_task}[what](sub)
 
 
 # ------------------------------------------------------------------------------------------------ the study
-def coverage_study(rig: Rig | None = None, counts: dict | None = None,
-                   progress: Callable[[str], None] | None = None) -> tuple[pd.DataFrame, dict]:
+def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> tuple[pd.DataFrame, dict]:
     """The whole study: ``(table, values)``; the table has one row per (estimate, parameter, kind) and an ``all``
     row per (estimate, parameter); the values (area ``coverage``) are the ``all`` coverages, the refusal and warning
-    fractions and the count of answers more than 50 % off without a warning."""
-    rig = load_spec("pose_two_cameras") if rig is None else rig
+    fractions and the count of answers more than 50 % off without a warning.
+
+    The cases are seeded tasks run by ``engine`` (:class:`study.experiments.engine.Engine`; ``None``: serially in
+    this process); their results are tallied in task order, so the table's bytes do not depend on the workers.
+    The rig is ``scenes/pose_two_cameras.toml``."""
     counts = {**COUNTS, **(counts or {})}
+    tasks = ([("calibration", t) for t in calibration_tasks(counts)] + [("pose", t) for t in pose_tasks(counts)]
+             + [("lines", (kc, counts["lines"])) for kc in range(len(LINE_KINDS))])
+    eng = Engine(workers=1) if engine is None else engine
     tally = _Tally()
-    calibration_coverage(tally, counts, progress)
-    pose_coverage(tally, rig, counts, progress)
-    line_coverage(tally, rig, counts, progress)
+    for ev in eng.map(_task, tasks, desc="coverage"):
+        ev.replay(tally)
     df = tally.table()
     allr = df[df.kind == "all"]
     vals: dict = {}

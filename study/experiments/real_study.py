@@ -34,6 +34,7 @@ from study.geometry.calibration import calibrate
 from study.geometry.refine import refine
 from study.geometry.so3 import angle_deg
 from study.geometry.vanishing import fit_line_robust
+from study.experiments.engine import Engine
 from study.experiments.real import (Distortion, ImageFeatures, RealCalibration, detect_features, features_to_views,
                                     self_calibrate, view_rotation)
 from study.world.photo import read_photo
@@ -87,11 +88,27 @@ def errors_vs(K: Sequence[float], ref: Sequence[float]) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------------------- the study
-def detect_photos(photos: dict[str, np.ndarray]) -> tuple[list[ImageFeatures], list[ImageFeatures]]:
-    """(card features, chessboard features) of every photograph (failures kept with their reason)."""
-    cards = [detect_features(img, n, "rectangle") for n, img in photos.items()]
-    boards = [detect_features(img, n, "chessboard", pattern=(9, 6)) for n, img in photos.items()]
-    return cards, boards
+def detect_task(task: tuple[str, str, str]) -> tuple[ImageFeatures, tuple[int, int]]:
+    """Features of one photograph and its size ``(W, H)``: ``task = (path, name, target)``, target "rectangle" or
+    "chessboard"."""
+    path, name, target = task
+    img = read_photo(path)
+    feats = detect_features(img, name, target, pattern=(9, 6)) if target == "chessboard" else \
+        detect_features(img, name, target)
+    return feats, (int(img.shape[1]), int(img.shape[0]))
+
+
+def detect_photos(directory: str | Path | None = None, names: Sequence[str] = PHOTOS,
+                  engine: Engine | None = None) -> tuple[list[ImageFeatures], list[ImageFeatures], set]:
+    """(card features, chessboard features, image sizes) of the photographs ``NAME.jpg`` of ``directory`` (default
+    :func:`image_dir`; failures kept with their reason), one task of ``engine`` per photograph and target (``None``:
+    serial)."""
+    d = Path(directory) if directory is not None else image_dir()
+    tasks = [(str(d / f"{n}.jpg"), n, target) for target in ("rectangle", "chessboard") for n in names]
+    eng = Engine(workers=1) if engine is None else engine
+    out = eng.map(detect_task, tasks, desc="photographs")
+    feats = [f for f, _ in out]
+    return feats[:len(names)], feats[len(names):], {s for _, s in out}
 
 
 def calibrate_features(features: Sequence[ImageFeatures], image_size: tuple[int, int],
@@ -127,15 +144,14 @@ def _rotation_stats(Rs: np.ndarray, Rc: np.ndarray) -> dict[str, float]:
             "rel_max_deg": float(np.max(rel))}
 
 
-def real_calibration_study(directory: str | Path | None = None) -> dict:
+def real_calibration_study(directory: str | Path | None = None, engine: Engine | None = None) -> dict:
     """The real-photograph study (module doc). Returns ``{"calibration", "detection", "rotation": DataFrame,
-    "values": dict}`` for ``results/tables/real_*.csv`` and ``results/values/real.json``."""
-    photos = load_photos(directory)
-    size = {(im.shape[1], im.shape[0]) for im in photos.values()}
+    "values": dict}`` for ``results/tables/real_*.csv`` and ``results/values/real.json``. The detection of every
+    photograph is a task of ``engine`` (:class:`study.experiments.engine.Engine`; ``None``: serial)."""
+    cards, boards, size = detect_photos(directory, engine=engine)
     if len(size) != 1:
         raise InputError(f"photographs: expected one image size, got {sorted(size)}")
     size = size.pop()
-    cards, boards = detect_photos(photos)
     refs = {key: opencv_reference(boards, size, flags) for key, flags in OPENCV_MODELS.items()}
     ref = refs["k1k2p1p2k3"]
     cv_map = Distortion.known(ref["K"], ref["dist"])
@@ -149,12 +165,12 @@ def real_calibration_study(directory: str | Path | None = None) -> dict:
     for key, r in refs.items():
         e = errors_vs(r["K"], ref["K"])
         rows.append({"image_set": "chessboard", "method": f"OpenCV calibrateCamera, metric board, {key}",
-                     "stage": "reference", "views_used": len(r["names"]), "views_total": len(photos),
+                     "stage": "reference", "views_used": len(r["names"]), "views_total": len(PHOTOS),
                      "kx": r["K"][0], "ky": r["K"][1], "u0": r["K"][2], "v0": r["K"][3], **e,
                      "k1": r["dist"][0], "k2": r["dist"][1], "rejected": "",
                      **{f"sd_{k}": s for k, s in zip(("kx", "ky", "u0", "v0"), r["sd"])}, "rms_px": r["rms_px"]})
     for (image_set, method), cal in runs.items():
-        rows += _rows(image_set, method, cal, ref, len(photos))
+        rows += _rows(image_set, method, cal, ref, len(PHOTOS))
     calib = pd.DataFrame(rows)
     # detection and straightness per photograph
     det = []
@@ -181,7 +197,7 @@ def real_calibration_study(directory: str | Path | None = None) -> dict:
         rot_rows.append({"image_set": "chessboard", "method": method, **_rotation_stats(Rs, Rc)})
     rotation = pd.DataFrame(rot_rows)
     return {"calibration": calib, "detection": detection, "rotation": rotation,
-            "values": _values(calib, detection, rotation, len(photos))}
+            "values": _values(calib, detection, rotation, len(PHOTOS))}
 
 
 def overlay_examples(names: Sequence[str] = ("left02", "left05", "left12"), directory: str | Path | None = None):
@@ -192,8 +208,8 @@ def overlay_examples(names: Sequence[str] = ("left02", "left05", "left12"), dire
     for n in names:
         if n not in photos:
             raise InputError(f"overlay_examples: {n!r} is not one of the photographs {sorted(photos)}")
-    size = next(iter(photos.values())).shape[1::-1]
-    cards, boards = detect_photos(photos)
+    cards, boards, sizes = detect_photos(directory, names=list(photos))
+    size = next(iter(sizes))
     cals = [calibrate_features(cards, size), calibrate_features(boards, size)]
     keys = list(photos)
     return list(photos.values()), [cards, boards], cals, [keys.index(n) for n in names], ["card", "chessboard"]
@@ -256,46 +272,61 @@ def _opencv_calibrate(corners: np.ndarray, obj: np.ndarray, size: tuple[int, int
     return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]])
 
 
-def opencv_peer_study(spec: str = "scenes/calibration_c1.toml", sigmas: Sequence[float] = (0.1, 0.5, 1.0),
-                      n_views: Sequence[int] = (6, 12, 20), trials: int = 40, seed: int = 20061001) -> tuple[pd.DataFrame, dict]:
-    """Our closed form and refinement against OpenCV on the same synthetic views (module doc).
+PEER_METHODS = ("closed form", "refinement", "OpenCV, metric rectangle", "OpenCV, unit square")
 
-    Per cell (noise sigma, number of views) and method: RMS over the trials of the kx, ky errors (%) and
-    principal-point errors (px) and the failure count. Every draw from ``seed``. (Times are not part of a
-    reproduced table, whose bytes must not change between runs: ``make bench`` measures the refinement against
-    ``cv2.calibrateCamera``, scripts/bench_calibration.py.)"""
+
+def opencv_peer_cell(task: tuple[str, int, float, int, list[int]]) -> list[dict]:
+    """One cell (views, sigma) of :func:`opencv_peer_study`: ``task = (spec, n_views, sigma, trials, seed)``, its own
+    seed (a list for ``numpy.random.default_rng``); one row per method."""
+    spec, n, sigma, trials, seed = task
     seq = load_spec(spec)
     K0 = seq.camera.array
     obj_metric = np.c_[seq.corners_w[:, :2], np.zeros(4)]
     obj_square = np.c_[np.array([[1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0], [1.0, -1.0]]), np.zeros(4)]
     rng = np.random.default_rng(seed)
+    errs = {m: [] for m in PEER_METHODS}
+    fails = {m: 0 for m in errs}
+    for _ in range(trials):
+        R, t = seq.sample(n, rng)
+        c = seq.project(R, t) + rng.normal(0.0, sigma, (n, 4, 2))
+        for m in errs:
+            try:
+                if m == "closed form":
+                    K = calibrate(c, 4).array
+                elif m == "refinement":
+                    K = refine(c, calibrate(c, 4), 4).intrinsics.array
+                elif m == "OpenCV, metric rectangle":
+                    K = _opencv_calibrate(c, obj_metric, seq.image_size)
+                else:
+                    K = _opencv_calibrate(c, obj_square, seq.image_size)
+            except (StudyError, cv2.error):
+                fails[m] += 1
+                continue
+            errs[m].append(list(errors_vs(K, K0).values()))
     rows = []
-    for n in n_views:
-        for sigma in sigmas:
-            errs = {m: [] for m in ("closed form", "refinement", "OpenCV, metric rectangle", "OpenCV, unit square")}
-            fails = {m: 0 for m in errs}
-            for _ in range(trials):
-                R, t = seq.sample(n, rng)
-                c = seq.project(R, t) + rng.normal(0.0, sigma, (n, 4, 2))
-                for m in errs:
-                    try:
-                        if m == "closed form":
-                            K = calibrate(c, 4).array
-                        elif m == "refinement":
-                            K = refine(c, calibrate(c, 4), 4).intrinsics.array
-                        elif m == "OpenCV, metric rectangle":
-                            K = _opencv_calibrate(c, obj_metric, seq.image_size)
-                        else:
-                            K = _opencv_calibrate(c, obj_square, seq.image_size)
-                    except (StudyError, cv2.error):
-                        fails[m] += 1
-                        continue
-                    errs[m].append(list(errors_vs(K, K0).values()))
-            for m, e in errs.items():
-                e = np.array(e) if e else np.full((1, 4), np.nan)
-                rms = np.sqrt(np.mean(e ** 2, axis=0))
-                rows.append({"views": n, "sigma_px": sigma, "method": m, "trials": trials, "failures": fails[m],
-                             "kx_rms_pct": rms[0], "ky_rms_pct": rms[1], "u0_rms_px": rms[2], "v0_rms_px": rms[3]})
+    for m, e in errs.items():
+        e = np.array(e) if e else np.full((1, 4), np.nan)
+        rms = np.sqrt(np.mean(e ** 2, axis=0))
+        rows.append({"views": n, "sigma_px": sigma, "method": m, "trials": trials, "failures": fails[m],
+                     "kx_rms_pct": rms[0], "ky_rms_pct": rms[1], "u0_rms_px": rms[2], "v0_rms_px": rms[3],
+                     "seed": "/".join(map(str, seed))})
+    return rows
+
+
+def opencv_peer_study(spec: str = "scenes/calibration_c1.toml", sigmas: Sequence[float] = (0.1, 0.5, 1.0),
+                      n_views: Sequence[int] = (6, 12, 20), trials: int = 40, seed: int = 20061001,
+                      engine: Engine | None = None) -> tuple[pd.DataFrame, dict]:
+    """Our closed form and refinement against OpenCV on the same synthetic views (module doc).
+
+    Per cell (noise sigma, number of views) and method: RMS over the trials of the kx, ky errors (%) and
+    principal-point errors (px) and the failure count. Each cell is a seeded task (``[seed, views, 1000 sigma]``,
+    recorded in the table) of ``engine`` (:class:`study.experiments.engine.Engine`; ``None``: serial). (Times are not
+    part of a reproduced table, whose bytes must not change between runs: ``make bench`` measures the refinement
+    against ``cv2.calibrateCamera``, scripts/bench_calibration.py.)"""
+    tasks = [(spec, int(n), float(sigma), int(trials), [int(seed), int(n), int(round(1000 * sigma))])
+             for n in n_views for sigma in sigmas]
+    eng = Engine(workers=1) if engine is None else engine
+    rows = [r for cell in eng.map(opencv_peer_cell, tasks, desc="OpenCV peer") for r in cell]
     df = pd.DataFrame(rows)
 
     n0, s0 = list(n_views)[len(n_views) // 2], list(sigmas)[len(sigmas) // 2]  # the values' cell: 12 views, 0.5 px

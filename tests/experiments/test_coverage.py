@@ -19,3 +19,17 @@ def test_reduced_coverage_run():
     again = calibration_case("copies", 2)
     assert np.array_equal(again["corners"], calibration_case("copies", 2)["corners"])
     assert again["seed"].startswith("20060511/1/")
+
+
+def test_same_table_on_one_and_two_workers():
+    """The study's cases run as seeded tasks on the sweep engine: serially and on a local cluster of 2 workers the
+    table is the same, byte for byte."""
+    from study.experiments.engine import Engine
+
+    small = {"calibration": 1, "refine": 1, "pose": 2, "lines": 10}
+    out = []
+    for workers in (1, 2):
+        with Engine(workers=workers, progress=False) as eng:
+            df, _ = coverage_study(counts=small, engine=eng)
+        out.append(df.to_csv(index=False, float_format="%.6g").encode())
+    assert out[0] == out[1] and out[0].count(b"\n") > 20
