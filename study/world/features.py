@@ -299,6 +299,10 @@ def _median(x: np.ndarray) -> float:
     return 0.5 * float(p[k - 1] + p[k])
 
 
+#: A side's line RMS above both of these (px; and times the median of the four sides) means it is not one edge.
+SIDE_RMS_MIN_PX, SIDE_RMS_RATIO = 0.3, 5.0
+
+
 def _fit_line(pts: np.ndarray, name: str, side: str) -> tuple[np.ndarray, np.ndarray, float]:
     """TLS line of one side with two rounds of 3-MAD outlier rejection (floor 0.25 px)."""
     if len(pts) < 4:
@@ -586,6 +590,13 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
         fitted.append(-ln if ln[:2] @ normals[k] < 0 else ln)
         epts.append(kept)
         rms.append(r)
+    # a side whose edge points do not lie on one line as well as the others' do took in another edge (an occluder's
+    # side run along it, as a tool over a corner): its line, and the two corners on it, would be off by pixels
+    rms_a = np.array(rms)
+    worst = int(np.argmax(rms_a))
+    if rms_a[worst] > max(SIDE_RMS_MIN_PX, SIDE_RMS_RATIO * float(np.median(rms_a))):
+        raise FeatureError(f"{name}: side {worst + 1} is not one straight edge (line RMS {rms_a[worst]:.2f} px against "
+                           f"{float(np.median(rms_a)):.2f} px of the others): occluded or not a quadrilateral")
     corners = np.array([_intersect(fitted[i], fitted[(i + 1) % 4]) for i in range(4)])
     # coverage check: the quad must explain the region; occluders are tolerated if every side keeps at
     # least half of its edge points, background-coloured notches (not a quadrilateral) are not
