@@ -5,7 +5,7 @@
 #   make figures     redraw figures from the cached tables
 #   make references  regenerate the CI accuracy references under results/reference/
 #   make lock        re-resolve requirements.lock (exact versions + hashes) from pyproject.toml
-#   make runtime     time a full reproduce from clean results; the report's environment section reads it
+#   make runtime     time make reproduce with every table and figure removed; the report's environment section reads it
 # Results are file targets: only what changed since the last run (a script, a module it imports, a scene
 # spec it names) is rerun. Each study adds its targets in mk/*.mk; a rule's module prerequisites come from
 # the script's import closure, generated into mk/deps.mk by mk/deps.py ($(call py,scripts/NAME.py) is the
@@ -71,18 +71,22 @@ results: setup $(RESULTS) $(FIGURES)
 #    Default: STUDY_WORKERS if set, else 1 (in-process): make's JOBS already fill the cores, more workers only
 #    oversubscribe them, and a task costs ~30 % more CPU in a dask worker than in-process (README, "Speed and
 #    scale"; on the 2-core machine: 137 s with 1, 180 s with 2). With more cores than studies, raise it.
+#    OpenCV's own thread pool is held at one thread per study (OPENCV_FOR_THREADS_NUM=1) for the same reason:
+#    two threads per calibrateCamera call cost 60 % more CPU for the same wall time (the same bytes either way).
 # 2. the figures, in two worker processes that import matplotlib once (make figures);
 # 3. the report, and a last make pass that only confirms that nothing is left.
 # The bytes do not depend on JOBS, SWEEP_WORKERS or the scheduler.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 SWEEP_WORKERS ?= $(or $(STUDY_WORKERS),1)
-# the two longest studies first, so that they start at once and the short ones fill the other job slots
-LONG_STUDIES := results/tables/calibration_accuracy.csv results/tables/robustness.csv
+# the longest studies first (longest first: robustness ~45 s, the ledger's control cells and the coverage
+# study ~30 s each, calibration accuracy ~20 s), so that the short ones fill the job slots at the end
+LONG_STUDIES := results/tables/robustness.csv results/tables/claims_control.csv results/tables/coverage.csv \
+	results/tables/calibration_accuracy.csv
 STUDIES = $(LONG_STUDIES) $(filter-out $(FIGURES) $(LONG_STUDIES),$(RESULTS)) $(wildcard results/reference/*.json)
 
 reproduce: setup
 	@start=$$(date +%s); \
-	STUDY_WORKERS=$(SWEEP_WORKERS) $(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
+	STUDY_WORKERS=$(SWEEP_WORKERS) OPENCV_FOR_THREADS_NUM=$${OPENCV_FOR_THREADS_NUM:-1} $(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
 	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s"

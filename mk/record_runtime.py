@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Record the machine and the run time of a full `make reproduce` as results/runtime.json.
 
-Only `make runtime` runs this (after timing `make clean-results results report`); the report's environment section
+Only `make runtime` runs this (after timing `make reproduce` from removed tables and figures); the report's environment section
 reads the file, so the run time appears in the report without every `make reproduce` rewriting it (reruns stay
 byte-identical). Standard library only; the file is written atomically. Usage:
 ``python3 mk/record_runtime.py --seconds N [--out results/runtime.json]``.

@@ -48,10 +48,12 @@ report: paper/REPORT.md
 
 # The report's environment section reads the machine and the run time of a full reproduce from
 # results/runtime.json, which only this target writes (so `make reproduce` and `make report` stay byte-identical
-# reruns): it removes the cached results, times `make results report` from scratch, records the time and the
-# machine (scripts/record_runtime.py) and rebuilds the report. ~5-8 min on the 2-core machine.
+# reruns): it removes the cached tables, figures and render cache (not the benchmarks), times `make reproduce`
+# from there (the same parallel run a user gets; set-up excluded, it is done first), records the time and the
+# machine (mk/record_runtime.py) and rebuilds the report. About 2-4 min on the 2-core machine.
 runtime: setup
-	@start=$$(date +%s); \
-	$(MAKE) --no-print-directory clean-results && $(MAKE) --no-print-directory results report && \
+	@rm -rf results/tables results/figures results/cache; \
+	start=$$(date +%s); \
+	$(MAKE) --no-print-directory reproduce && \
 	$(PY) mk/record_runtime.py --seconds $$(( $$(date +%s) - start )) --out results/runtime.json && \
 	$(MAKE) --no-print-directory report

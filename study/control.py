@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from study.errors import DegenerateGeometryError, InputError
 from study.geometry.camera import back_project
-from study.geometry.so3 import axis_angle, rot
+from study.geometry.so3 import axis_angle, cross, rot
 
 #: ``1R_r`` when C1's axes are parallel to W_r's (Sec. V-A): robot x is image right (x_c = x_r), robot z is
 #: image up (y_c = -z_r), so C1 looks along robot +y (z_c = y_r). Columns: W_r's axes written in C1.
@@ -57,16 +57,16 @@ class ControlSettings:
 def _unit(v: np.ndarray, name: str) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
-    if not np.all(np.isfinite(v)):
+    if not np.isfinite(v).all():
         raise InputError(f"{name}: contains a non-finite number")
-    if np.any(n < 1e-12):
+    if (n < 1e-12).any():
         raise DegenerateGeometryError(f"{name}: zero-length vector has no direction")
     return v / n
 
 
 def _rot(R: np.ndarray, name: str) -> np.ndarray:
     R = np.asarray(R, dtype=float)
-    if R.shape[-2:] != (3, 3) or not np.all(np.isfinite(R)):
+    if R.shape[-2:] != (3, 3) or not np.isfinite(R).all():
         raise InputError(f"{name}: expected finite rotation matrices (..., 3, 3), got shape {R.shape}")
     return R
 
@@ -107,7 +107,7 @@ def rotation_from_edges(dirs_x: np.ndarray, dirs_y: np.ndarray) -> np.ndarray:
     o = _unit(np.mean(_unit(dirs_y, "dirs_y").reshape(-1, 3), axis=0), "mean y direction")
     if abs(float(n @ o)) > np.cos(np.radians(30.0)):
         raise DegenerateGeometryError("object sides: the two side directions are nearly parallel")
-    a = _unit(np.cross(n, o), "object normal")
+    a = _unit(cross(n, o), "object normal")
     M = np.stack([n, o, a], axis=1)
     U, _, Vt = np.linalg.svd(M)
     return U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
@@ -121,7 +121,7 @@ def direction_alignment(a_em: np.ndarray, a_r: np.ndarray) -> tuple[np.ndarray, 
     raise :class:`DegenerateGeometryError`.
     """
     a_em, a_r = _unit(a_em, "a_em"), _unit(a_r, "a_r")
-    c = np.cross(a_em, a_r)
+    c = cross(a_em, a_r)
     s = np.linalg.norm(c, axis=-1)
     theta = np.arctan2(s, np.einsum("...i,...i->...", a_em, a_r))
     if np.any((s < 1e-9) & (theta > 1.0)):

@@ -30,6 +30,7 @@ from study.world.features import detect_box_faces
 from study.world.primitives import Box, box_corners
 from study.world.render import Renderer
 from study.world.sampling import CalibrationSequence
+from study.geometry.so3 import cross
 
 #: the random streams of this module (second element of ``default_rng([spec seed, stream])``)
 STREAMS = {"minimal_views": 199, "metric_free": 198, "metric_free_sizes": 197}
@@ -258,7 +259,7 @@ def box_faces_truth(K: Intrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     vis = []
     for f in faces:
         P = C[list(f)]
-        nrm = np.cross(P[1] - P[0], P[3] - P[0])
+        nrm = cross(P[1] - P[0], P[3] - P[0])
         if (eye - P.mean(0)) @ nrm > 0:
             vis.append(project_world(P, R, t, K))
     return np.array(vis), R, t, box

@@ -27,7 +27,7 @@ from study import control as ctl
 from study.geometry import sensitivity as sens
 from study.geometry.camera import C1, C2, Intrinsics, back_project, project_world
 from study.geometry.pose import cuboid_rotation, interpretation_plane_angle_deg, line_direction
-from study.geometry.so3 import angle_between_deg, angle_deg, axis_angle, rot
+from study.geometry.so3 import angle_between_deg, angle_deg, axis_angle, cross, rot
 from study.experiments.pose import sample_parallels
 from study.world.primitives import box_corners
 from study.world.rig import Rig
@@ -112,7 +112,7 @@ def plane_and_cuboid_chain(rig: Rig) -> dict:
         D = line_direction(p1, p2, K1, K2, R12)
         ranks[k] = _rank(D)
         if ranks[k] == 2:
-            n = np.cross(D[0], D[1])
+            n = cross(D[0], D[1])
             n_true = Rc1 @ Rp[:, 2]
             err = float(min(angle_between_deg(n, n_true), angle_between_deg(-n, n_true)))
     vals["plane_chain_min_points"] = {
@@ -133,7 +133,7 @@ def plane_and_cuboid_chain(rig: Rig) -> dict:
     E = cuboid_rotation(D[0], D[1], D[2])
     truth = Rc1 @ box_R
     e3 = float(angle_deg(E, truth))
-    E2 = cuboid_rotation(D[0], D[1], np.cross(D[0], D[1]))
+    E2 = cuboid_rotation(D[0], D[1], cross(D[0], D[1]))
     e2 = float(angle_deg(E2, truth))
     vals["cuboid_chain_error_deg"] = {
         "value": e3, "note": f"cuboid pose from three edges of a 160 x 100 x 120 mm box at scenes/{rig.name}.toml's target, each direction from "
@@ -230,7 +230,7 @@ def _reaim(R: np.ndarray, old_centre: np.ndarray, new_centre: np.ndarray, target
     its optical axis on ``target``."""
     a = (target - old_centre) / np.linalg.norm(target - old_centre)
     b = (target - new_centre) / np.linalg.norm(target - new_centre)
-    ax = np.cross(a, b)
+    ax = cross(a, b)
     s = np.linalg.norm(ax)
     if s < 1e-15:
         return R
@@ -262,7 +262,7 @@ def moving_camera_cure(rig: Rig, shift_mm: float = 250.0, sigma: float = 0.2, tr
     ang = interpretation_plane_angle_deg(p1, p2, K1, K2, R12)
     sel = np.flatnonzero(ok & (ang < 0.5))
     # camera 1's interpretation plane normal, in the rig frame
-    nrm = np.cross(A[sel] - cam1.center, B[sel] - cam1.center)
+    nrm = cross(A[sel] - cam1.center, B[sel] - cam1.center)
     nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
     noise = np.random.default_rng([rig.seed, STREAMS["cure_noise"]])
     W, H = rig.image_size

@@ -38,7 +38,7 @@ import pandas as pd
 from study.errors import StudyError
 from study.geometry.assessed import assess_calibration, assess_camera_pose, assess_line_pose
 from study.geometry.camera import C1, Intrinsics, project_world, rectangle_corners
-from study.geometry.so3 import angle_between_deg, angle_deg, exp, rot
+from study.geometry.so3 import angle_between_deg, angle_deg, cross, exp, rot
 from study.experiments.engine import Engine
 from study.world.rig import Rig
 from study.world.specs import load_spec
@@ -92,9 +92,9 @@ def sample_views(rng: np.random.Generator, n: int, K: Intrinsics, a: float, b: f
         dirn = np.array([math.sin(ti) * math.cos(phi), math.sin(ti) * math.sin(phi), math.cos(ti)])
         z = -dirn
         ref = np.array([0.0, 0.0, 1.0]) if abs(math.sin(ti)) > 1e-3 else np.array([0.0, 1.0, 0.0])
-        x = np.cross(z, ref)
+        x = cross(z, ref)
         x /= np.linalg.norm(x)
-        Rcw = rot(np.array([0.0, 0.0, 1.0]), ro) @ np.stack([x, np.cross(z, x), z])
+        Rcw = rot(np.array([0.0, 0.0, 1.0]), ro) @ np.stack([x, cross(z, x), z])
         j = rng.normal(0.0, jitter_px, 2)
         Rcw = rot(np.array([0.0, 1.0, 0.0]), -math.atan(j[0] / K.kx)) @ rot(np.array([1.0, 0.0, 0.0]),
                                                                              math.atan(j[1] / K.ky)) @ Rcw
@@ -255,15 +255,15 @@ def _rect_in_rig(rig: Rig, rng: np.random.Generator, a: float, b: float, tilt):
         toward = -ctr / np.linalg.norm(ctr)
         ti = math.radians(rng.uniform(*tilt))
         az = rng.uniform(0, 2 * math.pi)
-        e1 = np.cross(toward, [0.0, 1.0, 0.0])
+        e1 = cross(toward, [0.0, 1.0, 0.0])
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(toward, e1)
+        e2 = cross(toward, e1)
         nrm = math.cos(ti) * toward + math.sin(ti) * (math.cos(az) * e1 + math.sin(az) * e2)
-        x0 = np.cross(nrm, [0.0, 1.0, 0.0])
+        x0 = cross(nrm, [0.0, 1.0, 0.0])
         x0 /= np.linalg.norm(x0)
         spin = rng.uniform(0, 2 * math.pi)
-        x = math.cos(spin) * x0 + math.sin(spin) * np.cross(nrm, x0)
-        R = np.stack([x, np.cross(nrm, x), nrm], axis=1)  # columns: rectangle axes in camera 1 (rig frame)
+        x = math.cos(spin) * x0 + math.sin(spin) * cross(nrm, x0)
+        R = np.stack([x, cross(nrm, x), nrm], axis=1)  # columns: rectangle axes in camera 1 (rig frame)
         X = rectangle_corners(a, b) @ R.T + ctr
         ok = True
         for cam in (1, 2):
@@ -334,7 +334,7 @@ def _lines(rig: Rig, rng: np.random.Generator, n: int, near_epipolar: bool):
     for _ in range(100 * n):
         c = rng.uniform([-150, -100, 1800], [150, 100, 2200])
         if near_epipolar:
-            e = np.cross(c - C1w, C2w - C1w)
+            e = cross(c - C1w, C2w - C1w)
             e /= np.linalg.norm(e)
             din = rng.normal(size=3)
             din -= (din @ e) * e

@@ -18,7 +18,7 @@ from study.geometry import sensitivity as sens
 from study.geometry.cross_ratio import cross_ratio_distance, cross_ratio_solve, image_distances
 from study.geometry.pose import (MIN_PLANE_ANGLE_DEG, cuboid_rotation, interpretation_plane_angle_deg, line_direction,
                                  plane_normal_from_points, relative_rotation, rotation_from_parallels)
-from study.geometry.so3 import angle_between_deg, angle_deg, magnitude_deg, rot
+from study.geometry.so3 import angle_between_deg, angle_deg, cross, magnitude_deg, rot
 from study.world.rig import Rig
 from study.world.specs import load_spec, spec_range
 
@@ -162,9 +162,9 @@ def sample_parallels(rig: Rig, m: int, count: int, rng: np.random.Generator) -> 
         spin = np.radians(rng.uniform(0, 360, k))
         # plane normal (world z) points away from camera 1, tilted from the optical axis
         nrm = np.stack([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)], -1)
-        ref = np.cross(nrm, [0.0, 1.0, 0.0])
+        ref = cross(nrm, [0.0, 1.0, 0.0])
         ref /= np.linalg.norm(ref, axis=-1, keepdims=True)
-        Rw = np.stack([ref, np.cross(nrm, ref), nrm], -1) @ rot(np.broadcast_to([0.0, 0, 1], (k, 3)), spin)
+        Rw = np.stack([ref, cross(nrm, ref), nrm], -1) @ rot(np.broadcast_to([0.0, 0, 1], (k, 3)), spin)
         c = rig.target + rng.uniform(-1, 1, (k, 3)) * jit
         Xx = np.einsum("kij,mpj->kmpi", Rw, LX) + c[:, None, None, :]
         Xy = np.einsum("kij,mpj->kmpi", Rw, LY) + c[:, None, None, :]
@@ -286,7 +286,7 @@ def line_direction_results(rig: Rig, trials: int = 100, n_lines: int | None = No
         plane_normal_from_points(q1[:2], q2[:2], K1, K2, R_12)
         min_pts = 2
     except StudyError:
-        n_true = Rp[:, 2] * np.sign(Rp[:, 2] @ np.cross(P[1] - P[0], P[2] - P[0]))
+        n_true = Rp[:, 2] * np.sign(Rp[:, 2] @ cross(P[1] - P[0], P[2] - P[0]))
         n_est = plane_normal_from_points(q1, q2, K1, K2, R_12) @ R1   # camera 1 -> rig
         min_pts = 3 if angle_between_deg(n_est, n_true) < 1e-6 else -1
     seg = [(0, 1), (0, 2), (1, 2)]

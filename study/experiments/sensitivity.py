@@ -15,6 +15,7 @@ from study.geometry import sensitivity as s
 from study.geometry.camera import C1, C2, Intrinsics
 from study.geometry.cross_ratio import cross_ratio_distance
 from study.world.rig import Rig
+from study.geometry.so3 import cross
 
 
 def worked_examples(rig: Rig) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
@@ -30,8 +31,8 @@ def worked_examples(rig: Rig) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     # unit-length rays instead of P_z = 1
     r1 = s.rays(P1, C1)
     r2 = s.rays(P2, C2)
-    au = np.cross(r1[0] / np.linalg.norm(r1[0]), r1[1] / np.linalg.norm(r1[1])) * [1, 1, -1]
-    bu = np.cross(r2[0] / np.linalg.norm(r2[0]), r2[1] / np.linalg.norm(r2[1])) * [1, 1, -1]
+    au = cross(r1[0] / np.linalg.norm(r1[0]), r1[1] / np.linalg.norm(r1[1])) * [1, 1, -1]
+    bu = cross(r2[0] / np.linalg.norm(r2[0]), r2[1] / np.linalg.norm(r2[1])) * [1, 1, -1]
     # rounded intermediates (4 decimals, as printed) fed into (49)
     ar, br = np.round(a, 4), np.round(b, 4)
     Lr = s.line_ratios(ar, br)

@@ -48,7 +48,7 @@ from study.geometry.camera import Intrinsics
 from study.geometry.cross_ratio import cross_ratio_solve, image_distances
 from study.geometry.pose import line_direction, rectangle_lines, relative_rotation, rotation_from_rectangle
 from study.geometry.refine import refine
-from study.geometry.so3 import angle_between_deg, angle_deg, axis_angle, euler_xyz_deg, quaternion_xyzw, rot
+from study.geometry.so3 import angle_between_deg, angle_deg, axis_angle, cross, euler_xyz_deg, quaternion_xyzw, rot
 from study.io import finite_or_null, write_csv, write_json
 from study.world.observers import AnalyticObserver, RenderedObserver, diagonal_centre
 from study.world.robot import SimulatedRobot
@@ -178,16 +178,16 @@ def _mean_object(observer, H: np.ndarray, frames: int) -> list[np.ndarray]:
 
 # ------------------------------------------------------------------------------------------- the loops
 def _truth_row(scene: WorkCell, H: np.ndarray, number: int) -> dict:
+    """The truth columns of one step; the Euler angles and the quaternion are placeholders (NaN) that
+    :func:`_fill_rotations` fills for all steps at once (one batched conversion instead of three per step)."""
     T, R = H[:3, 3], H[:3, :3]
-    rpy = euler_xyz_deg(R)
-    drpy = euler_xyz_deg(scene.desired_R)
+    rpy = drpy = q = (np.nan,) * 4
     d_vec = scene.object_center - T
     dist = float(np.linalg.norm(d_vec))
     if number == 1:
         ori = float(angle_deg(R, scene.desired_R))
     else:
         ori = float(angle_between_deg(R[:, 2], scene.desired_R[:, 2]))
-    q = quaternion_xyzw(R)
     row = {"x_mm": T[0], "y_mm": T[1], "z_mm": T[2], "roll_deg": rpy[0], "pitch_deg": rpy[1], "yaw_deg": rpy[2],
            "desired_roll_deg": drpy[0], "desired_pitch_deg": drpy[1], "desired_yaw_deg": drpy[2],
            "true_distance_mm": dist, "position_error_mm": dist, "orientation_error_deg": ori,
@@ -195,6 +195,25 @@ def _truth_row(scene: WorkCell, H: np.ndarray, number: int) -> dict:
            "true_dir_x": d_vec[0] / max(dist, 1e-12), "true_dir_y": d_vec[1] / max(dist, 1e-12),
            "true_dir_z": d_vec[2] / max(dist, 1e-12), "qx": q[0], "qy": q[1], "qz": q[2], "qw": q[3]}
     return row
+
+
+def _fill_rotations(rows: list[dict], scene: WorkCell, R_true: list[np.ndarray],
+                    R_est_desired: list[np.ndarray] | None = None) -> None:
+    """Fill the rotation columns of :func:`_truth_row` (and ``est_desired_*`` of the pose-based loop) from
+    the steps' rotations, batched (scipy's batched conversion gives the same bits as one call per step)."""
+    if not rows:
+        return
+    rpy = euler_xyz_deg(np.array(R_true))
+    q = quaternion_xyzw(np.array(R_true))
+    drpy = euler_xyz_deg(scene.desired_R)
+    erpy = None if R_est_desired is None else euler_xyz_deg(np.array(R_est_desired))
+    for k, row in enumerate(rows):
+        row.update({"roll_deg": rpy[k, 0], "pitch_deg": rpy[k, 1], "yaw_deg": rpy[k, 2],
+                    "desired_roll_deg": drpy[0], "desired_pitch_deg": drpy[1], "desired_yaw_deg": drpy[2],
+                    "qx": q[k, 0], "qy": q[k, 1], "qz": q[k, 2], "qw": q[k, 3]})
+        if erpy is not None:
+            row.update({"est_desired_roll_deg": erpy[k, 0], "est_desired_pitch_deg": erpy[k, 1],
+                        "est_desired_yaw_deg": erpy[k, 2]})
 
 
 @dataclass
@@ -256,6 +275,8 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
         R_1r = R_1R_ALIGNED
         # ---- loop
         rows: list[dict] = []
+        R_trues: list[np.ndarray] = []
+        R_est_desired: list[np.ndarray] = []
         hist_uv: list[list[np.ndarray]] = [[], []]
         hist_T: list[np.ndarray] = []
         errors: list[np.ndarray] = []
@@ -372,9 +393,9 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
                    "est_dir_x": dir_r[0], "est_dir_y": dir_r[1], "est_dir_z": dir_r[2],
                    "est_theta_deg": float(np.degrees(theta)), "phase": phase, "distance_source": source, "direction_held": bool(dir_held),
                    "step_mm": float(np.linalg.norm(T_e2)) if not done else 0.0}
-            R_ed_r = R_1r.T @ ctl.desired_pose(R_1o)
-            erpy = euler_xyz_deg(R_ed_r)
-            row.update({"est_desired_roll_deg": erpy[0], "est_desired_pitch_deg": erpy[1], "est_desired_yaw_deg": erpy[2]})
+            R_trues.append(H_true[:3, :3].copy())
+            R_est_desired.append(R_1r.T @ ctl.desired_pose(R_1o))
+            row.update({"est_desired_roll_deg": np.nan, "est_desired_pitch_deg": np.nan, "est_desired_yaw_deg": np.nan})
             rows.append(row)
             if done:
                 converged = True
@@ -382,6 +403,7 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
             if i == c.max_steps:
                 break
             robot.apply(ctl.command(R_ec, T_e1, T_e2))
+        _fill_rotations(rows, scene, R_trues, R_est_desired)
         extra = {"calibration": calib, "R_12_error_deg": float(angle_deg(R_12, R_12_true)),
                  "degenerate_measurements": degenerate,
                  "feature_failures": dict(getattr(observer, "failures", {}))}
@@ -417,6 +439,7 @@ def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> R
             cams.append((K.array, R, -R @ ctr))
         (K1, R1, t1), (K2, R2, t2) = cams
         rows: list[dict] = []
+        R_trues: list[np.ndarray] = []
         last_obj = [None, None]
         converged = False
         match_rng = _rng(cfg.seed, 60)
@@ -432,7 +455,7 @@ def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> R
                 bar2 = along_lines(bar2[None], cfg.match_error_px, match_rng)[0]
             P = ctl.triangulate(last_obj[0], obj2, K1, K2, R1, t1, R2, t2)
             bar = ctl.triangulate(obs[0]["bar"], bar2, K1, K2, R1, t1, R2, t2)
-            normal = np.cross(P[0] - P[1], P[0] - P[3])
+            normal = cross(P[0] - P[1], P[0] - P[3])
             centre = P.mean(axis=0)
             H, info = ctl.position_based_step(bar[1], bar[0], centre, normal, H_em[:3, 3], c.k_theta,
                                               np.asarray(c.Kp), c.step_limit_mm)
@@ -447,6 +470,7 @@ def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> R
                    "est_theta_deg": float(np.degrees(info["theta"])), "phase": "position", "distance_source": "stereo", "direction_held": False,
                    "step_mm": float(np.linalg.norm(H[:3, 3] - (np.eye(3) - H[:3, :3]) @ H_em[:3, 3])) if not done else 0.0,
                    "est_desired_roll_deg": np.nan, "est_desired_pitch_deg": np.nan, "est_desired_yaw_deg": np.nan}
+            R_trues.append(H_true[:3, :3].copy())
             rows.append(row)
             if done:
                 converged = True
@@ -454,6 +478,7 @@ def run_position_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> R
             if i == c.max_steps:
                 break
             robot.apply(H)
+        _fill_rotations(rows, scene, R_trues)
         extra = {"calibration": {"intrinsic_rel_error": ie, "extrinsic_deg": ed, "extrinsic_mm": em},
                  "feature_failures": dict(getattr(observer, "failures", {}))}
         summ = _summary("position_based", rows, converged, cfg, observer.name, extra)

@@ -16,6 +16,7 @@ from typing import Mapping
 import numpy as np
 
 from study.errors import InputError
+from study.geometry.so3 import cross
 
 ArrayLike = np.ndarray | list | tuple
 
@@ -96,9 +97,9 @@ def as_k(K: object, name: str = "K") -> np.ndarray:
         raise InputError(f"{name}: expected Intrinsics or [kx, ky, u0, v0], got {K!r}") from None
     if k.shape[-1:] != (4,):
         raise InputError(f"{name}: expected [..., 4] = [kx, ky, u0, v0], got shape {list(k.shape)}")
-    if not np.all(np.isfinite(k)):
+    if not np.isfinite(k).all():
         raise InputError(f"{name}: contains a non-finite number")
-    if np.any(k[..., :2] <= 0):
+    if (k[..., :2] <= 0).any():
         raise InputError(f"{name}: kx and ky must be positive")
     return k
 
@@ -112,10 +113,10 @@ def project(points_c: ArrayLike, K: Intrinsics | ArrayLike) -> np.ndarray:
     p = np.asarray(points_c, dtype=float)
     if p.shape[-1:] != (3,):
         raise InputError(f"points_c: expected shape (..., 3), got {p.shape}")
-    if not np.all(np.isfinite(p)):
+    if not np.isfinite(p).all():
         raise InputError("points_c: contains a non-finite number")
     z = p[..., 2]
-    if np.any(~(z > 0)):
+    if (~(z > 0)).any():
         raise InputError("points_c: every point must lie in front of the camera (z_c > 0)")
     k = as_k(K)
     u = k[..., 0] * p[..., 0] / z + k[..., 2]
@@ -165,12 +166,12 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) 
     if not nz > 0:
         raise InputError("look_at: eye and target coincide")
     z = z / nz
-    x = np.cross(z, np.asarray(up, dtype=float))  # image right; then y = z x x points along -up (image down)
+    x = cross(z, np.asarray(up, dtype=float))  # image right; then y = z x x points along -up (image down)
     nx = np.linalg.norm(x)
     if nx < 1e-9:
         raise InputError("look_at: up is parallel to the viewing direction")
     x = x / nx
-    y = np.cross(z, x)
+    y = cross(z, x)
     R_cw = np.stack([x, y, z])  # rows: camera axes in the world frame
     return R_cw, -R_cw @ eye
 

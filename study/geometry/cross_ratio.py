@@ -40,7 +40,7 @@ def image_distances(uv_e_prev2: ArrayLike, uv_e_prev: ArrayLike, uv_e: ArrayLike
     """
     pts = [np.asarray(p, dtype=float) for p in (uv_e_prev2, uv_e_prev, uv_e, uv_d)]
     for p, nm in zip(pts, ("uv_e^{i-2}", "uv_e^{i-1}", "uv_e^i", "uv_d")):
-        if p.shape[-1:] != (2,) or not np.all(np.isfinite(p)):
+        if p.shape[-1:] != (2,) or not np.isfinite(p).all():
             raise InputError(f"{nm}: expected finite image points (..., 2)")
     a, b, c, d = pts
     return (np.linalg.norm(b - a, axis=-1), np.linalg.norm(c - b, axis=-1), np.linalg.norm(d - c, axis=-1))
@@ -72,9 +72,9 @@ def cross_ratio_solve(d_em_prev: ArrayLike, d_em: ArrayLike, r_prev: ArrayLike, 
         A non-finite or negative distance.
     """
     d1, d2, r1, r2, rd = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (d_em_prev, d_em, r_prev, r, r_de)))
-    if not all(np.all(np.isfinite(x)) for x in (d1, d2, r1, r2, rd)):
+    if not all(np.isfinite(x).all() for x in (d1, d2, r1, r2, rd)):
         raise InputError("cross ratio: distances contain a non-finite number")
-    if np.any((d1 < 0) | (d2 < 0) | (r1 < 0) | (r2 < 0) | (rd < 0)):
+    if ((d1 < 0) | (d2 < 0) | (r1 < 0) | (r2 < 0) | (rd < 0)).any():
         raise InputError("cross ratio: distances must be non-negative")
     ok = (d1 > 0) & (d2 > 0) & (r1 > 0) & (r2 > 0)
     r2s = np.where(ok, r2, 1.0)

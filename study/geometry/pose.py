@@ -17,7 +17,7 @@ import numpy as np
 
 from study.errors import DegenerateGeometryError, InputError
 from study.geometry.camera import ArrayLike, Intrinsics, as_k, back_project
-from study.geometry.so3 import check_rotation, project as project_to_so3
+from study.geometry.so3 import check_rotation, cross, project as project_to_so3
 
 #: Below this ratio of singular values a group of image lines does not determine a direction.
 RANK_TOL = 1e-9
@@ -111,7 +111,7 @@ def direction_from_parallels(lines: ArrayLike, K: Intrinsics | ArrayLike,
         k = k[..., None, None, :]
     P = back_project(L, k)                      # (..., m, 2, 3)
     P_i, P_j = P[..., 0, :], P[..., 1, :]
-    rows = np.cross(P_i, P_j)                   # (..., m, 3): coefficients of (27)
+    rows = cross(P_i, P_j)                   # (..., m, 3): coefficients of (27)
     short = np.linalg.norm(rows, axis=-1) <= 1e-12 * np.linalg.norm(P_i, axis=-1) * np.linalg.norm(P_j, axis=-1)
     if np.any(short):
         raise DegenerateGeometryError(f"{name}{_where(short)}: the two points of the line coincide")
@@ -178,7 +178,7 @@ def rotation_from_parallels(lines_x: ArrayLike, lines_y: ArrayLike, K: Intrinsic
     """
     n = direction_from_parallels(lines_x, K, method, "lines_x")
     o = direction_from_parallels(lines_y, K, method, "lines_y")
-    a = np.cross(n, o)
+    a = cross(n, o)
     par = np.linalg.norm(a, axis=-1) < np.sin(np.radians(1.0))
     if np.any(par):
         raise DegenerateGeometryError(f"lines_x/lines_y{_where(par)}: the two groups give "
@@ -242,8 +242,8 @@ def interpretation_plane_normals(points1: ArrayLike, points2: ArrayLike, K1: Int
     R = _points(R_12, "R_12", (3, 3))
     P1 = rays(p1, K1)
     P2 = rays(p2, K2)
-    c1 = np.cross(P1[..., 0, :], P1[..., 1, :])
-    c2 = np.einsum("...ij,...j->...i", R, np.cross(P2[..., 0, :], P2[..., 1, :]))
+    c1 = cross(P1[..., 0, :], P1[..., 1, :])
+    c2 = np.einsum("...ij,...j->...i", R, cross(P2[..., 0, :], P2[..., 1, :]))
     return c1, c2
 
 
@@ -261,7 +261,7 @@ def _plane_angle_deg(c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
     """Angle in [0, 90] degrees between planes of normals ``c1``, ``c2`` (0 where a normal vanishes)."""
     n1 = np.linalg.norm(c1, axis=-1)
     n2 = np.linalg.norm(c2, axis=-1)
-    s = np.linalg.norm(np.cross(c1, c2), axis=-1)
+    s = np.linalg.norm(cross(c1, c2), axis=-1)
     c = np.abs(np.einsum("...i,...i->...", c1, c2))
     ang = np.degrees(np.arctan2(s, c))
     return np.where((n1 > 0) & (n2 > 0), ang, 0.0)
@@ -319,7 +319,7 @@ def line_direction(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | Arra
         raise DegenerateGeometryError(
             f"{where}the two interpretation planes are {float(ang[tuple(i)]):.3g} deg apart "
             f"(min {min_plane_angle_deg:g}): (32) and (34) are linearly dependent, direction undetermined")
-    L = np.cross(c1, c2)
+    L = cross(c1, c2)
     L = L / np.linalg.norm(L, axis=-1, keepdims=True)
     P1 = rays(p1, K1)
     return L * _orient(L, P1[..., 0:1, :], P1[..., 1:2, :])[..., None]
@@ -357,7 +357,7 @@ def plane_normal(directions: ArrayLike) -> np.ndarray:
     if np.any(nrm <= 0):
         raise InputError(f"directions[{int(np.argmin(nrm))}]: zero vector")
     u = d / nrm[:, None]
-    ref = np.cross(u[0], u[1])
+    ref = cross(u[0], u[1])
     _, s, Vt = np.linalg.svd(u)
     if s[1] < np.sin(np.radians(0.1)):
         raise DegenerateGeometryError("directions: all (nearly) parallel (< 0.1 deg); no plane defined")
@@ -365,8 +365,8 @@ def plane_normal(directions: ArrayLike) -> np.ndarray:
     if np.linalg.norm(ref) > 1e-12 and n @ ref < 0:
         n = -n
     elif np.linalg.norm(ref) <= 1e-12:  # d1 || d2: orient with the first non-parallel pair
-        j = int(np.argmax(np.linalg.norm(np.cross(u[0], u), axis=-1)))
-        if n @ np.cross(u[0], u[j]) < 0:
+        j = int(np.argmax(np.linalg.norm(cross(u[0], u), axis=-1)))
+        if n @ cross(u[0], u[j]) < 0:
             n = -n
     return n
 

@@ -34,6 +34,7 @@ from study.errors import DegenerateGeometryError, InputError
 from study.geometry.camera import C1, C2, ArrayLike, Intrinsics, as_k
 from study.geometry.cross_ratio import cross_ratio_distance
 from study.geometry.pose import rays
+from study.geometry.so3 import cross
 
 #: |D| = |a1 b2 - a2 b1| below this (relative to |a||b|) makes (49) singular.
 DET_TOL = 1e-12
@@ -71,8 +72,8 @@ def line_coefficients(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | A
     ``1P21 x 1P22`` of (33); ``R_12=None`` is the special case ``1R2 = I`` of the text.
     """
     P1, P2, _ = _rays_both(points1, points2, K1, K2, R_12)
-    c1 = np.cross(P1[..., 0, :], P1[..., 1, :])
-    c2 = np.cross(P2[..., 0, :], P2[..., 1, :])
+    c1 = cross(P1[..., 0, :], P1[..., 1, :])
+    c2 = cross(P2[..., 0, :], P2[..., 1, :])
     sgn = np.array([1.0, 1.0, -1.0])
     return c1 * sgn, c2 * sgn
 
@@ -134,8 +135,8 @@ def coefficient_partials(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics 
 
     def block(P: np.ndarray, t_u: np.ndarray, t_v: np.ndarray) -> np.ndarray:
         # dc/dp for c = P_1 x P_2: point 1 moves by t: t x P_2; point 2 moves: P_1 x t
-        cols = [np.cross(t_u, P[..., 1, :]), np.cross(t_v, P[..., 1, :]),
-                np.cross(P[..., 0, :], t_u), np.cross(P[..., 0, :], t_v)]
+        cols = [cross(t_u, P[..., 1, :]), cross(t_v, P[..., 1, :]),
+                cross(P[..., 0, :], t_u), cross(P[..., 0, :], t_v)]
         return np.stack(cols, axis=-1) * sgn[:, None]
 
     e = np.eye(3)

@@ -29,13 +29,41 @@ def skew(w: ArrayLike) -> np.ndarray:
     return S
 
 
+def cross(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """``a x b`` of 3-vectors (..., 3), broadcast: the arithmetic of :func:`numpy.cross` (the same bits) without
+    its axis handling, which costs more than the product for single vectors (the control loops call it per step)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.shape[-1:] != (3,) or b.shape[-1:] != (3,):
+        raise InputError(f"cross product: expected vectors (..., 3), got shapes {list(a.shape)} and {list(b.shape)}")
+    if a.ndim == 1 and b.ndim == 1:  # Python floats are IEEE doubles: the same bits, a fifth of the time
+        (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a0.shape, b0.shape) + (3,))
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
+    return out
+
+
 def exp(w: ArrayLike) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of rotation vectors ``w = theta f`` (..., 3) by Rodrigues' formula;
     ``exp(0) = I`` (the rotation part of :func:`exp_and_left_jacobian`)."""
     w = np.asarray(w, dtype=float)
     if w.shape[-1:] != (3,) or not np.all(np.isfinite(w)):
         raise InputError(f"rotation vector: expected finite vectors (..., 3), got shape {list(w.shape)}")
-    return exp_and_left_jacobian(w)[0]
+    th2 = np.sum(w * w, -1)[..., None, None]  # the arithmetic of exp_and_left_jacobian, without J_l
+    small = th2 < 1e-12
+    ths = np.where(small, 1.0, np.sqrt(th2))
+    A = np.where(small, 1.0 - th2 / 6.0, np.sin(ths) / ths)
+    B = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / ths ** 2)
+    W = skew(w)
+    return np.eye(3) + A * W + B * (W @ W)
 
 
 def rot(f: ArrayLike, theta: ArrayLike) -> np.ndarray:
@@ -78,10 +106,10 @@ def check_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-6) -> np.ndarr
         R = np.asarray(R, dtype=float)
     except (TypeError, ValueError):
         raise InputError(f"{name}: expected a 3x3 rotation matrix") from None
-    if R.shape[-2:] != (3, 3) or not np.all(np.isfinite(R)):
+    if R.shape[-2:] != (3, 3) or not np.isfinite(R).all():
         raise InputError(f"{name}: expected finite rotation matrices (..., 3, 3), got shape {list(R.shape)}")
     err = np.abs(np.einsum("...ji,...jk->...ik", R, R) - np.eye(3)).max(axis=(-2, -1))
-    if np.any(err > tol) or np.any(np.linalg.det(R) < 0):
+    if (err > tol).any() or (np.linalg.det(R) < 0).any():
         raise InputError(f"{name}: not a rotation matrix (orthonormal with det +1)")
     return R
 
@@ -133,7 +161,7 @@ def angle_between_deg(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     """Angle (degrees) between vectors along the last axis, batched; robust near 0 and 180 degrees."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    cr = np.linalg.norm(np.cross(a, b), axis=-1)
+    cr = np.linalg.norm(cross(a, b), axis=-1)
     dt = np.einsum("...i,...i->...", a, b)
     return np.degrees(np.arctan2(cr, dt))
 

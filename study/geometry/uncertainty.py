@@ -48,6 +48,7 @@ Satterthwaite, Biometrics Bulletin 2, 1946; Patnaik, Biometrika 36, 1949 (weight
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -58,7 +59,7 @@ from study.geometry import sensitivity
 from study.geometry.calibration import CalibrationResult, check_corners, screen_views
 from study.geometry.camera import Intrinsics, as_k, back_project, rectangle_corners
 from study.geometry.pose import rays, rotation_from_rectangle
-from study.geometry.so3 import skew
+from study.geometry.so3 import cross, skew
 
 NAMES = ("kx", "ky", "u0", "v0")
 #: Central-difference step (px) of the numerical Jacobians (the estimators are smooth; the truncation error is
@@ -100,6 +101,7 @@ def _t_cdf_abs(t: float, nu: int) -> float:
     return math.sin(th) * s
 
 
+@functools.lru_cache(maxsize=4096)  # a few (p, dof) pairs recur in every sweep
 def t_quantile(p: float, dof: float) -> float:
     """``t`` with ``P(T <= t) = p`` (p > 0.5) for Student's t; ``dof`` is rounded down to an integer >= 1
     (conservative), and ``dof = inf`` (or above 1e4) gives the normal quantile."""
@@ -159,6 +161,7 @@ def _gamma_p(a: float, x: float) -> float:
     return 1.0 - math.exp(-x + a * math.log(x) - lg) * h
 
 
+@functools.lru_cache(maxsize=4096)  # a few (p, dof) pairs recur in every sweep
 def chi2_quantile(p: float, dof: float) -> float:
     """``x`` with ``P(X <= x) = p`` for a chi-square variable with (possibly non-integer) ``dof > 0``."""
     if not 0.0 < p < 1.0:
@@ -223,9 +226,9 @@ def vanishing_point_jacobian(corners: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
     def meet(A, B, C, D, ia, ib, ic, id_):
         """x = (A x B) x (C x D) and dx/d(corners) (n, 3, 8)."""
-        l1 = np.cross(A, B)
-        l2 = np.cross(C, D)
-        x = np.cross(l1, l2)
+        l1 = cross(A, B)
+        l2 = cross(C, D)
+        x = cross(l1, l2)
         J = np.zeros(x.shape[:-1] + (3, 8))
         dx_dl1 = -skew(l2)  # d(l1 x l2)/dl1 = -[l2]x
         dx_dl2 = skew(l1)
@@ -613,9 +616,9 @@ def _direction_jacobian_general(points1, points2, K1, K2, R12) -> tuple[np.ndarr
     k1, k2 = as_k(K1), as_k(K2)
     P1 = rays(points1, k1)  # (m, 2, 3)
     P2 = np.einsum("ij,mpj->mpi", R12, rays(points2, k2))
-    c1 = np.cross(P1[:, 0], P1[:, 1])
-    c2 = np.cross(P2[:, 0], P2[:, 1])
-    x = np.cross(c1, c2)
+    c1 = cross(P1[:, 0], P1[:, 1])
+    c2 = cross(P2[:, 0], P2[:, 1])
+    x = cross(c1, c2)
     nx = np.linalg.norm(x, axis=-1)
     L = x / nx[:, None]
     e = np.eye(3)
@@ -630,10 +633,10 @@ def _direction_jacobian_general(points1, points2, K1, K2, R12) -> tuple[np.ndarr
         P = P1 if cam == 1 else P2
         for tvec in (tu, tv):
             if pt == 0:
-                dc = np.cross(np.broadcast_to(tvec, (m, 3)), P[:, 1])
+                dc = cross(np.broadcast_to(tvec, (m, 3)), P[:, 1])
             else:
-                dc = np.cross(P[:, 0], np.broadcast_to(tvec, (m, 3)))
-            dx = np.cross(dc, c2) if cam == 1 else np.cross(c1, dc)
+                dc = cross(P[:, 0], np.broadcast_to(tvec, (m, 3)))
+            dx = cross(dc, c2) if cam == 1 else cross(c1, dc)
             cols.append(np.einsum("mij,mj->mi", proj, dx) / nx[:, None])
             along.append(np.einsum("mi,mi->m", L, dx) / nx)
     J[:] = np.stack(cols, -1)

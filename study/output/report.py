@@ -486,7 +486,7 @@ def environment_markdown(inp: ReportInputs) -> str:
         if m:
             bits.append(", ".join(f"{k}: {v}" for k, v in sorted(m.items())))
         if "reproduce_seconds" in r:
-            bits.append(f"a full `make reproduce` from clean results took {int(r['reproduce_seconds'])} s"
+            bits.append(f"a full `make reproduce` with every table and figure removed took {int(r['reproduce_seconds'])} s"
                         + (f" (measured {r['date']}" + (f", Python {r['python']})" if r.get("python") else ")")
                            if r.get("date") else ""))
         out.append("Machine and run time (recorded by `make runtime`, the only target that writes "

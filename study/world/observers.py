@@ -23,6 +23,7 @@ import numpy as np
 
 from study.errors import FeatureError, InputError, StudyError
 from study.geometry.camera import project_world, rectangle_corners
+from study.geometry.so3 import cross
 from study.world.features import color_mask, detect_bar, detect_quad_edges, detect_rectangle
 from study.world.primitives import Quad
 from study.world.render import Renderer
@@ -32,7 +33,7 @@ def diagonal_centre(corners: np.ndarray) -> np.ndarray:
     """Image of a rectangle's centre: the intersection of the diagonals P1P3 and P2P4 of ``(..., 4, 2)``."""
     c = np.asarray(corners, dtype=float)
     h = np.concatenate([c, np.ones(c.shape[:-1] + (1,))], axis=-1)
-    x = np.cross(np.cross(h[..., 0, :], h[..., 2, :]), np.cross(h[..., 1, :], h[..., 3, :]))
+    x = cross(cross(h[..., 0, :], h[..., 2, :]), cross(h[..., 1, :], h[..., 3, :]))
     if np.any(np.abs(x[..., 2]) < 1e-12):
         raise FeatureError("rectangle: the image diagonals are parallel (degenerate quadrilateral)")
     return x[..., :2] / x[..., 2:3]

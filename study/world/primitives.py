@@ -15,7 +15,7 @@ import numpy as np
 
 from study.errors import InputError
 from study.geometry.camera import Intrinsics, project, world_to_camera
-from study.geometry.so3 import check_rotation
+from study.geometry.so3 import check_rotation, cross
 
 BACKGROUND = (0.18, 0.18, 0.20)
 MARKER_INSET, MARKER_SIZE, MARKER_LIFT_MM = 0.08, 0.15, 0.5
@@ -69,7 +69,7 @@ class Quad:
         c = np.asarray(self.corners_w, dtype=float)
         if c.shape != (4, 3) or not np.all(np.isfinite(c)):
             raise InputError("Quad.corners_w: expected 4 finite 3-D corners P1..P4")
-        n = np.cross(c[1] - c[0], c[3] - c[0])
+        n = cross(c[1] - c[0], c[3] - c[0])
         if np.linalg.norm(n) < 1e-9 * max(1.0, np.abs(c).max()) ** 2:
             raise InputError("Quad.corners_w: degenerate quad (P1, P2, P4 collinear)")
         object.__setattr__(self, "corners_w", c)
@@ -79,7 +79,7 @@ class Quad:
 
     @property
     def normal(self) -> np.ndarray:
-        n = np.cross(self.corners_w[1] - self.corners_w[0], self.corners_w[3] - self.corners_w[0])
+        n = cross(self.corners_w[1] - self.corners_w[0], self.corners_w[3] - self.corners_w[0])
         return n / np.linalg.norm(n)
 
     def marker_corners(self) -> np.ndarray:

@@ -33,6 +33,7 @@ import numpy as np
 from study.errors import InputError, RenderError
 from study.geometry.camera import Intrinsics
 from study.world.primitives import BACKGROUND, Bar, Box, Primitive, Quad, _rotation, _vec3, box_corners, primitive_truth
+from study.geometry.so3 import cross
 
 ZNEAR_MM, ZFAR_MM = 50.0, 50000.0
 _FLIP = np.diag([1.0, -1.0, -1.0])  # paper camera axes (x right, y down, z forward) <-> OpenGL (x, y up, -z)
@@ -202,7 +203,7 @@ class Renderer:
             ex = (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
             ez = p.normal
             T = np.eye(4)
-            T[:3, :3] = np.stack([ex, np.cross(ez, ex), ez], axis=1)
+            T[:3, :3] = np.stack([ex, cross(ez, ex), ez], axis=1)
             T[:3, 3] = P[0]
             local = (P - P[0]) @ T[:3, :3]
             key = ("quad", np.round(local, 6).tobytes(), p.color, p.marker, p.marker_color)
@@ -217,7 +218,7 @@ class Renderer:
             polys = []
             for f in faces:
                 q = c[list(f)]
-                n = p.R @ np.cross(q[1] - q[0], q[3] - q[0])
+                n = p.R @ cross(q[1] - q[0], q[3] - q[0])
                 polys.append((q, tuple(np.clip(np.asarray(p.color) * _shade(n / np.linalg.norm(n)), 0, 1))))
             pose = np.eye(4)
             pose[:3, 3] = p.center
@@ -240,10 +241,10 @@ class Renderer:
 
         z = (p.p1 - p.p0) / L
         a = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
-        x = np.cross(a, z)
+        x = cross(a, z)
         x /= np.linalg.norm(x)
         pose = np.eye(4)
-        pose[:3, :3] = np.stack([x, np.cross(z, x), z], axis=1)
+        pose[:3, :3] = np.stack([x, cross(z, x), z], axis=1)
         pose[:3, 3] = p.p0
         return key, build, pose
 

@@ -15,6 +15,7 @@ import numpy as np
 from study.errors import InputError
 from study.geometry.calibration import parallelism_index
 from study.geometry.camera import Camera, project, project_world, rectangle_corners
+from study.geometry.so3 import cross
 
 
 @dataclass(frozen=True)
@@ -130,16 +131,16 @@ class Rig:
             tilt = np.radians(rng.uniform(*p.tilt_deg))
             az = rng.uniform(0, 2 * np.pi)
             ref = np.array([0.0, 0.0, 1.0]) if abs(toward[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-            e1 = np.cross(toward, ref)
+            e1 = cross(toward, ref)
             e1 /= np.linalg.norm(e1)
-            e2 = np.cross(toward, e1)
+            e2 = cross(toward, e1)
             nrm = np.cos(tilt) * toward + np.sin(tilt) * (np.cos(az) * e1 + np.sin(az) * e2)
             spin = rng.uniform(0, 2 * np.pi)
-            x0 = np.cross(nrm, ref)
+            x0 = cross(nrm, ref)
             x0 /= np.linalg.norm(x0)
-            y0 = np.cross(nrm, x0)
+            y0 = cross(nrm, x0)
             x = np.cos(spin) * x0 + np.sin(spin) * y0
-            R_wr = np.stack([x, np.cross(nrm, x), nrm], axis=1)
+            R_wr = np.stack([x, cross(nrm, x), nrm], axis=1)
             rect = RigRectangle(p.a, p.b, R_wr, ctr)
             good = True
             for j, c in enumerate(self.cameras):

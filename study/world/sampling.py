@@ -14,7 +14,7 @@ import numpy as np
 from study.errors import InputError
 from study.geometry.calibration import parallelism_index
 from study.geometry.camera import Intrinsics, project_world, rectangle_corners
-from study.geometry.so3 import rot
+from study.geometry.so3 import cross, rot
 
 
 @dataclass(frozen=True)
@@ -90,9 +90,9 @@ def sample_rectangle_views(rng: np.random.Generator, n: int, K: Intrinsics, imag
         ref = np.broadcast_to([0.0, 0.0, 1.0], z.shape).copy()
         flat = np.abs(np.sin(tilt)) < 1e-3
         ref[flat] = [0.0, 1.0, 0.0]
-        x = np.cross(z, ref)  # horizontal image axis, level when roll = 0
+        x = cross(z, ref)  # horizontal image axis, level when roll = 0
         x /= np.linalg.norm(x, axis=-1, keepdims=True)
-        y = np.cross(z, x)
+        y = cross(z, x)
         Rcw = np.stack([x, y, z], axis=-2)  # rows = camera axes in world
         Rroll = rot(np.broadcast_to([0.0, 0.0, 1.0], (m, 3)), roll)
         Rcw = Rroll @ Rcw

@@ -29,7 +29,7 @@ import numpy as np
 from study.control import R_1R_ALIGNED, ControlSettings
 from study.errors import InputError
 from study.geometry.camera import C1, C2, IMAGE_SIZE, Camera, Intrinsics, look_at
-from study.geometry.so3 import from_euler_xyz_deg, rot
+from study.geometry.so3 import cross, from_euler_xyz_deg, rot
 from study.io import image_size_of, read_toml
 from study.world.robot import pose_matrix
 from study.world.rig import Rig, RigBox, RigPlacements, RigRectangle
@@ -326,7 +326,7 @@ def _experiment(d: dict, name: str) -> ExperimentSpec:
     xh = _vec(o, "x_hint", f"{name}.object", default=[1.0, 0.0, 0.0])
     x = xh - (xh @ nrm) * nrm
     x = _unit(x, f"{name}.object.x_hint (parallel to the normal)")
-    R_o = np.stack([x, np.cross(nrm, x), nrm], axis=1)
+    R_o = np.stack([x, cross(nrm, x), nrm], axis=1)
     a, b = _vec(o, "half_sides_mm", f"{name}.object", n=2)
     if not (a > 0 and b > 0):
         raise InputError(f"{name}.object.half_sides_mm: must be positive")

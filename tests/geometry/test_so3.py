@@ -66,3 +66,24 @@ def test_angles():
     assert so3.angle_between_deg([1.0, 0.0, 0.0], [0.0, 2.0, 0.0]) == pytest.approx(90.0)
     with pytest.raises(InputError, match="not a rotation"):
         so3.check_rotation(np.diag([1.0, 1.0, -1.0]))
+
+
+def test_cross_gives_numpy_cross_bit_for_bit():
+    """so3.cross (the hot loops' cross product) against numpy.cross: the same bits for single vectors and broadcast
+    batches over 12 orders of magnitude; anything but 3-vectors is bad input."""
+    rng = np.random.default_rng(7)
+    shapes = [((3,), (3,))] * 300 + [((5, 3), (3,)), ((3,), (4, 3)), ((4, 1, 3), (6, 3)), ((2000, 3), (2000, 3))]
+    for sa, sb in shapes:
+        a = rng.normal(size=sa) * 10.0 ** rng.uniform(-6, 6)
+        b = rng.normal(size=sb) * 10.0 ** rng.uniform(-6, 6)
+        assert np.array_equal(so3.cross(a, b), np.cross(a, b))
+    assert np.array_equal(so3.cross([1, 0, 0], [0, 1, 0]), [0.0, 0.0, 1.0])
+    with pytest.raises(InputError, match="cross product"):
+        so3.cross([1.0, 2.0], [3.0, 4.0])
+
+
+def test_exp_is_the_rotation_part_of_exp_and_left_jacobian_bit_for_bit():
+    rng = np.random.default_rng(8)
+    w = np.concatenate([rng.normal(size=(500, 3)) * 10.0 ** rng.uniform(-9, 0.5, (500, 1)), np.zeros((1, 3))])
+    assert np.array_equal(so3.exp(w), so3.exp_and_left_jacobian(w)[0])
+    assert np.array_equal(so3.exp(w[3]), so3.exp_and_left_jacobian(w[3])[0])
