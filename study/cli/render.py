@@ -12,7 +12,14 @@ shows the rectangle's back (no P1 marker visible) is flagged ``front_facing: fal
 about.
 
 detect-rectangle reads an image (8- or 16-bit, grey or colour) and prints ``{"corners": [[u, v] x 4], "warnings":
-[]}`` in the order P1..P4.
+[]}`` in the order P1..P4. With ``--photo`` it reads a photograph (PNG or JPEG; a white sheet, a board or a box
+face; clutter, uneven light, a covered corner or a side cut by the image border) with the real-photograph
+detector of ``calibrate-images`` (:func:`study.world.photo.detect_photo_rectangle`): every side is fitted to
+sub-pixel edge points along its visible straight part, the corners are the intersections of the fitted lines (in
+the image or not), ordered by the stated convention (P1 the corner with the smallest u + v, P1..P4
+counter-clockwise on screen), and the output adds ``image_size``, ``in_image``, ``line_rms_px`` and
+``visible_fraction`` per side (P1P2, P2P3, P3P4, P4P1), with warnings for a corner outside the image or a side
+mostly covered.
 """
 from __future__ import annotations
 
@@ -27,8 +34,11 @@ EPILOGS = {
 example: {"image_size": [768, 576], "camera": {"kx": 2499.9, "ky": 2364.1, "u0": 367.4, "v0": 285.2},
   "rectangle": {"a": 300, "b": 200}, "poses": [{"R": [[1,0,0],[0,-1,0],[0,0,-1]], "t": [0, 0, 4000]}]}
 output: DIR/view_000.png ..., DIR/truth.json; stdout {"out", "views", "files", "front_facing", "warnings"}""",
-    "detect-rectangle": """input: an image file (PNG, 8- or 16-bit, grey or colour) with one bright rectangle and its P1 marker
-output: {"corners": [[u, v] x 4] (P1..P4), "warnings": []}""",
+    "detect-rectangle": """input: an image file (PNG, 8- or 16-bit, grey or colour) with one bright rectangle and its P1 marker;
+  with --photo: a photograph (PNG or JPEG) of a sheet, board or box face, no marker needed
+output: {"corners": [[u, v] x 4] (P1..P4), "warnings": []}; with --photo also "image_size", "in_image",
+  "line_rms_px", "visible_fraction" (per side P1P2, P2P3, P3P4, P4P1)
+example: study detect-rectangle --photo left01.jpg""",
 }
 
 
@@ -56,6 +66,10 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                             help="the rectangle's colour (floats in [0, 1]); default: the largest bright quad")
         parser.add_argument("--no-marker", action="store_true",
                             help="the rectangle has no P1 marker: start at the corner with the smallest u + v")
+        parser.add_argument("--photo", action="store_true",
+                            help="a photograph (PNG or JPEG): the real-photograph detector of calibrate-images")
+        parser.add_argument("--dark", action="store_true",
+                            help="with --photo: the rectangle is darker than its surroundings (grey images)")
 
 
 #: Smallest image area (px^2) of a rendered rectangle: below it the view is edge-on or too far away.
@@ -126,10 +140,43 @@ def run(args: argparse.Namespace) -> int:
     from study.world.features import detect_rectangle
     from study.world.images import read_png
 
-    img = read_png(args.image)
     name = shown(args.image)
+    if args.photo:
+        return _detect_photo(args, name)
+    if args.dark:
+        raise InputError("--dark: only with --photo")
+    img = read_png(args.image)
     corners = detect_rectangle(img, args.color, marker=not args.no_marker, name=name)
     if not all(math.isfinite(float(x)) for x in np.ravel(corners)):
         raise FeatureError(f"{name}: the detected corners are not finite")
     print(json.dumps({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners], "warnings": []}))
+    return 0
+
+
+def _detect_photo(args: argparse.Namespace, name: str) -> int:
+    """detect-rectangle --photo (module doc)."""
+    import numpy as np
+
+    from study.errors import FeatureError
+    from study.world.photo import detect_photo_rectangle, read_photo
+
+    img = read_photo(args.image, name)
+    color = None if args.color is None else [255.0 * c for c in args.color]
+    if color is not None and img.ndim != 3:
+        raise InputError(f"--color: {name} is a grey image")
+    det = detect_photo_rectangle(img, polarity="dark" if args.dark else "bright", color=color, name=name)
+    if not np.all(np.isfinite(det.corners)):
+        raise FeatureError(f"{name}: the detected corners are not finite")
+    sides = ("P1P2", "P2P3", "P3P4", "P4P1")
+    warns = [f"P{i + 1} lies outside the image: it is the intersection of the fitted sides"
+             for i in range(4) if not det.in_image[i]]
+    warns += [f"side {sides[i]}: only {100 * f:.0f} % of its length inside the image gave edge points (covered or "
+              "weak); its line rests on that part"
+              for i, f in enumerate(det.visible_fraction) if f < 0.5]
+    print(json.dumps({"image_size": [int(det.image_size[0]), int(det.image_size[1])],
+                      "corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det.corners],
+                      "in_image": [bool(x) for x in det.in_image],
+                      "line_rms_px": [round(float(x), 4) for x in det.line_rms],
+                      "visible_fraction": [round(float(x), 3) for x in det.visible_fraction],
+                      "warnings": warns}))
     return 0

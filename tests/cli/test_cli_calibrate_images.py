@@ -173,3 +173,48 @@ def test_calibrate_accepts_corners_outside_the_image(tmp_path):
         assert p.returncode == 0, p.stderr
         out[size[0]] = strict(p.stdout)
     assert out[400]["kx"] == pytest.approx(C1.kx, rel=1e-6) and out[400] == out[768]
+
+
+def test_detect_rectangle_photo_finds_a_drawn_sheet_with_a_covered_corner(tmp_path):
+    """detect-rectangle --photo: a JPEG of a grey sheet on clutter, uneven light, its P3 covered by a disc: the
+    corners are the drawing's to 0.1 px in the stated order (P1 smallest u + v, counter-clockwise on screen), and
+    the covered side is reported; a corner beyond the border is an intersection, warned about."""
+    C = np.array([[100.3, 80.7], [110.9, 300.2], [420.6, 330.4], [400.1, 60.8]])
+    img = draw_quad((480, 400), C, inside=200, outside=70, clutter=10, occluder=(420, 330, 40, 120), jpeg=90, seed=3)
+    f = tmp_path / "sheet.jpg"
+    assert cv2.imwrite(str(f), img)
+    r = study("detect-rectangle", "--photo", f)
+    assert r.returncode == 0, r.stderr
+    out = strict(r.stdout)
+    assert out["image_size"] == [480, 400] and out["in_image"] == [True] * 4
+    assert np.max(np.linalg.norm(np.array(out["corners"]) - C, axis=1)) < 0.1
+    assert out["visible_fraction"][1] < 0.95 and out["visible_fraction"][2] < 0.9
+    C2 = C + [0, 80]  # P3 at v = 410, below the image
+    f2 = tmp_path / "cut.png"
+    assert cv2.imwrite(str(f2), draw_quad((480, 400), C2, inside=200, outside=70, clutter=10, seed=4))
+    out = strict(study("detect-rectangle", "--photo", f2).stdout)
+    assert out["in_image"] == [True, True, False, True]
+    assert np.max(np.linalg.norm(np.array(out["corners"]) - C2, axis=1)) < 0.15
+    assert any("P3 lies outside the image" in w for w in out["warnings"])
+    # the rendered-image detector, without --photo, needs the P1 marker and refuses this photograph
+    r = study("detect-rectangle", f)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("args, msg", [
+    (["--photo", "PNG:uniform"], "no quadrilateral"),
+    (["--dark", "PNG:sheet"], "--dark: only with --photo"),
+    (["--photo", "--color", "1,1,1", "PNG:sheet"], "is a grey image"),
+])
+def test_detect_rectangle_photo_bad_input(tmp_path, args, msg):
+    grey = {"PNG:uniform": np.full((200, 300), 128, np.uint8),
+            "PNG:sheet": draw_quad((480, 400), [[100, 80], [110, 300], [420, 330], [400, 60]], seed=1)}
+    argv = []
+    for a in args:
+        if a.startswith("PNG:"):
+            assert cv2.imwrite(str(tmp_path / "x.png"), grey[a])
+            a = tmp_path / "x.png"
+        argv.append(a)
+    r = study("detect-rectangle", *argv)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert re.search(re.escape(msg), r.stderr), r.stderr
