@@ -26,14 +26,21 @@ def main() -> int:
                    help="only the cells of this experiment (repeatable; a subset writes the table only, no values)")
     p.add_argument("--axis", action="append", choices=("noise", "intrinsic", "extrinsic"),
                    help="only the cells of this axis (repeatable; a subset writes the table only, no values)")
+    p.add_argument("--level", type=float, action="append",
+                   help="only the cells at this level of their axis, e.g. 0.2 (px) on the noise axis (repeatable; "
+                        "a subset writes the table only, no values)")
     add_engine_arguments(p)
     args = p.parse_args()
+    if args.seeds < 1:
+        p.error(f"--seeds: expected a positive integer, got {args.seeds}")
     cells = [c for c in study_cells() if (not args.experiment or c[0].number in args.experiment)
-             and (not args.axis or c[1] in args.axis)]
+             and (not args.axis or c[1] in args.axis) and (not args.level or c[2] in args.level)]
+    if not cells:
+        p.error("no cell matches --experiment/--axis/--level (see study.experiments.robustness.study_cells)")
     t0 = time.perf_counter()
     with engine_from_args(args) as eng:
         print(f"robustness: {len(cells)} cells x {args.seeds} seeds on {eng.describe()}", flush=True)
-        if args.experiment or args.axis:
+        if args.experiment or args.axis or args.level:
             df, values = pd.DataFrame(run_cells(cells, args.seeds, args.base_seed, eng)), {}
         else:
             df, values = robustness_study(args.seeds, args.base_seed, progress=lambda m: print(m, flush=True),

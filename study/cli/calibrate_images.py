@@ -7,7 +7,8 @@ model), the closed form (12)-(21) after undistortion, a robust screen of the vie
 refinement. Prints one JSON object: ``image_size``, ``kx, ky, u0, v0``, ``K`` (3x3), ``distortion``
 (OpenCV's k1, k2, p1, p2, k3 about K), ``views_used`` (image file names), ``rejected_views``
 (``[{"image", "reason"}]``), ``per_view_rms_px``, ``rms_reprojection_px``, ``stderr`` (null when the
-refinement did not run or failed: ``refinement`` says why), ``closed_form`` and ``dropped_lines``.
+refinement did not run or failed: ``refinement`` says why), ``closed_form``, ``dropped_lines`` and ``warnings``
+(sentences: no refinement, photographs not used, lines dropped, weakly determined parameters; empty when none).
 
 With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
 ``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``), ``overlay_NN_NAME.png`` per
@@ -57,7 +58,34 @@ def _point(text: str) -> tuple[float, float]:
     return p
 
 
+EPILOG = """input: two or more photographs of one camera (PNG, JPEG, ...), each showing the target
+example: study calibrate-images left*.jpg --target chessboard --pattern 9x6 --out cam/
+         study calibrate-images sheet_*.jpg --target rectangle --model 4
+output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "views_used",
+  "rejected_views" [{"image", "reason"}], "per_view_rms_px", "rms_reprojection_px", "stderr", "closed_form",
+  "dropped_lines", "warnings"}; with --out: DIR/camera.yml (cv2.FileStorage), overlays, residuals.png"""
+
+
+def _warnings(cal) -> list[str]:
+    """Sentences for what a user must know about the answer: no refinement (no error bars), rejected photographs,
+    dropped lines, and the refinement's own warnings (weakly determined parameters)."""
+    n = len(cal.names)
+    warns = []
+    if cal.refined is None:
+        warns.append(f"the refinement did not run or failed ({cal.refine_note}): the closed form is given without "
+                     "standard errors")
+    if cal.rejected:
+        warns.append(f"{len(cal.rejected)} of {n} photographs not used (see rejected_views); the answer rests on "
+                     f"{len(cal.used)}")
+    if cal.dropped_lines:
+        warns.append(f"{len(cal.dropped_lines)} lines dropped as not straight (see dropped_lines)")
+    if cal.refined is not None:
+        warns += [w for w in cal.refined.warnings if w not in warns]
+    return warns
+
+
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
+    parser.epilog = EPILOG
     parser.add_argument("images", nargs="+", metavar="IMAGE", help="photographs (PNG, JPEG, ...) of one camera")
     parser.add_argument("--target", choices=("rectangle", "chessboard"), required=True,
                         help="rectangle: a sheet's (board's, box face's) four straight edges, no pattern or size needed; "
@@ -211,6 +239,7 @@ def run(args: argparse.Namespace) -> int:
         "stderr": cal.stderr,
         "closed_form": {"kx": float(cf.kx), "ky": float(cf.ky), "u0": float(cf.u0), "v0": float(cf.v0)},
         "dropped_lines": [{"image": cal.names[i], "line": int(j), "reason": r} for i, j, r in cal.dropped_lines],
+        "warnings": _warnings(cal),
     }
     if cal.plumb is not None:
         out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,

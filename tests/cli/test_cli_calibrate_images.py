@@ -74,6 +74,7 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     K = np.array([r["kx"], r["ky"], r["u0"], r["v0"]])
     assert np.all(np.abs(K[:2] / K4[:2] - 1) < 0.01) and np.all(np.abs(K[2:] - K4[2:]) < 3.0), K
     assert r["image_size"] == [640, 480] and r["views_used"] == [b.name for b in boards] and r["rejected_views"] == []
+    assert not any("not used" in w or "did not run" in w for w in r["warnings"]), r["warnings"]
     assert abs(r["distortion"][0] - DIST[0]) < 0.03 and np.allclose(r["K"], [[K[0], 0, K[2]], [0, K[1], K[3]], [0, 0, 1]])
     assert set(r["per_view_rms_px"]) == {b.name for b in boards} and r["rms_reprojection_px"] < 0.5
     assert set(r["stderr"]) == {"kx", "ky", "u0", "v0"} and r["refinement"] == "converged"
@@ -110,6 +111,7 @@ def test_sheets_with_the_known_distortion_of_a_camera_yml(chess_run, tmp_path):
     r = strict(p.stdout)
     assert [v["image"] for v in r["rejected_views"]] == ["empty.png"] and r["rejected_views"][0]["reason"].startswith("no quadrilateral")
     assert len(r["views_used"]) == 7 and "given" in r["distortion_source"]
+    assert any(w.startswith("1 of 8 photographs not used") for w in r["warnings"]), r["warnings"]
     K = np.array([r["kx"], r["ky"], r["u0"], r["v0"]])
     assert np.all(np.abs(K[:2] / K4[:2] - 1) < 0.015) and np.all(np.abs(K[2:] - K4[2:]) < 5.0), K
 

@@ -61,3 +61,29 @@ def test_robustness_sweep_same_bytes_with_one_and_two_workers():
         out.append(buf.getvalue().encode())
     assert out[0] == out[1]
     assert out[0].count(b"\n") == 1 + len(cells)
+
+
+def test_robustness_script_runs_a_subset_of_cells(tmp_path):
+    """scripts/robustness.py --experiment/--axis/--level (the documented 10,000-seed sweep, here 3 seeds): exactly
+    the selected cells, the rows the library computes for them, no values written; no match and --seeds 0 exit 2."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from study.experiments.robustness import run_cells, study_cells
+
+    root = Path(__file__).resolve().parents[2]
+    out = tmp_path / "sweep.csv"
+    cmd = [sys.executable, str(root / "scripts/robustness.py"), "--experiment", "2", "--axis", "noise",
+           "--level", "0.2", "--seeds", "3", "--workers", "1", "--values", "", "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=root, timeout=300)
+    assert r.returncode == 0, r.stderr
+    got = pd.read_csv(out)
+    assert list(got.method) == ["pose_based", "position_based"] and set(got.level) == {0.2}
+    cells = [c for c in study_cells() if c[0].number == 2 and c[1] == "noise" and c[2] == 0.2]
+    want = pd.DataFrame(run_cells(cells, 3, 5000, None))
+    assert np.allclose(got.accept_frac, want.accept_frac) and np.allclose(got.pos_median_mm, want.pos_median_mm)
+    for bad in (["--level", "0.3"], ["--seeds", "0"]):
+        r = subprocess.run(cmd[:2] + ["--experiment", "2", "--values", "", "--out", str(tmp_path / "x.csv")] + bad,
+                           capture_output=True, text=True, cwd=root, timeout=300)
+        assert r.returncode == 2 and "Traceback" not in r.stderr and not (tmp_path / "x.csv").exists(), r.stderr
