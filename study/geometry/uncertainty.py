@@ -51,6 +51,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -112,13 +113,18 @@ def t_quantile(p: float, dof: float) -> float:
     if not math.isfinite(dof) or dof > 1e4:
         return normal_quantile(p)
     nu = int(math.floor(dof))
-    target = 2.0 * p - 1.0
-    lo, hi = 0.0, 1.0
-    while _t_cdf_abs(hi, nu) < target:
+    return _invert_cdf(lambda x: _t_cdf_abs(x, nu), 2.0 * p - 1.0, 1.0)
+
+
+def _invert_cdf(cdf: Callable[[float], float], p: float, hi: float) -> float:
+    """``x >= 0`` with ``cdf(x) = p`` for an increasing ``cdf`` on ``[0, inf)``: double ``hi`` until it brackets,
+    then bisect to a relative width of 1e-12."""
+    lo = 0.0
+    while cdf(hi) < p:
         hi *= 2.0
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if _t_cdf_abs(mid, nu) < target:
+        if cdf(mid) < p:
             lo = mid
         else:
             hi = mid
@@ -168,18 +174,7 @@ def chi2_quantile(p: float, dof: float) -> float:
         raise InputError(f"probability: expected a number in (0, 1), got {p!r}")
     if not dof > 0:
         raise InputError(f"degrees of freedom: expected > 0, got {dof!r}")
-    lo, hi = 0.0, max(1.0, dof)
-    while _gamma_p(0.5 * dof, 0.5 * hi) < p:
-        hi *= 2.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if _gamma_p(0.5 * dof, 0.5 * mid) < p:
-            lo = mid
-        else:
-            hi = mid
-        if hi - lo < 1e-12 * max(1.0, hi):
-            break
-    return 0.5 * (lo + hi)
+    return _invert_cdf(lambda x: _gamma_p(0.5 * dof, 0.5 * x), p, max(1.0, dof))
 
 
 def angle_bound(cov: np.ndarray, level: float = 0.95) -> np.ndarray:

@@ -50,6 +50,7 @@ import cv2
 import numpy as np
 
 from study.errors import FeatureError, InputError
+from study.world.images import bilinear
 from study.world.primitives import MARKER_INSET, MARKER_SIZE
 
 MIN_AREA_PX = 150
@@ -708,21 +709,6 @@ def _dilate(mask: np.ndarray, iterations: int) -> np.ndarray:
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 
 
-def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Bilinear samples ``(..., 3)`` of ``img`` at (u, v) (pixel centres at integers), clamped at borders."""
-    H, W = img.shape[:2]
-    u = np.clip(u, 0, W - 1.000001)
-    v = np.clip(v, 0, H - 1.000001)
-    u0 = np.floor(u).astype(np.int64)
-    v0 = np.floor(v).astype(np.int64)
-    fu = (u - u0)[..., None]
-    fv = (v - v0)[..., None]
-    f = img
-    g = np.float32
-    return ((1 - fu) * (1 - fv) * f[v0, u0].astype(g) + fu * (1 - fv) * f[v0, u0 + 1].astype(g)
-            + (1 - fu) * fv * f[v0 + 1, u0].astype(g) + fu * fv * f[v0 + 1, u0 + 1].astype(g))
-
-
 def _disk_centre(img: np.ndarray, mask: np.ndarray, off: tuple[int, int], c_disk: np.ndarray, c_skip: np.ndarray,
                  tol: float, name: str) -> np.ndarray:
     """Centre of a disk-shaped blob (``mask``, a window of ``img`` at offset ``off = (v0, u0)``): 50 %-crossing
@@ -739,7 +725,7 @@ def _disk_centre(img: np.ndarray, mask: np.ndarray, off: tuple[int, int], c_disk
         d = np.arange(-hw, hw + 1e-9, 0.25)
         base = c + r0 * dirs
         P = base[:, None, :] + d[None, :, None] * dirs[:, None, :]
-        prof = _bilinear(img, P[..., 0], P[..., 1])
+        prof = bilinear(img, P[..., 0], P[..., 1])
         c_out = prof[:, -2:].mean(axis=1)
         # skip directions that meet the bar anywhere on the profile, and their angular neighbours
         hits = (((prof - c_skip) ** 2).sum(axis=2) < tol ** 2).any(axis=1)

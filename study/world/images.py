@@ -72,3 +72,19 @@ def read_png(path: str | os.PathLike) -> np.ndarray:
         raise InputError(f"{name}: is a directory, expected an image") from None
     except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError):
         raise InputError(f"{name}: not a readable image") from None
+
+
+def bilinear(f: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Bilinear samples of ``f`` (H, W, ...) at (u, v) (any shape), pixel centres at integers; clamped at the
+    border. An integer image is sampled exactly (uint8 values are exact in float64): the one sampler of the
+    rendered-image and the photograph detectors."""
+    H, W = f.shape[:2]
+    u = np.clip(u, 0, W - 1.000001)
+    v = np.clip(v, 0, H - 1.000001)
+    i0 = np.floor(u).astype(np.int64)
+    j0 = np.floor(v).astype(np.int64)
+    fu, fv = u - i0, v - j0
+    extra = (1,) * (f.ndim - 2)
+    fu, fv = fu.reshape(fu.shape + extra), fv.reshape(fv.shape + extra)
+    return ((1 - fu) * (1 - fv) * f[j0, i0] + fu * (1 - fv) * f[j0, i0 + 1]
+            + (1 - fu) * fv * f[j0 + 1, i0] + fu * fv * f[j0 + 1, i0 + 1])

@@ -61,7 +61,7 @@ from scipy import ndimage
 
 from study.errors import FeatureError, InputError
 from study.geometry.vanishing import fit_line_robust, intersect_lines
-from study.world.images import read_png
+from study.world.images import bilinear, read_png
 
 #: Gaussian derivative scale (px).
 SIGMA = 1.0
@@ -120,20 +120,6 @@ def _intersect(l1: np.ndarray, l2: np.ndarray, name: str = "image") -> np.ndarra
     if abs(np.linalg.det(A)) < 1e-9:
         raise FeatureError(f"{name}: adjacent sides are parallel in the image (not a quadrilateral)")
     return intersect_lines(l1, l2)
-
-
-def _bilinear(f: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Bilinear samples of ``f`` (H, W, ...) at (u, v), pixel centres at integers; clamped at the border."""
-    H, W = f.shape[:2]
-    u = np.clip(u, 0, W - 1.000001)
-    v = np.clip(v, 0, H - 1.000001)
-    i0 = np.floor(u).astype(np.int64)
-    j0 = np.floor(v).astype(np.int64)
-    fu, fv = u - i0, v - j0
-    extra = (1,) * (f.ndim - 2)
-    fu, fv = fu.reshape(fu.shape + extra), fv.reshape(fv.shape + extra)
-    return ((1 - fu) * (1 - fv) * f[j0, i0] + fu * (1 - fv) * f[j0, i0 + 1]
-            + (1 - fu) * fv * f[j0 + 1, i0] + fu * fv * f[j0 + 1, i0 + 1])
 
 
 def valid_box(gray: np.ndarray, dark: float = 25.0, max_px: int = 12) -> tuple[int, int, int, int]:
@@ -216,7 +202,7 @@ def _peaks(grad: Gradient, w: np.ndarray, base: np.ndarray, nrm: np.ndarray, d: 
     """
     P = base[:, None, :] + d[None, :, None] * nrm[:, None, :]
     inside = grad.inside(P).all(axis=1)
-    g = _bilinear(grad.g, P[..., 0], P[..., 1])  # (S, D, C, 2)
+    g = bilinear(grad.g, P[..., 0], P[..., 1])  # (S, D, C, 2)
     gw = -np.einsum("sdck,c->sdk", g, w)  # (S, D, 2): gradient of the weighted channel, sign flipped
     prof = np.einsum("sdk,sk->sd", gw, nrm)
     j = np.clip(np.argmax(prof[:, 1:-1], axis=1) + 1, 1, len(d) - 2)
@@ -401,7 +387,7 @@ def _strip_colour(grad: Gradient, a: np.ndarray, b: np.ndarray, nrm: np.ndarray,
     ok = (P[:, 0] >= 0) & (P[:, 0] <= W - 1) & (P[:, 1] >= 0) & (P[:, 1] <= H - 1)
     if ok.sum() < 4:
         return np.full(grad.img.shape[2], np.nan)
-    return np.median(_bilinear(grad.img, P[ok, 0], P[ok, 1]), axis=0)
+    return np.median(bilinear(grad.img, P[ok, 0], P[ok, 1]), axis=0)
 
 
 def refine_quad(grad: Gradient, corners: np.ndarray, *, polarity: str = "bright",
