@@ -41,6 +41,11 @@ from study.world.photo import read_photo
 from study.world.specs import load_spec
 
 PHOTOS = [f"left{i:02d}" for i in range(1, 15)]
+#: The held-out set: OpenCV's right camera of the same stereo rig and board, right01..right14 without right10 (as
+#: OpenCV ships them; Debian's opencv-doc, scripts/fetch_heldout_photos.sh), never used in developing the package.
+HELDOUT_PHOTOS = [f"right{i:02d}" for i in range(1, 15) if i != 10]
+#: The calibrations of :func:`real_calibration_study`, per image set.
+REAL_METHODS = ("no distortion", "plumb-line k1", "plumb-line k1 k2", "diagnostic: OpenCV's distortion")
 #: OpenCV flags of the two references: its default model (k1 k2 p1 p2 k3) and k1 k2 only.
 OPENCV_MODELS = {"k1k2p1p2k3": 0, "k1k2": cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST}
 
@@ -144,11 +149,23 @@ def _rotation_stats(Rs: np.ndarray, Rc: np.ndarray) -> dict[str, float]:
             "rel_max_deg": float(np.max(rel))}
 
 
-def real_calibration_study(directory: str | Path | None = None, engine: Engine | None = None) -> dict:
-    """The real-photograph study (module doc). Returns ``{"calibration", "detection", "rotation": DataFrame,
-    "values": dict}`` for ``results/tables/real_*.csv`` and ``results/values/real.json``. The detection of every
-    photograph is a task of ``engine`` (:class:`study.experiments.engine.Engine`; ``None``: serial)."""
-    cards, boards, size = detect_photos(directory, engine=engine)
+def real_calibration_study(directory: str | Path | None = None, engine: Engine | None = None,
+                           names: Sequence[str] = PHOTOS, source: str = "mvtb-data",
+                           methods: Sequence[str] = REAL_METHODS) -> dict:
+    """The real-photograph study (module doc) of the photographs ``NAME.jpg`` of ``directory`` (default: OpenCV's
+    left01..left14 in mvtb-data; :data:`HELDOUT_PHOTOS` for the held-out camera). Returns ``{"calibration",
+    "detection", "rotation": DataFrame, "values": dict}`` for ``results/tables/real_*.csv`` and
+    ``results/values/real.json``, and what :func:`overlay_examples` draws from: ``"photos"`` (the names),
+    ``"features"`` (per image set, per photograph) and ``"runs"`` (``{(image set, method): RealCalibration}``). The detection of every photograph is a task of ``engine``
+    (:class:`study.experiments.engine.Engine`; ``None``: serial); ``source`` names the photographs' origin in the
+    values' notes; ``methods``: a subset of :data:`REAL_METHODS` ("plumb-line k1 k2" and "no distortion" at least,
+    the values' methods)."""
+    unknown = set(methods) - set(REAL_METHODS)
+    if unknown or not {"plumb-line k1 k2", "no distortion"} <= set(methods):
+        raise InputError(f"methods: expected a subset of {list(REAL_METHODS)} with 'plumb-line k1 k2' and "
+                         f"'no distortion', got {list(methods)}")
+    photos = list(names)
+    cards, boards, size = detect_photos(directory, names=photos, engine=engine)
     if len(size) != 1:
         raise InputError(f"photographs: expected one image size, got {sorted(size)}")
     size = size.pop()
@@ -159,18 +176,19 @@ def real_calibration_study(directory: str | Path | None = None, engine: Engine |
     for image_set, feats in (("chessboard", boards), ("card", cards)):
         for method, dist in (("no distortion", "none"), ("plumb-line k1", "k1"), ("plumb-line k1 k2", "k1k2"),
                              ("diagnostic: OpenCV's distortion", cv_map)):
-            runs[image_set, method] = calibrate_features(feats, size, dist)
+            if method in methods:
+                runs[image_set, method] = calibrate_features(feats, size, dist)
     chess_views = features_to_views(boards)[0]
     rows = []
     for key, r in refs.items():
         e = errors_vs(r["K"], ref["K"])
         rows.append({"image_set": "chessboard", "method": f"OpenCV calibrateCamera, metric board, {key}",
-                     "stage": "reference", "views_used": len(r["names"]), "views_total": len(PHOTOS),
+                     "stage": "reference", "views_used": len(r["names"]), "views_total": len(photos),
                      "kx": r["K"][0], "ky": r["K"][1], "u0": r["K"][2], "v0": r["K"][3], **e,
                      "k1": r["dist"][0], "k2": r["dist"][1], "rejected": "",
                      **{f"sd_{k}": s for k, s in zip(("kx", "ky", "u0", "v0"), r["sd"])}, "rms_px": r["rms_px"]})
     for (image_set, method), cal in runs.items():
-        rows += _rows(image_set, method, cal, ref, len(PHOTOS))
+        rows += _rows(image_set, method, cal, ref, len(photos))
     calib = pd.DataFrame(rows)
     # detection and straightness per photograph
     det = []
@@ -189,7 +207,7 @@ def real_calibration_study(directory: str | Path | None = None, engine: Engine |
     detection = pd.DataFrame(det)
     # rotations from the parallels (27)-(29) against OpenCV's board poses
     rot_rows = []
-    for method in ("plumb-line k1 k2", "no distortion", "diagnostic: OpenCV's distortion"):
+    for method in [m for m in ("plumb-line k1 k2", "no distortion", "diagnostic: OpenCV's distortion") if m in methods]:
         cal = runs["chessboard", method]
         names = [chess_views[i].name for i in cal.used]
         Rs = np.array([view_rotation(chess_views[i], cal.distortion, cal.K) for i in cal.used])
@@ -197,22 +215,24 @@ def real_calibration_study(directory: str | Path | None = None, engine: Engine |
         rot_rows.append({"image_set": "chessboard", "method": method, **_rotation_stats(Rs, Rc)})
     rotation = pd.DataFrame(rot_rows)
     return {"calibration": calib, "detection": detection, "rotation": rotation,
-            "values": _values(calib, detection, rotation, len(PHOTOS))}
+            "values": _values(calib, detection, rotation, photos, source),
+            "photos": photos, "features": {"card": cards, "chessboard": boards}, "runs": runs}
 
 
-def overlay_examples(names: Sequence[str] = ("left02", "left05", "left12"), directory: str | Path | None = None):
-    """Arguments of :func:`study.output.real_figures.overlays_figure` for a few photographs: (images, [card
-    features, chessboard features], [card calibration, chessboard calibration], indices, titles), both
-    calibrations (plumb-line k1 k2, model 4, refined) from all photographs."""
-    photos = load_photos(directory)
+def overlay_examples(study: dict, names: Sequence[str] = ("left02", "left05", "left12"),
+                     directory: str | Path | None = None):
+    """Arguments of :func:`study.output.real_figures.overlays_figure` for a few photographs, from the output of
+    :func:`real_calibration_study` (its features and its plumb-line k1 k2 calibrations of all photographs; no
+    second detection): (images, [card features, chessboard features], [card calibration, chessboard
+    calibration], indices, titles)."""
+    photos = study["photos"]
     for n in names:
         if n not in photos:
-            raise InputError(f"overlay_examples: {n!r} is not one of the photographs {sorted(photos)}")
-    cards, boards, sizes = detect_photos(directory, names=list(photos))
-    size = next(iter(sizes))
-    cals = [calibrate_features(cards, size), calibrate_features(boards, size)]
-    keys = list(photos)
-    return list(photos.values()), [cards, boards], cals, [keys.index(n) for n in names], ["card", "chessboard"]
+            raise InputError(f"overlay_examples: {n!r} is not one of the photographs {photos}")
+    images = load_photos(directory, names=photos)
+    cals = [study["runs"]["card", "plumb-line k1 k2"], study["runs"]["chessboard", "plumb-line k1 k2"]]
+    return (list(images.values()), [study["features"]["card"], study["features"]["chessboard"]], cals,
+            [photos.index(n) for n in names], ["card", "chessboard"])
 
 
 def _straight_rms(edge_points: Sequence[np.ndarray], transform) -> float:
@@ -225,12 +245,13 @@ def _straight_rms(edge_points: Sequence[np.ndarray], transform) -> float:
     return float(np.sqrt(np.mean(np.concatenate(res) ** 2)))
 
 
-def _values(calib: pd.DataFrame, det: pd.DataFrame, rot: pd.DataFrame, n: int) -> dict:
+def _values(calib: pd.DataFrame, det: pd.DataFrame, rot: pd.DataFrame, names: Sequence[str], source: str) -> dict:
     def row(image_set, method, stage):
         r = calib[(calib.image_set == image_set) & (calib.method == method) & (calib.stage == stage)]
         return r.iloc[0]
 
-    v: dict = {"photos": {"value": n, "note": "OpenCV's chessboard photographs left01..left14 (mvtb-data)"},
+    n = len(names)
+    v: dict = {"photos": {"value": n, "note": f"OpenCV's chessboard photographs {names[0]}..{names[-1]} ({source})"},
                "card_found": {"value": int(det.card_found.sum()), "note": "white card found (no pattern used)"},
                "chessboard_found": {"value": int(det.chessboard_found.sum()), "note": "findChessboardCornersSB"}}
     for image_set, tag in (("card", "card"), ("chessboard", "chess")):

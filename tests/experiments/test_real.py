@@ -165,3 +165,32 @@ def test_opencv_as_a_peer_on_synthetic_views():
     assert by["OpenCV, unit square"].kx_rms_pct > 10.0  # the wrong shape given: OpenCV has no way to know
     assert set(v) >= {"peer_ours_ref_kx_rms_pct", "peer_cv_metric_kx_rms_pct", "peer_cv_square_kx_rms_pct"}
     assert not any("time" in c for c in df.columns)  # a reproduced table holds no timings (make bench does)
+
+
+@needs_photos
+def test_the_study_on_a_set_of_photographs_counts_that_set():
+    """real_calibration_study on a named subset (as on the held-out right camera): every count and fraction is
+    of that set (a later variable once shadowed the set's names and made 'photos' the number of chessboards),
+    and the card calibration's errors are those of its own OpenCV reference row."""
+    from study.experiments.real_study import real_calibration_study
+
+    names = SUBSET[:4] + ["left05"] + SUBSET[4:]  # left05: OpenCV finds no chessboard in it
+    out = real_calibration_study(None, names=names, source="a subset")
+    v, calib = out["values"], out["calibration"]
+    assert v["photos"]["value"] == 8 and "left01..left14 (a subset)" in v["photos"]["note"]
+    assert v["chessboard_found"]["value"] == 7 and v["card_found"]["value"] == 8
+    assert set(calib.views_total) == {8} and len(out["detection"]) == 8
+    card = calib[(calib.image_set == "card") & (calib.method == "plumb-line k1 k2") & (calib.stage == "refinement")]
+    assert card.views_used.iloc[0] == 8 and v["card_views_used_frac"]["value"] == 1.0
+    ref = calib[calib.stage == "reference"].iloc[0]
+    assert v["card_k1k2_ref_max_f_err_pct"]["value"] == pytest.approx(
+        100 * max(abs(card.kx.iloc[0] / ref.kx - 1), abs(card.ky.iloc[0] / ref.ky - 1)))
+
+
+def test_the_study_refuses_methods_its_values_cannot_come_from():
+    from study.errors import InputError
+    from study.experiments.real_study import real_calibration_study
+
+    for bad in (("plumb-line k1 k2",), ("no distortion", "plumb-line k1 k2", "plumb-line k3")):
+        with pytest.raises(InputError, match="methods: expected a subset"):
+            real_calibration_study(None, methods=bad)
