@@ -156,10 +156,10 @@ def real_calibration_study(directory: str | Path | None = None, engine: Engine |
     left01..left14 in mvtb-data; :data:`HELDOUT_PHOTOS` for the held-out camera). Returns ``{"calibration",
     "detection", "rotation": DataFrame, "values": dict}`` for ``results/tables/real_*.csv`` and
     ``results/values/real.json``, and what :func:`overlay_examples` draws from: ``"photos"`` (the names),
-    ``"features"`` (per image set, per photograph) and ``"runs"`` (``{(image set, method): RealCalibration}``). The detection of every photograph is a task of ``engine``
-    (:class:`study.experiments.engine.Engine`; ``None``: serial); ``source`` names the photographs' origin in the
-    values' notes; ``methods``: a subset of :data:`REAL_METHODS` ("plumb-line k1 k2" and "no distortion" at least,
-    the values' methods)."""
+    ``"features"`` (per image set, per photograph) and ``"runs"`` (``{(image set, method): RealCalibration}``).
+    The detection of every photograph is a task of ``engine`` (:class:`study.experiments.engine.Engine`; ``None``:
+    serial); ``source`` names the photographs' origin in the values' notes; ``methods``: a subset of
+    :data:`REAL_METHODS` ("plumb-line k1 k2" and "no distortion" at least, the values' methods)."""
     unknown = set(methods) - set(REAL_METHODS)
     if unknown or not {"plumb-line k1 k2", "no distortion"} <= set(methods):
         raise InputError(f"methods: expected a subset of {list(REAL_METHODS)} with 'plumb-line k1 k2' and "
@@ -207,11 +207,12 @@ def real_calibration_study(directory: str | Path | None = None, engine: Engine |
     detection = pd.DataFrame(det)
     # rotations from the parallels (27)-(29) against OpenCV's board poses
     rot_rows = []
-    for method in [m for m in ("plumb-line k1 k2", "no distortion", "diagnostic: OpenCV's distortion") if m in methods]:
+    for method in [m for m in ("plumb-line k1 k2", "no distortion", "diagnostic: OpenCV's distortion")
+                   if m in methods]:
         cal = runs["chessboard", method]
-        names = [chess_views[i].name for i in cal.used]
+        used_names = [chess_views[i].name for i in cal.used]
         Rs = np.array([view_rotation(chess_views[i], cal.distortion, cal.K) for i in cal.used])
-        Rc = np.array([ref["R"][n] for n in names])
+        Rc = np.array([ref["R"][n] for n in used_names])
         rot_rows.append({"image_set": "chessboard", "method": method, **_rotation_stats(Rs, Rc)})
     rotation = pd.DataFrame(rot_rows)
     return {"calibration": calib, "detection": detection, "rotation": rotation,
