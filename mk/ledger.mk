@@ -1,6 +1,6 @@
 # The ledger's own checks of the paper's statements (issue 9): study/experiments/claims_*.py, values of area
 # `claims` (results/values/claims.json), read by paper/claims.toml. Whole fragment: ~45 s on the 2-core machine
-# (claims_control ~40 s: 21 cells x 32 analytic runs; claims_calibration ~3 s with one rendered box view;
+# (claims_control ~40 s: 22 cells x 32 analytic runs; claims_calibration ~3 s with one rendered box view;
 # claims_pose ~2 s).
 LEDGER_TABLES := results/tables/claims_minimal_views.csv results/tables/claims_parallelism.csv \
 	results/tables/claims_box_one_view.csv results/tables/claims_lines_per_group.csv \

@@ -20,11 +20,12 @@ HELDOUT_TABLES := results/tables/real_heldout_calibration.csv results/tables/rea
 	results/tables/real_heldout_rotation.csv
 RESULTS += $(HELDOUT_TABLES)
 
-# the photographs are an order-only prerequisite: fetching them again (a new venv) does not rerun the study
+# the photographs are an order-only prerequisite: fetching them again (a new venv) does not rerun the study; the
+# fetch script is a normal one (its recorded sha256 sums are the photographs the tables were computed from)
 $(HELDOUT_DIR)/right14.jpg: scripts/fetch_heldout_photos.sh
 	@bash scripts/fetch_heldout_photos.sh $(HELDOUT_DIR)
 
-$(HELDOUT_TABLES) &: $(call py,scripts/real_heldout.py) | $(HELDOUT_DIR)/right14.jpg
+$(HELDOUT_TABLES) &: $(call py,scripts/real_heldout.py) scripts/fetch_heldout_photos.sh | $(HELDOUT_DIR)/right14.jpg
 	@echo "study: held-out photographs (OpenCV's right camera) against OpenCV (about 15 s)"
 	@nice $(PY) scripts/real_heldout.py --images $(HELDOUT_DIR)
 

@@ -6,22 +6,10 @@
 # Usage: scripts/fetch_heldout_photos.sh DIR   (writes DIR/right01.jpg ..., atomically: DIR appears complete)
 set -euo pipefail
 dest=${1:?usage: fetch_heldout_photos.sh DIR}
-if ! command -v apt-get >/dev/null || ! command -v dpkg-deb >/dev/null; then
-  echo "fetch_heldout_photos: needs Debian's apt-get and dpkg-deb (the photographs come from Debian's opencv-doc)" >&2
-  exit 2
-fi
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/heldout.XXXXXX")
-trap 'rm -rf "$tmp"' EXIT
-( cd "$tmp" && apt-get download -q opencv-doc >"$tmp/apt.log" 2>&1 ) || {
-  cat "$tmp/apt.log" >&2
-  echo "fetch_heldout_photos: apt-get download opencv-doc failed (as root: apt-get update first)" >&2; exit 2; }
-dpkg-deb --fsys-tarfile "$tmp"/opencv-doc_*.deb | tar -x -C "$tmp" --wildcards './usr/share/doc/opencv-doc/examples/data/right[01]*.jpg'
-mkdir -p "$tmp/out"
-cp "$tmp"/usr/share/doc/opencv-doc/examples/data/right[01]*.jpg "$tmp/out/"
-n=$(ls "$tmp/out" | wc -l)
-if [ "$n" -ne 13 ]; then echo "fetch_heldout_photos: expected 13 photographs, found $n" >&2; exit 2; fi
-# the exact bytes the committed results were computed from (a later Debian release must ship the same files)
-( cd "$tmp/out" && sha256sum --quiet -c - ) <<'SUMS' || { echo "fetch_heldout_photos: the photographs differ from the recorded ones" >&2; exit 2; }
+dest=${dest%/}
+SUMS_FILE=$(mktemp "${TMPDIR:-/tmp}/heldout-sums.XXXXXX")
+trap 'rm -f "$SUMS_FILE"' EXIT
+cat > "$SUMS_FILE" <<'SUMS'
 94a160342fade4d0c4d2e94b8cb6c1e144a6e7682389d2991257e3a28625cb2d  right01.jpg
 f7819b2fcc45fdeff0cefd666a1f8bd2a5828c4d34367d7b6b6691f442bf1c42  right02.jpg
 43a3cea1907be641268ea18478362ab6c459424a9d8b7265eb5fb2264fcfb894  right03.jpg
@@ -36,6 +24,30 @@ de28e9f146f4b7de78b0e39be6682997a7428f8ec5ef4efc753415d4ff8d9d76  right09.jpg
 a576cc5e69668d65dd926366d103c4c77377e0cd71403e4e0fc278e335ed953c  right13.jpg
 e98bbe907610e9499d704bd0fe68d4adc158b19346cbc32f4cfe8a0014b1bd62  right14.jpg
 SUMS
+# photographs already there and intact: nothing to download (make then sees them as new)
+if [ -d "$dest" ] && [ "$(ls "$dest" | wc -l)" -eq 13 ] && ( cd "$dest" && sha256sum --quiet -c "$SUMS_FILE" ) >/dev/null 2>&1; then
+  touch "$dest"/right*.jpg
+  echo "fetch_heldout_photos: the 13 photographs in $dest are intact"
+  exit 0
+fi
+if ! command -v apt-get >/dev/null || ! command -v dpkg-deb >/dev/null; then
+  echo "fetch_heldout_photos: needs Debian's apt-get and dpkg-deb (the photographs come from Debian's opencv-doc)" >&2
+  exit 2
+fi
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/heldout.XXXXXX")
+trap 'rm -rf "$tmp" "$SUMS_FILE"' EXIT
+( cd "$tmp" && apt-get download -q opencv-doc >"$tmp/apt.log" 2>&1 ) || {
+  cat "$tmp/apt.log" >&2
+  echo "fetch_heldout_photos: apt-get download opencv-doc failed (as root: apt-get update first)" >&2; exit 2; }
+dpkg-deb --fsys-tarfile "$tmp"/opencv-doc_*.deb | tar -x -C "$tmp" --wildcards './usr/share/doc/opencv-doc/examples/data/right[01]*.jpg' || {
+  echo "fetch_heldout_photos: opencv-doc holds no examples/data/right*.jpg (another layout?)" >&2; exit 2; }
+mkdir -p "$tmp/out"
+cp "$tmp"/usr/share/doc/opencv-doc/examples/data/right[01]*.jpg "$tmp/out/"
+n=$(ls "$tmp/out" | wc -l)
+if [ "$n" -ne 13 ]; then echo "fetch_heldout_photos: expected 13 photographs, found $n" >&2; exit 2; fi
+# the exact bytes the committed results were computed from (a later Debian release must ship the same files)
+( cd "$tmp/out" && sha256sum --quiet -c "$SUMS_FILE" ) || {
+  echo "fetch_heldout_photos: the photographs differ from the recorded ones" >&2; exit 2; }
 mkdir -p "$(dirname "$dest")"
 rm -rf "$dest.tmp" && mv "$tmp/out" "$dest.tmp" && rm -rf "$dest" && mv "$dest.tmp" "$dest"
 echo "fetch_heldout_photos: $n photographs in $dest"

@@ -20,7 +20,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=50)
     p.add_argument("--base-seed", type=int, default=5000)
-    p.add_argument("--out", default="results/tables/robustness.csv")
+    p.add_argument("--out", default=None, help="the table (default results/tables/robustness.csv; required with a "
+                                                 "subset of the cells, which must not replace the study's table)")
     p.add_argument("--values", default="experiments", help="area of results/values/ to write ('' = none)")
     p.add_argument("--experiment", type=int, action="append", choices=(1, 2),
                    help="only the cells of this experiment (repeatable; a subset writes the table only, no values)")
@@ -37,15 +38,19 @@ def main() -> int:
              and (not args.axis or c[1] in args.axis) and (not args.level or c[2] in args.level)]
     if not cells:
         p.error("no cell matches --experiment/--axis/--level (see study.experiments.robustness.study_cells)")
+    subset = bool(args.experiment or args.axis or args.level)
+    if subset and args.out is None:
+        p.error("--out: required with --experiment/--axis/--level (a subset must not replace results/tables/robustness.csv)")
+    out = args.out or "results/tables/robustness.csv"
     t0 = time.perf_counter()
     with engine_from_args(args) as eng:
         print(f"robustness: {len(cells)} cells x {args.seeds} seeds on {eng.describe()}", flush=True)
-        if args.experiment or args.axis or args.level:
+        if subset:
             df, values = pd.DataFrame(run_cells(cells, args.seeds, args.base_seed, eng)), {}
         else:
             df, values = robustness_study(args.seeds, args.base_seed, progress=lambda m: print(m, flush=True),
                                           engine=eng)
-    write_csv(args.out, df)
+    write_csv(out, df)
     if args.values and values:
         write_values(args.values, values)
     print(f"robustness: {len(cells) * args.seeds} runs in {time.perf_counter() - t0:.0f} s", file=sys.stderr)

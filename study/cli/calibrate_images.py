@@ -66,14 +66,17 @@ output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2
   "dropped_lines", "warnings"}; with --out: DIR/camera.yml (cv2.FileStorage), overlays, residuals.png"""
 
 
-def _warnings(cal) -> list[str]:
+def _warnings(cal, refine_requested: bool) -> list[str]:
     """Sentences for what a user must know about the answer: no refinement (no error bars), rejected photographs,
     dropped lines, and the refinement's own warnings (weakly determined parameters)."""
     n = len(cal.names)
     warns = []
-    if cal.refined is None:
-        warns.append(f"the refinement did not run or failed ({cal.refine_note}): the closed form is given without "
-                     "standard errors")
+    if cal.refined is None and refine_requested:
+        warns.append(f"the refinement failed ({cal.refine_note}): the closed form is given without standard "
+                     "errors or warnings about weakly determined parameters")
+    elif cal.refined is None:
+        warns.append("--no-refine: the closed form is given without standard errors or warnings about weakly "
+                     "determined parameters")
     if cal.rejected:
         warns.append(f"{len(cal.rejected)} of {n} photographs not used (see rejected_views); the answer rests on "
                      f"{len(cal.used)}")
@@ -239,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
         "stderr": cal.stderr,
         "closed_form": {"kx": float(cf.kx), "ky": float(cf.ky), "u0": float(cf.u0), "v0": float(cf.v0)},
         "dropped_lines": [{"image": cal.names[i], "line": int(j), "reason": r} for i, j, r in cal.dropped_lines],
-        "warnings": _warnings(cal),
+        "warnings": _warnings(cal, not args.no_refine),
     }
     if cal.plumb is not None:
         out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,

@@ -155,11 +155,18 @@ def run(args: argparse.Namespace) -> int:
 
 def _detect_photo(args: argparse.Namespace, name: str) -> int:
     """detect-rectangle --photo (module doc)."""
+    import sys
+
     import numpy as np
 
+    from study.cli.checks import emit
     from study.errors import FeatureError
     from study.world.photo import detect_photo_rectangle, read_photo
 
+    if args.no_marker:
+        raise InputError("--no-marker: photographs have no P1 marker; --photo orders the corners by its own convention")
+    if args.dark and args.color is not None:
+        raise InputError("--dark: not with --color (a coloured face is found by its colour, not its brightness)")
     img = read_photo(args.image, name)
     color = None if args.color is None else [255.0 * c for c in args.color]
     if color is not None and img.ndim != 3:
@@ -173,10 +180,10 @@ def _detect_photo(args: argparse.Namespace, name: str) -> int:
     warns += [f"side {sides[i]}: only {100 * f:.0f} % of its length inside the image gave edge points (covered or "
               "weak); its line rests on that part"
               for i, f in enumerate(det.visible_fraction) if f < 0.5]
-    print(json.dumps({"image_size": [int(det.image_size[0]), int(det.image_size[1])],
-                      "corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det.corners],
-                      "in_image": [bool(x) for x in det.in_image],
-                      "line_rms_px": [round(float(x), 4) for x in det.line_rms],
-                      "visible_fraction": [round(float(x), 3) for x in det.visible_fraction],
-                      "warnings": warns}))
+    sys.stdout.write(emit({"image_size": [int(det.image_size[0]), int(det.image_size[1])],
+                           "corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det.corners],
+                           "in_image": [bool(x) for x in det.in_image],
+                           "line_rms_px": [round(float(x), 4) for x in det.line_rms],
+                           "visible_fraction": [round(float(x), 3) for x in det.visible_fraction],
+                           "warnings": warns}, name))
     return 0

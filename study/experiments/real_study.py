@@ -13,7 +13,9 @@ Each runs through :func:`study.experiments.real.self_calibrate` without distorti
 estimate (k1; k1 and k2) and, as a diagnostic, with OpenCV's own distortion map; the closed form and the
 refinement. The reference is ``cv2.calibrateCamera`` on the same detected chessboard corners with the metric
 board known (rational model off; k1 k2 p1 p2 k3, and k1 k2 only), computed here. Also the rotations from the
-parallels (27)-(29) of every view and ``1R2`` of every pair against OpenCV's board poses.
+parallels (27)-(29) of every view and ``1R2`` of every pair against OpenCV's board poses. The same study runs on
+any named set of such photographs (``names``, ``methods``): :data:`HELDOUT_PHOTOS`, OpenCV's right camera of the
+same rig, is the held-out set (scripts/real_heldout.py), never used in developing the package.
 
 :func:`opencv_peer_study`: the synthetic views of ``scenes/calibration_c1.toml`` (the paper's C1, exact
 truth) with Gaussian corner noise; our closed form and refinement (no metric knowledge) against
@@ -236,6 +238,20 @@ def overlay_examples(study: dict, names: Sequence[str] = ("left02", "left05", "l
             [photos.index(n) for n in names], ["card", "chessboard"])
 
 
+def _runs(names: Sequence[str]) -> str:
+    """``left01..left14``, ``right01..right09, right11..right14``: the names as runs of consecutive numbers."""
+    runs: list[list[str]] = []
+    for n in names:
+        stem, num = n.rstrip("0123456789"), n[len(n.rstrip("0123456789")):]
+        prev = runs[-1][-1] if runs else None
+        if prev is not None and num and prev.rstrip("0123456789") == stem and prev[len(stem):].isdigit() \
+                and int(prev[len(stem):]) + 1 == int(num):
+            runs[-1].append(n)
+        else:
+            runs.append([n])
+    return ", ".join(r[0] if len(r) == 1 else f"{r[0]}..{r[-1]}" for r in runs)
+
+
 def _straight_rms(edge_points: Sequence[np.ndarray], transform) -> float:
     """RMS distance (px) of the edge points to their sides' lines after ``transform`` (None: as measured)."""
     res = []
@@ -252,7 +268,7 @@ def _values(calib: pd.DataFrame, det: pd.DataFrame, rot: pd.DataFrame, names: Se
         return r.iloc[0]
 
     n = len(names)
-    v: dict = {"photos": {"value": n, "note": f"OpenCV's chessboard photographs {names[0]}..{names[-1]} ({source})"},
+    v: dict = {"photos": {"value": n, "note": f"OpenCV's chessboard photographs {_runs(names)} ({source})"},
                "card_found": {"value": int(det.card_found.sum()), "note": "white card found (no pattern used)"},
                "chessboard_found": {"value": int(det.chessboard_found.sum()), "note": "findChessboardCornersSB"}}
     for image_set, tag in (("card", "card"), ("chessboard", "chess")):

@@ -30,8 +30,9 @@ def skew(w: ArrayLike) -> np.ndarray:
 
 
 def cross(a: ArrayLike, b: ArrayLike) -> np.ndarray:
-    """``a x b`` of 3-vectors (..., 3), broadcast: the arithmetic of :func:`numpy.cross` (the same bits) without
-    its axis handling, which costs more than the product for single vectors (the control loops call it per step)."""
+    """``a x b`` of 3-vectors (..., 3) as float64, broadcast: the arithmetic of :func:`numpy.cross` (the same bits
+    for float64 input) without its axis handling, which costs more than the product for single vectors (the
+    control loops call it per step). Other real input is converted to float64 first (integers do not wrap)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     if a.shape[-1:] != (3,) or b.shape[-1:] != (3,):

@@ -102,17 +102,28 @@ def _t_cdf_abs(t: float, nu: int) -> float:
     return math.sin(th) * s
 
 
-@functools.lru_cache(maxsize=4096)  # a few (p, dof) pairs recur in every sweep
+def _real(x: object, what: str) -> float:
+    try:
+        return float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: expected a real number, got {x!r}") from None
+
+
 def t_quantile(p: float, dof: float) -> float:
     """``t`` with ``P(T <= t) = p`` (p > 0.5) for Student's t; ``dof`` is rounded down to an integer >= 1
     (conservative), and ``dof = inf`` (or above 1e4) gives the normal quantile."""
+    p, dof = _real(p, "probability"), _real(dof, "degrees of freedom")
     if not 0.5 < p < 1.0:
         raise InputError(f"probability: expected a number in (0.5, 1), got {p!r}")
     if not dof >= 1:
         raise InputError(f"degrees of freedom: expected >= 1, got {dof!r}")
     if not math.isfinite(dof) or dof > 1e4:
         return normal_quantile(p)
-    nu = int(math.floor(dof))
+    return _t_quantile_nu(p, int(math.floor(dof)))
+
+
+@functools.lru_cache(maxsize=4096)  # a few (p, nu) pairs recur in every sweep
+def _t_quantile_nu(p: float, nu: int) -> float:
     return _invert_cdf(lambda x: _t_cdf_abs(x, nu), 2.0 * p - 1.0, 1.0)
 
 
@@ -167,13 +178,18 @@ def _gamma_p(a: float, x: float) -> float:
     return 1.0 - math.exp(-x + a * math.log(x) - lg) * h
 
 
-@functools.lru_cache(maxsize=4096)  # a few (p, dof) pairs recur in every sweep
 def chi2_quantile(p: float, dof: float) -> float:
     """``x`` with ``P(X <= x) = p`` for a chi-square variable with (possibly non-integer) ``dof > 0``."""
+    p, dof = _real(p, "probability"), _real(dof, "degrees of freedom")
     if not 0.0 < p < 1.0:
         raise InputError(f"probability: expected a number in (0, 1), got {p!r}")
     if not dof > 0:
         raise InputError(f"degrees of freedom: expected > 0, got {dof!r}")
+    return _chi2_quantile(p, dof)
+
+
+@functools.lru_cache(maxsize=4096)  # a few (p, dof) pairs recur in every sweep
+def _chi2_quantile(p: float, dof: float) -> float:
     return _invert_cdf(lambda x: _gamma_p(0.5 * dof, 0.5 * x), p, max(1.0, dof))
 
 

@@ -1,4 +1,5 @@
-"""Image files: PNG bytes without metadata (the same image gives the same bytes) and a validating reader."""
+"""Image files (PNG bytes without metadata: the same image gives the same bytes; a validating reader) and the
+bilinear sampler of the detectors."""
 from __future__ import annotations
 
 import os
@@ -76,8 +77,9 @@ def read_png(path: str | os.PathLike) -> np.ndarray:
 
 def bilinear(f: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Bilinear samples of ``f`` (H, W, ...) at (u, v) (any shape), pixel centres at integers; clamped at the
-    border. An integer image is sampled exactly (uint8 values are exact in float64): the one sampler of the
-    rendered-image and the photograph detectors."""
+    border. An integer image is sampled exactly (uint8 values are exact in float64). Used by the photograph
+    detector's edge search and the rendered detector's tool-tip disc (its straight edges are sampled with
+    ``cv2.remap``)."""
     H, W = f.shape[:2]
     u = np.clip(u, 0, W - 1.000001)
     v = np.clip(v, 0, H - 1.000001)

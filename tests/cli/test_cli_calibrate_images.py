@@ -207,6 +207,8 @@ def test_detect_rectangle_photo_finds_a_drawn_sheet_with_a_covered_corner(tmp_pa
     (["--photo", "PNG:uniform"], "no quadrilateral"),
     (["--dark", "PNG:sheet"], "--dark: only with --photo"),
     (["--photo", "--color", "1,1,1", "PNG:sheet"], "is a grey image"),
+    (["--photo", "--no-marker", "PNG:sheet"], "--no-marker: photographs have no P1 marker"),
+    (["--photo", "--dark", "--color", "1,1,1", "PNG:sheet"], "--dark: not with --color"),
 ])
 def test_detect_rectangle_photo_bad_input(tmp_path, args, msg):
     grey = {"PNG:uniform": np.full((200, 300), 128, np.uint8),

@@ -83,7 +83,8 @@ def test_robustness_script_runs_a_subset_of_cells(tmp_path):
     cells = [c for c in study_cells() if c[0].number == 2 and c[1] == "noise" and c[2] == 0.2]
     want = pd.DataFrame(run_cells(cells, 3, 5000, None))
     assert np.allclose(got.accept_frac, want.accept_frac) and np.allclose(got.pos_median_mm, want.pos_median_mm)
-    for bad in (["--level", "0.3"], ["--seeds", "0"]):
-        r = subprocess.run(cmd[:2] + ["--experiment", "2", "--values", "", "--out", str(tmp_path / "x.csv")] + bad,
+    for bad in (["--level", "0.3", "--out", str(tmp_path / "x.csv")], ["--seeds", "0", "--out", str(tmp_path / "x.csv")],
+                ["--level", "0.2"]):  # a subset without --out would replace the study's table
+        r = subprocess.run(cmd[:2] + ["--experiment", "2", "--values", ""] + bad,
                            capture_output=True, text=True, cwd=root, timeout=300)
         assert r.returncode == 2 and "Traceback" not in r.stderr and not (tmp_path / "x.csv").exists(), r.stderr

@@ -177,7 +177,8 @@ def test_the_study_on_a_set_of_photographs_counts_that_set():
     names = SUBSET[:4] + ["left05"] + SUBSET[4:]  # left05: OpenCV finds no chessboard in it
     out = real_calibration_study(None, names=names, source="a subset")
     v, calib = out["values"], out["calibration"]
-    assert v["photos"]["value"] == 8 and "left01..left14 (a subset)" in v["photos"]["note"]
+    assert v["photos"]["value"] == 8 and "left01..left03, left06, left05, left08, left12, left14 (a subset)" in \
+        v["photos"]["note"]
     assert v["chessboard_found"]["value"] == 7 and v["card_found"]["value"] == 8
     assert set(calib.views_total) == {8} and len(out["detection"]) == 8
     card = calib[(calib.image_set == "card") & (calib.method == "plumb-line k1 k2") & (calib.stage == "refinement")]
