@@ -2,8 +2,9 @@
 # Ratios are what is reported (README): absolute times depend on the machine and its load.
 #   results/bench/detection.csv   the rectangle detector vs OpenCV's contour + cornerSubPix and LSD + line-fit
 #                                 pipelines on the 128 rendered views of render_corners (~40 s)
-#   results/bench/refinement.csv  (issue 12, item 1: the ML refinement vs cv2.calibrateCamera on the same views,
-#                                 with the refinement's work; its rule goes here)
+# The ML refinement against cv2.calibrateCamera on the same views is results/bench/calibration.csv
+# (scripts/bench_calibration.py, its rule in mk/calibration.mk); pose, render and experiments have theirs in
+# mk/pose.mk, mk/render.mk and mk/experiments.mk.
 BENCH += results/bench/detection.csv
 
 results/bench/detection.csv: $(call py,scripts/bench_detection.py)

@@ -8,8 +8,8 @@ against the analytic truth on the same inputs.
   the rendered views of ``scripts/render_corners.py`` (768x576): ``cv_contour`` (Otsu threshold, largest
   contour, ``approxPolyDP`` to 4 corners, ``cornerSubPix``) and ``cv_lsd`` (LSD segments on the sides of the
   coarse contour quad, a length-weighted total-least-squares line per side, corners as intersections).
-* The refinement's peer (``cv2.calibrateCamera`` on the same views, the metric rectangle given) belongs next to
-  :func:`study.geometry.refine.refine` and is measured by its own bench script (results/bench/refinement.csv).
+* The refinement's peer (``cv2.calibrateCamera`` on the same views, the metric rectangle given) is measured by
+  scripts/bench_calibration.py (results/bench/calibration.csv).
 
 The peers do not order corners: their error is taken after the best of the 24 assignments to the true corners;
 this package's detector is scored in its own P1..P4 order.
