@@ -58,7 +58,8 @@ def _point(text: str) -> tuple[float, float]:
     return p
 
 
-EPILOG = """input: two or more photographs of one camera (PNG, JPEG, ...), each showing the target
+EPILOG = """input: photographs of one camera (PNG, JPEG, ...), each showing the target, as many distinct views as
+  the model needs (model 4: four, model 3: three, model 1: one)
 example: study calibrate-images left*.jpg --target chessboard --pattern 9x6 --out cam/
          study calibrate-images sheet_*.jpg --target rectangle --model 4
 output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "views_used",
