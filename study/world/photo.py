@@ -517,15 +517,9 @@ def _hull_quads(mask: np.ndarray, min_area: float, box: tuple[int, int, int, int
     return quads
 
 
-def _quad_from_contour(contour: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray | None:
-    """Four lines of a component's own outline (not its hull), or None: the four longest straight pieces of its
-    Douglas-Peucker polygon (picture-border edges dropped), in cyclic order, intersected. Where clutter as bright
-    as the sheet touches a side, the hull bulges over it but the outline keeps the side's visible pieces."""
-    W, H = box[2] - box[0] + 1, box[3] - box[1] + 1
-    per = float(cv2.arcLength(contour.astype(np.float32).reshape(-1, 1, 2), True))
-    poly = cv2.approxPolyDP(contour.astype(np.float32).reshape(-1, 1, 2), 0.01 * per, True).reshape(-1, 2).astype(float)
-    if len(poly) < 4:
-        return None
+def _longest_sides(poly: np.ndarray, box: tuple[int, int, int, int]):
+    """The edges ``(e0, e1)`` of a polygon (n, 2), their lengths, the edges not on the picture border and, of those,
+    the four longest in cyclic order; None when fewer than four edges are off the border."""
     e0, e1 = poly, np.roll(poly, -1, axis=0)
     on_border = np.zeros(len(poly), bool)
     for ax, lim in ((0, box[0]), (0, box[2]), (1, box[1]), (1, box[3])):
@@ -535,8 +529,14 @@ def _quad_from_contour(contour: np.ndarray, box: tuple[int, int, int, int]) -> n
     if len(real) < 4:
         return None
     top = np.sort(real[np.argsort(length[real])[::-1][:4]])
-    if length[top].min() < 0.05 * per:
-        return None
+    return e0, e1, length, real, top
+
+
+def _corners_of_sides(e0: np.ndarray, e1: np.ndarray, top: np.ndarray,
+                      box: tuple[int, int, int, int]) -> np.ndarray | None:
+    """The lines through the four edges ``top`` intersected into corners; None when two are parallel, a corner
+    lies more than three picture sizes from the picture's centre, or the quadrilateral is not convex."""
+    W, H = box[2] - box[0] + 1, box[3] - box[1] + 1
     lines = []
     for i in top:
         t = (e1[i] - e0[i]) / max(np.linalg.norm(e1[i] - e0[i]), 1e-9)
@@ -551,40 +551,35 @@ def _quad_from_contour(contour: np.ndarray, box: tuple[int, int, int, int]) -> n
     return c
 
 
-def _quad_from_hull(hull: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray | None:
-    """Four lines of a convex hull (edges on the picture border dropped) intersected into corners, or None."""
-    W, H = box[2] - box[0] + 1, box[3] - box[1] + 1
+def _quad_from_contour(contour: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray | None:
+    """Four lines of a component's own outline (not its hull), or None: the four longest straight pieces of its
+    Douglas-Peucker polygon (picture-border edges dropped), in cyclic order, intersected. Where clutter as bright
+    as the sheet touches a side, the hull bulges over it but the outline keeps the side's visible pieces."""
+    per = float(cv2.arcLength(contour.astype(np.float32).reshape(-1, 1, 2), True))
+    poly = cv2.approxPolyDP(contour.astype(np.float32).reshape(-1, 1, 2), 0.01 * per, True).reshape(-1, 2).astype(float)
+    sides = _longest_sides(poly, box) if len(poly) >= 4 else None
+    if sides is None:
+        return None
+    e0, e1, length, _, top = sides
+    if length[top].min() < 0.05 * per:
+        return None
+    return _corners_of_sides(e0, e1, top, box)
 
+
+def _quad_from_hull(hull: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray | None:
+    """Four lines of a convex hull (edges on the picture border dropped) intersected into corners, or None: the
+    finest Douglas-Peucker polygon (tolerance 1-6 % of the perimeter) whose four longest edges leave at most 15 % of
+    the perimeter to the others."""
     per = float(np.sum(np.linalg.norm(np.roll(hull, -1, 0) - hull, axis=1)))
     for eps in (0.01, 0.015, 0.02, 0.03, 0.045, 0.06):
         poly = cv2.approxPolyDP(hull.astype(np.float32).reshape(-1, 1, 2), eps * per, True).reshape(-1, 2).astype(float)
-        if len(poly) < 4:
+        sides = _longest_sides(poly, box) if len(poly) >= 4 else None
+        if sides is None:
             return None
-        e0, e1 = poly, np.roll(poly, -1, axis=0)
-        on_border = np.zeros(len(poly), bool)
-        for ax, lim in ((0, box[0]), (0, box[2]), (1, box[1]), (1, box[3])):
-            on_border |= (np.abs(e0[:, ax] - lim) < 3) & (np.abs(e1[:, ax] - lim) < 3)
-        length = np.linalg.norm(e1 - e0, axis=1)
-        real = np.flatnonzero(~on_border)
-        if len(real) < 4:
-            return None
-        top = np.sort(real[np.argsort(length[real])[::-1][:4]])
-        rest = np.setdiff1d(real, top)
-        if length[rest].sum() > 0.15 * per:
+        e0, e1, length, real, top = sides
+        if length[np.setdiff1d(real, top)].sum() > 0.15 * per:
             continue
-        lines = []
-        for i in top:
-            p, q = e0[i], e1[i]
-            t = (q - p) / max(np.linalg.norm(q - p), 1e-9)
-            n = np.array([-t[1], t[0]])
-            lines.append(np.array([n[0], n[1], n @ p]))
-        try:
-            c = np.array([_intersect(lines[k], lines[(k + 1) % 4]) for k in range(4)])
-        except FeatureError:
-            return None
-        if np.any(np.abs(c - [box[0] + W / 2, box[1] + H / 2]) > 3 * max(W, H)) or not _convex(c):
-            return None
-        return c
+        return _corners_of_sides(e0, e1, top, box)
     return None
 
 
@@ -621,7 +616,7 @@ def detect_photo_rectangles(image: np.ndarray, *, polarity: str = "bright", colo
     H, W = img.shape[:2]
     col = None if color is None else np.asarray(color, float).reshape(3)
     if col is not None and img.ndim != 3:
-        raise InputError(f"{name}: color given but the image is grey")
+        raise InputError(f"color: {name} is a grey image (a colour needs an RGB photograph)")
     grad = Gradient.of(img)
     masks = _masks(img, polarity, col)
     found: list[RectangleDetection] = []
