@@ -157,10 +157,7 @@ def _detect_photo(args: argparse.Namespace, name: str) -> int:
     """detect-rectangle --photo (module doc)."""
     import sys
 
-    import numpy as np
-
     from study.cli.checks import emit
-    from study.errors import FeatureError
     from study.world.photo import detect_photo_rectangle, read_photo
 
     if args.no_marker:
@@ -169,11 +166,7 @@ def _detect_photo(args: argparse.Namespace, name: str) -> int:
         raise InputError("--dark: not with --color (a coloured face is found by its colour, not its brightness)")
     img = read_photo(args.image, name)
     color = None if args.color is None else [255.0 * c for c in args.color]
-    if color is not None and img.ndim != 3:
-        raise InputError(f"--color: {name} is a grey image")
     det = detect_photo_rectangle(img, polarity="dark" if args.dark else "bright", color=color, name=name)
-    if not np.all(np.isfinite(det.corners)):
-        raise FeatureError(f"{name}: the detected corners are not finite")
     sides = ("P1P2", "P2P3", "P3P4", "P4P1")
     warns = [f"P{i + 1} lies outside the image: it is the intersection of the fitted sides"
              for i in range(4) if not det.in_image[i]]
