@@ -5,6 +5,7 @@
 #   make figures     redraw figures from the cached tables
 #   make references  regenerate the CI accuracy references under results/reference/
 #   make lock        re-resolve requirements.lock (exact versions + hashes) from pyproject.toml
+#   make verify      compare the regenerated results and report with the committed ones (did it reproduce here?)
 #   make runtime     time make reproduce with every table and figure removed; the report's environment section reads it
 # Results are file targets: only what changed since the last run (a script, a module it imports, a scene
 # spec it names) is rerun. Each study adds its targets in mk/*.mk; a rule's module prerequisites come from
@@ -23,7 +24,7 @@ RESULTS :=
 FIGURES :=
 BENCH :=
 
-.PHONY: reproduce test bench figures setup sysdeps results report references clean-results lock runtime
+.PHONY: reproduce test bench figures setup sysdeps results report references clean-results lock runtime verify
 .DEFAULT_GOAL := reproduce
 
 # The environment is pinned: requirements.lock holds the exact version and the sha256 hashes of every
@@ -74,7 +75,9 @@ results: setup $(RESULTS) $(FIGURES)
 #    OpenCV's own thread pool is held at one thread per study (OPENCV_FOR_THREADS_NUM=1) for the same reason:
 #    two threads per calibrateCamera call cost 60 % more CPU for the same wall time (the same bytes either way).
 # 2. the figures, in two worker processes that import matplotlib once (make figures);
-# 3. the report, and a last make pass that only confirms that nothing is left.
+# 3. the report, and a last make pass that only confirms that nothing is left;
+# 4. make verify: every regenerated number against the committed one (results/verify.toml), every verdict the same;
+#    its summary line ends the run, and its exit status is the run's.
 # The bytes do not depend on JOBS, SWEEP_WORKERS or the scheduler.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 SWEEP_WORKERS ?= $(or $(STUDY_WORKERS),1)
@@ -89,7 +92,8 @@ reproduce: setup
 	STUDY_WORKERS=$(SWEEP_WORKERS) OPENCV_FOR_THREADS_NUM=$${OPENCV_FOR_THREADS_NUM:-1} $(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
 	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
-	echo "reproduce: done in $$(( $$(date +%s) - start )) s"
+	echo "reproduce: done in $$(( $$(date +%s) - start )) s" && \
+	$(PY) scripts/verify.py --quiet
 
 .PHONY: studies
 studies: $(STUDIES)
@@ -101,6 +105,11 @@ figures: setup
 	@$(MAKE) -s --no-print-directory $(filter results/tables/%,$(RESULTS))
 	@$(PY) scripts/run_figures.py $$($(MAKE) -n --no-print-directory $(FIGURES) 2>/dev/null | grep -o 'scripts/[A-Za-z0-9_]*\.py')
 	@set -o pipefail; $(MAKE) --no-print-directory $(FIGURES) | { grep -v ' is up to date\.$$' || true; }
+
+# Did the reproduction hold here? The results and the report against the committed ones (git HEAD): one line per
+# file that moved, a summary line; exit 1 when a number moved beyond its tolerance or a verdict changed.
+verify: setup
+	@$(PY) scripts/verify.py
 
 test: setup
 	$(PY) -m pytest -q
