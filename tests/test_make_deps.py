@@ -130,6 +130,6 @@ def _consumers() -> set[str]:
 
 def _has_rule(script: str) -> bool:
     """Scripts that `make results report` runs (the report reads the CI references too; benchmarks are
-    `make bench`'s)."""
+    `make bench`'s; scripts/verify.py writes nothing: `make verify` and the end of `make reproduce` run it)."""
     name = Path(script).name
-    return not name.startswith(("bench_", "run_figures"))
+    return not name.startswith(("bench_", "run_figures", "verify"))
