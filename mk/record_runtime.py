@@ -1,9 +1,14 @@
 #!/usr/bin/env python3
 """Record the machine and the run time of a full `make reproduce` as results/runtime.json.
 
+The machine's numerics are recorded too (numpy's SIMD baseline and the extensions it found and uses, the BLAS
+and the kernel it chose, OpenCV's dispatched CPU features): on another CPU these choose other code paths, which
+is why numbers move at the rounding level there (README, "Reproducible on any machine"; `make verify`).
+
 Only `make runtime` runs this (after timing `make reproduce` from removed tables and figures); the report's environment section
 reads the file, so the run time appears in the report without every `make reproduce` rewriting it (reruns stay
-byte-identical). Standard library only; the file is written atomically. Usage:
+byte-identical). Standard library, plus numpy and OpenCV where importable (it runs in the project's venv); the
+file is written atomically. Usage:
 ``python3 mk/record_runtime.py --seconds N [--out results/runtime.json]``.
 """
 from __future__ import annotations
@@ -43,6 +48,55 @@ def machine() -> dict:
     return info
 
 
+def numerics() -> dict:
+    """numpy's SIMD level (baseline, found), each OpenBLAS's chosen kernel, OpenCV's CPU features (``*``: dispatched
+    at run time, ``?``: built but not found on this CPU); what is not importable is left out."""
+    info: dict = {}
+    try:
+        import ctypes
+        import glob
+
+        import numpy
+        from numpy._core._multiarray_umath import __cpu_baseline__, __cpu_dispatch__, __cpu_features__
+
+        info["numpy"] = numpy.__version__
+        info["numpy_simd_baseline"] = list(__cpu_baseline__)
+        info["numpy_simd_found"] = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
+        libs = [("numpy", Path(numpy.__file__).parent.parent / "numpy.libs", "libscipy_openblas64_*.so", "64_")]
+        try:
+            import scipy
+
+            libs.append(("scipy", Path(scipy.__file__).parent.parent / "scipy.libs", "libscipy_openblas-*.so", ""))
+        except ImportError:
+            pass
+        for name, folder, pattern, suffix in libs:
+            found = sorted(glob.glob(str(folder / pattern)))
+            if not found:
+                continue
+            lib = ctypes.CDLL(found[0])
+            get = {}
+            for what in ("config", "corename"):
+                fn = getattr(lib, f"scipy_openblas_get_{what}{suffix}", None)
+                if fn is not None:
+                    fn.restype = ctypes.c_char_p
+                    get[what] = fn().decode()
+            if get:
+                info[f"{name}_blas"] = f"{get.get('config', '?')} (kernel {get.get('corename', '?')})"
+    except (ImportError, OSError, AttributeError):
+        pass
+    try:
+        import cv2
+
+        info["opencv"] = cv2.__version__
+        info["opencv_cpu"] = cv2.getCPUFeaturesLine()
+    except ImportError:
+        pass
+    for var in ("NPY_DISABLE_CPU_FEATURES", "OPENBLAS_CORETYPE", "OPENCV_CPU_DISABLE"):
+        if os.environ.get(var):
+            info[var] = os.environ[var]
+    return info
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=int, required=True, help="wall-clock seconds of the full reproduce")
@@ -52,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write("record_runtime: error: --seconds must be non-negative\n")
         return 2
     doc = {"reproduce_seconds": args.seconds, "date": datetime.date.today().isoformat(),
-           "python": platform.python_version(), "machine": machine()}
+           "python": platform.python_version(), "machine": machine(), "numerics": numerics()}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=".runtime-")

@@ -489,18 +489,33 @@ def environment_markdown(inp: ReportInputs) -> str:
             bits.append(f"a full `make reproduce` with every table and figure removed took {int(r['reproduce_seconds'])} s"
                         + (f" (measured {r['date']}" + (f", Python {r['python']})" if r.get("python") else ")")
                            if r.get("date") else ""))
+        num = r.get("numerics", {})
+        if num:
+            bits.append("numerics: " + ", ".join(
+                f"{k}: {' '.join(v) if isinstance(v, list) else v}" for k, v in sorted(num.items())))
         out.append("Machine and run time (recorded by `make runtime`, the only target that writes "
                    f"[`{inp.runtime}`]({_rel(inp.runtime, inp)})): " + "; ".join(bits) + ".")
     else:
         out.append(f"Machine and run time: not recorded (`make runtime` times a full reproduce and writes `{inp.runtime}`).")
+    out.append(REPRODUCIBLE)
     out.append("The renderer needs Debian's Mesa (`libegl1 libegl-mesa0 libgl1-mesa-dri`; `make` checks them); the "
                "system packages are not pinned.")
     return "\n\n".join(out) + "\n"
 
 
+REPRODUCIBLE = (
+    "**What reproduces where.** A rerun on the same machine with the same library build regenerates every table, "
+    "figure and this report byte for byte. On another CPU or BLAS the libraries choose other code paths (SIMD "
+    "width, fused multiply-add, the BLAS kernel, OpenCV's and Mesa's dispatched code), and the numbers move at the "
+    "rounding level (about 1e-10 relative); a quantity that passes a threshold (a control loop's stop rule) can "
+    "move further. `make reproduce` ends with `make verify`, which compares every regenerated number with the "
+    "committed one within the tolerance of its kind (`results/verify.toml`, each with its reason), the figures by "
+    "their pixels, and judges every verdict again: its summary line says whether the reproduction held.")
+
 RERUN = """```bash
 make reproduce   # set up (pinned venv, system libraries), then regenerate every table, figure and this report
 make test        # set up, then run the test suite (the verdict tests included)
+make verify      # did it reproduce here? every regenerated number and verdict against the committed ones
 ```
 
 Results are file targets: a second `make reproduce` reruns only what changed. `make report` rebuilds this file alone
