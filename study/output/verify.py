@@ -189,9 +189,9 @@ def _last_unit(token: str) -> float:
     return 10.0 ** (-decimals + (int(exp) if exp else 0))
 
 
-def compare_text(old: str, new: str, where: str, change: Change, rounding: bool = True) -> None:
+def compare_text(old: str, new: str, where: str, change: Change, tol: Tol | None = None) -> None:
     """Text with numbers in it: the words must be equal; each number may move by one unit of its last printed
-    digit (``rounding``) -- a value that moved at the rounding level can round the other way."""
+    digit (a value that moved at the rounding level can round the other way) or by ``tol``, whichever is larger."""
     if old == new:
         return
     change.differs = True
@@ -204,8 +204,9 @@ def compare_text(old: str, new: str, where: str, change: Change, rounding: bool 
         if a == b:
             continue
         x, y = float(a.replace("−", "-")), float(b.replace("−", "-"))
-        unit = _last_unit(a) if rounding else 0.0
-        change.number(x, y, Tol(0.0, unit * (1 + 1e-9), "one unit of the last printed digit"), f"{where}: '{a}'")
+        unit = _last_unit(a) * (1 + 1e-9)
+        t = Tol(tol.rel, max(unit, tol.abs), tol.reason) if tol else Tol(0.0, unit, "one unit of the last printed digit")
+        change.number(x, y, t, f"{where}: '{a}'")
 
 
 def _first_difference(old: str, new: str) -> str:
@@ -235,7 +236,7 @@ def compare_csv(path: str, old: str, new: str, spec: Spec) -> Change:
             if fx is not None and fy is not None:
                 change.number(fx, fy, spec.tol(path, name), f"column {name}, row {r}")
             else:
-                compare_text(x, y, f"column {name}, row {r}", change)
+                compare_text(x, y, f"column {name}, row {r}", change, spec.tol(path, name))
     return change
 
 
@@ -272,7 +273,7 @@ def _walk(path: str, a: Any, b: Any, key: str, spec: Spec, change: Change) -> No
     elif _num(a) and _num(b):
         change.number(float(a), float(b), spec.tol(path, re.sub(r"\[\d+\]", "", key)), where)
     elif isinstance(a, str) and isinstance(b, str):
-        compare_text(a, b, where, change)
+        compare_text(a, b, where, change, spec.tol(path, re.sub(r"\[\d+\]", "", key)))
     elif a != b:
         change.fail(f"{where}: {a!r} -> {b!r}")
 
