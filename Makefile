@@ -24,7 +24,7 @@ RESULTS :=
 FIGURES :=
 BENCH :=
 
-.PHONY: reproduce test bench figures setup sysdeps results report references clean-results lock runtime verify
+.PHONY: reproduce test bench figures setup sysdeps results report references clean-results lock runtime verify portability
 .DEFAULT_GOAL := reproduce
 
 # The environment is pinned: requirements.lock holds the exact version and the sha256 hashes of every
@@ -64,6 +64,32 @@ py = $(1) $(DEPS_$(1))
 include $(filter-out mk/deps.mk,$(sort $(wildcard mk/*.mk)))
 
 results: setup $(RESULTS) $(FIGURES)
+
+# The CPU dispatch of the studies, pinned (README, "Reproducible on any machine"). On a CPU with AVX2 and FMA
+# (x86-64-v3, every x86 CPU since about 2015) every study runs the code paths of x86-64-v3 whatever more the CPU
+# has: OpenBLAS's Haswell kernels (the only dispatch that moved a result in `make portability`: its kernels differ
+# in blocking and FMA use between CPUs), numpy and OpenCV without their AVX-512 paths (numpy's AVX-512 float64
+# sin/cos/exp/log are other algorithms), BLAS on one thread. A value already in the environment wins (some
+# machines set OPENBLAS_CORETYPE to work around an OpenBLAS bug). The tests are not pinned: they compare with
+# references within tolerances. Cost: none measurable on these small problems (the studies' time is Python).
+HAVE_X86_V3 := $(shell grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo && echo yes)
+HAVE_AVX512 := $(shell grep -qw avx512f /proc/cpuinfo 2>/dev/null && echo yes)
+PINNED_GOALS := reproduce studies results references runtime portability $(RESULTS) $(FIGURES)
+ifeq ($(HAVE_X86_V3),yes)
+$(PINNED_GOALS): export OPENBLAS_CORETYPE := $(or $(OPENBLAS_CORETYPE),Haswell)
+$(PINNED_GOALS): export NPY_DISABLE_CPU_FEATURES := $(or $(NPY_DISABLE_CPU_FEATURES),X86_V4 AVX512_ICL AVX512_SPR)
+endif
+ifeq ($(HAVE_AVX512),yes)
+# OpenCV's dispatched AVX-512 paths of this build (cv2.getCPUFeaturesLine()); naming one the CPU lacks prints a warning
+OPENCV_AVX512 := AVX512-SKX,AVX512-CLX
+$(PINNED_GOALS): export OPENCV_CPU_DISABLE := $(or $(OPENCV_CPU_DISABLE),$(OPENCV_AVX512))
+endif
+$(PINNED_GOALS): export OPENBLAS_NUM_THREADS := $(or $(OPENBLAS_NUM_THREADS),1)
+
+# Which library's CPU dispatch moves which result? Reruns the reduced studies with one library's dispatch lowered
+# at a time (scripts/dispatch_probe.py) and writes results/portability.csv (machine-specific; not in reproduce).
+portability: setup
+	@$(PY) scripts/dispatch_probe.py
 
 # make reproduce, in three steps (each a no-op for what is up to date):
 # 1. the studies: every table, values file and CI reference, JOBS at a time (default: one per core). Scripts of

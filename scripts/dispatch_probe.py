@@ -31,7 +31,7 @@ VARIANTS = {
     "numpy_v2": ("numpy's SIMD at x86-64-v2 (no AVX2/FMA)", {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}),
     "blas_sandybridge": ("OpenBLAS's Sandybridge kernels (AVX, no FMA)", {"OPENBLAS_CORETYPE": "Sandybridge"}),
     "blas_threads_2": ("OpenBLAS on 2 threads", {"OPENBLAS_NUM_THREADS": "2"}),
-    "opencv_sse42": ("OpenCV's dispatch at SSE4.2 (no AVX/AVX2)", {"OPENCV_CPU_DISABLE": "AVX,FP16,AVX2,AVX_VNNI,AVX512_SKX,AVX512_CLX"}),
+    "opencv_sse42": ("OpenCV's dispatch at SSE4.2 (no AVX/AVX2)", {"OPENCV_CPU_DISABLE": "AVX,FP16,AVX2"}),
     "mesa_128": ("llvmpipe at 128-bit vectors", {"LP_NATIVE_VECTOR_WIDTH": "128"}),
 }
 DEFAULT_SCRIPTS = ["scripts/reference_calibration.py", "scripts/reference_pose.py", "scripts/reference_render.py",

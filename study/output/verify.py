@@ -12,7 +12,8 @@ the user's question, "did it reproduce here?", file by file:
   from ``results/verify.toml`` (each with the reason for it): relative 1e-8 for deterministic arithmetic by
   default, the CI accuracy regression's tolerances for the control loops;
 - a number printed in text (a note, the report) agrees when it moved by at most one unit of its last printed digit
-  (a value that moved at the rounding level can round the other way); the text around the numbers must be equal;
+  (a value that moved at the rounding level can round the other way) or by its field's tolerance (a line of the
+  report: its first `code` token, e.g. the value id it prints); the text around the numbers must be equal;
 - a figure is compared by its pixels (``results/figures/*.png``; its PDF twin is drawn from the same data): the
   fraction of pixels that differ by more than a few grey levels is held below a stated bound;
 - every verdict of ``paper/claims.toml`` is judged on the committed values and on the new ones: a verdict that
@@ -83,6 +84,15 @@ class Spec:
     figure_fraction: float = 1e-3
     figure_levels: int = 8
     figure_reason: str = ""
+    figure_files: tuple[tuple[str, float, str], ...] = ()  # (path glob, fraction, reason) overrides
+
+    def fraction(self, path: str) -> float:
+        """The largest fraction of differing pixels figure ``path`` may have (the last matching override wins)."""
+        found = self.figure_fraction
+        for glob, frac, _ in self.figure_files:
+            if fnmatch.fnmatch(path, glob):
+                found = frac
+        return found
 
     def tol(self, path: str, name: str) -> Tol:
         """The tolerance of field ``name`` (a CSV column or a JSON key path ``a.b.c``) of file ``path``; the last
@@ -128,10 +138,18 @@ def load_spec(path: str | Path) -> Spec:
             raise InputError(f"{where}: 'fields' must be a list of globs")
         rules.append(Rule(tuple(files), tuple(fields), _tol(r, where)))
     fig = doc.get("figures", {})
+    unknown = set(fig) - {"fraction", "levels", "reason", "files"}
+    if unknown:
+        raise InputError(f"{path} [figures]: unknown keys {sorted(unknown)}")
     frac, levels, reason = fig.get("fraction", 1e-3), fig.get("levels", 8), fig.get("reason", "")
     if not isinstance(reason, str) or not reason.strip():
         raise InputError(f"{path} [figures]: needs a 'reason'")
-    return Spec(default, tuple(rules), float(frac), int(levels), reason.strip())
+    files = []
+    for glob, o in fig.get("files", {}).items():
+        t = _tol({"rel": o.get("fraction"), "reason": o.get("reason", "")} if isinstance(o, dict) else o,
+                 f"{path} [figures.files] {glob!r}")
+        files.append((glob, t.rel, t.reason))
+    return Spec(default, tuple(rules), float(frac), int(levels), reason.strip(), tuple(files))
 
 
 # ------------------------------------------------------------------------------------------------ comparison
@@ -282,7 +300,7 @@ def _num(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def compare_png(old: bytes, new: bytes, spec: Spec) -> Change:
+def compare_png(path: str, old: bytes, new: bytes, spec: Spec) -> Change:
     """Pixels, not bytes: the fraction of pixels whose largest channel difference exceeds ``figure_levels``."""
     change = Change()
     if old == new:
@@ -301,9 +319,10 @@ def compare_png(old: bytes, new: bytes, spec: Spec) -> Change:
     frac = float(np.count_nonzero(d > spec.figure_levels)) / d.size
     if frac > change.rel:
         change.rel, change.where = frac, "fraction of pixels"
-    if frac > spec.figure_fraction:
+    allowed = spec.fraction(path)
+    if frac > allowed:
         change.fail(f"{frac:.2%} of the pixels differ by more than {spec.figure_levels} levels "
-                    f"(tolerance {spec.figure_fraction:.2%})")
+                    f"(tolerance {allowed:.2%})")
     return change
 
 
@@ -376,12 +395,14 @@ class FileResult:
             return f"{self.path}: MISSING (committed, not produced by this run)"
         if self.status == NEW:
             return f"{self.path}: new (not in the committed results; nothing to compare)"
-        where = f" ({c.where})" if c.where else ""
-        what = "pixels" if self.path.endswith(".png") else "largest relative change"
+        if self.path.endswith(".png"):
+            what = f"{c.rel:.2%} of the pixels differ visibly"
+        else:
+            what = f"largest relative change {c.rel:.2g}" + (f" ({c.where})" if c.where else "")
         if self.status == WITHIN:
-            return f"{self.path}: moved within tolerance, {what} {c.rel:.2g}{where}"
+            return f"{self.path}: moved within tolerance, {what}"
         more = f" (+{c.n_beyond - len(c.beyond)} more)" if c.n_beyond > len(c.beyond) else ""
-        return f"{self.path}: MOVED BEYOND TOLERANCE, {what} {c.rel:.2g}{where}: " + "; ".join(c.beyond) + more
+        return f"{self.path}: MOVED BEYOND TOLERANCE, {what}: " + "; ".join(c.beyond) + more
 
 
 @dataclass
@@ -400,7 +421,7 @@ class Verification:
 
 def compare_file(path: str, old: bytes, new: bytes, spec: Spec) -> Change:
     if path.endswith(".png"):
-        return compare_png(old, new, spec)
+        return compare_png(path, old, new, spec)
     a, b = old.decode("utf-8", errors="replace"), new.decode("utf-8", errors="replace")
     if path.endswith(".csv"):
         return compare_csv(path, a, b, spec)
@@ -412,8 +433,19 @@ def compare_file(path: str, old: bytes, new: bytes, spec: Spec) -> Change:
         if len(la) != len(lb):
             change.fail(f"{len(la)} lines -> {len(lb)} lines ({_first_difference(a, b)})")
         for i, (x, y) in enumerate(zip(la, lb), start=1):
-            compare_text(x, y, f"line {i}", change)
+            if x != y:
+                compare_text(x, y, f"line {i}", change, spec.tol(path, _line_field(x)))
     return change
+
+
+_CODE = re.compile(r"`([^`]+)`")
+
+
+def _line_field(line: str) -> str:
+    """The field of a line of Markdown: its first `code` token (a value id such as ``calibration:kx_rms``, a claim
+    id), or "" -- so a rule's fields can name the value a line of the report prints."""
+    m = _CODE.search(line)
+    return m.group(1) if m else ""
 
 
 def verify(root: str | Path = ".", ref: str = "HEAD", spec: Spec | None = None,

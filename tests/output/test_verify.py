@@ -203,3 +203,49 @@ def test_outside_a_git_checkout_it_says_so(tmp_path: Path):
     shutil.copy(ROOT / "results/verify.toml", tmp_path / "results/verify.toml")
     with pytest.raises(InputError, match="git checkout"):
         verify(tmp_path)
+
+
+def _numeric_fields(path: Path):
+    """(field, value) for every number of a committed table or JSON file (fields as verify names them)."""
+    import csv as _csv
+
+    if path.suffix == ".csv":
+        rows = list(_csv.reader(path.read_text().splitlines()))
+        for row in rows[1:]:
+            for name, cell in zip(rows[0], row):
+                if _isfloat(cell):
+                    yield name, float(cell)
+    else:
+        def walk(o, key=""):
+            if isinstance(o, dict):
+                for k, v in o.items():
+                    yield from walk(v, f"{key}.{k}" if key else str(k))
+            elif isinstance(o, list):
+                for v in o:
+                    yield from walk(v, key)
+            elif isinstance(o, (int, float)) and not isinstance(o, bool):
+                yield key, float(o)
+        yield from walk(json.loads(path.read_text()))
+
+
+def test_a_ten_percent_move_of_any_committed_number_fails_except_where_the_spec_says_why():
+    """The power of make verify: for every number of every committed result that is not zero up to its absolute
+    floor, a 10 % move is beyond its tolerance -- except under a rule whose relative tolerance is 10 % or more,
+    which must be one of the stated chaotic quantities (the diverging tails, a measure of rounding)."""
+    spec = load_spec(ROOT / "results/verify.toml")
+    loose = {r.fields for r in spec.rules if r.tol.rel >= 0.1}
+    assert loose == {("*_p90_*", "*_max_*"),
+                     ("noise_free_max_error_over_cond_eps*", "calibration:noise_free_max_error_over_cond_eps")}
+    checked = 0
+    for sub in ("results/tables", "results/values", "results/reference"):
+        for path in sorted((ROOT / sub).glob("*")):
+            if path.suffix not in (".csv", ".json"):
+                continue
+            rel = str(path.relative_to(ROOT))
+            for name, x in _numeric_fields(path):
+                tol = spec.tol(rel, name)
+                if tol.rel >= 0.1 or abs(x) * 0.1 <= 10 * tol.abs:
+                    continue
+                assert not tol.ok(x, x * 1.1), f"{rel}: {name} = {x} moved by 10 % passes ({tol.reason[:60]})"
+                checked += 1
+    assert checked > 10000
