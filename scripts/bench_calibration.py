@@ -15,6 +15,12 @@ rounds of each round's rate over the faster OpenCV setting of that round, ``rati
 OpenCV's default, so that the machine's load cancels. Accuracy of the same estimates: RMS error over the draws
 divided by the Cramer-Rao bound of the same views (aspect unknown, or known for OpenCV and ``aspect=b/a``).
 
+View-count rows (``views_*``, ``--scaling-trials`` fresh draws of 6, 12, 24 and 40 views: new poses and noise
+per draw; CPU time, interleaved in ``--scaling-rounds`` rounds): ``refine`` (closed form excluded, as above),
+``refine_with_closed_form`` (the closed form of every draw included), ``refine_batch`` and the two OpenCV settings,
+with their RMS errors; ``time_model_*`` rows give per method the least-squares ``fixed_ms + per_view_ms * views``
+over the view counts: the fixed overhead of a call and the cost of one more view.
+
 Closed-form rows: the batched closed forms of models 4, 3, 1 on ``--cf-trials`` trials of 12 views (best of
 ``--repeats``). No timing is asserted anywhere: timings depend on the machine; quote the ratios.
 """
@@ -122,6 +128,69 @@ def refinement_rows(trials: int, rounds: int) -> list[dict]:
     return rows
 
 
+SCALING_VIEWS = (6, 12, 24, 40)
+
+
+def scaling_rows(trials: int, rounds: int, views=SCALING_VIEWS) -> list[dict]:
+    """Where the time goes: ``refine``, ``refine_batch`` and OpenCV on ``trials`` fresh draws (new poses and
+    noise per draw, 0.2 px) of each number of views, interleaved in ``rounds`` rounds (median rate per round
+    and method); then per method the least-squares line ``ms per calibration = fixed + per_view * n`` over the
+    view counts (the fixed overhead of a call and the cost of one more view)."""
+    seq = load_spec("calibration_c1")
+    rng = np.random.default_rng([seq.seed, 4040])
+    crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-6)
+    rows, times = [], {}
+    for n in views:
+        poses = [seq.sample(n, rng) for _ in range(trials)]
+        cs = np.array([seq.project(R, t) for R, t in poses]) + rng.normal(0.0, 0.2, (trials, n, 4, 2))
+        cf = calibrate(cs, 4)
+        if not cf.valid.all():
+            raise SystemExit(f"bench_calibration: a closed form failed on the {n}-view scaling draws")
+        singles = [calibrate(c, 4) for c in cs]
+
+        def per_call(cs=cs, singles=singles) -> np.ndarray:
+            return np.array([refine(c, s).intrinsics.array for c, s in zip(cs, singles)])
+
+        def with_start(cs=cs) -> np.ndarray:
+            return np.array([refine(c, calibrate(c, 4)).intrinsics.array for c in cs])
+
+        def batch(cs=cs, cf=cf) -> np.ndarray:
+            return refine_batch(cs, cf).intrinsics
+
+        methods = {"refine": per_call, "refine_with_closed_form": with_start, "refine_batch": batch,
+                   "opencv_calibrateCamera_default": _opencv(seq, cs, cf.array, None),
+                   "opencv_calibrateCamera_eps1e-6": _opencv(seq, cs, cf.array, crit)}
+        est = {k: f() for k, f in methods.items()}
+        rate: dict[str, list[float]] = {k: [] for k in methods}
+        for _ in range(rounds):
+            for k, f in methods.items():
+                t0 = time.process_time()
+                f()
+                rate[k].append(trials / max(time.process_time() - t0, 1e-9))
+        r = {k: np.array(v) for k, v in rate.items()}
+        best = np.maximum(r["opencv_calibrateCamera_default"], r["opencv_calibrateCamera_eps1e-6"])
+        truth = np.array([seq.camera.array] * trials)
+        for k in methods:
+            err = np.sqrt(np.mean((est[k] - truth) ** 2, 0))
+            ms = 1000.0 / float(np.median(r[k]))
+            times.setdefault(k, []).append(ms)
+            rows.append({"benchmark": f"views_{k}", "trials": trials, "views_per_trial": n, "rounds": rounds,
+                         "calibrations_per_s": float(np.median(r[k])), "ms_per_calibration": ms,
+                         "ratio_vs_opencv": float(np.median(r[k] / best)),
+                         "ratio_vs_opencv_default": float(np.median(r[k] / r["opencv_calibrateCamera_default"])),
+                         **{f"rms_{nm}": float(err[j]) for j, nm in enumerate(K4)},
+                         "settings": f"{trials} fresh draws of {n} views (poses and 0.2 px noise), CPU time"})
+    A = np.c_[np.ones(len(views)), np.asarray(views, float)]
+    for k, ms in times.items():
+        (fixed, per_view), *_ = np.linalg.lstsq(A, np.asarray(ms), rcond=None)
+        rows.append({"benchmark": f"time_model_{k}", "trials": trials, "rounds": rounds,
+                     "views_per_trial": f"{views[0]}-{views[-1]}", "fixed_ms": float(fixed),
+                     "per_view_ms": float(per_view),
+                     "settings": "least squares ms per calibration = fixed_ms + per_view_ms * views over the "
+                                 "views_* rows"})
+    return rows
+
+
 def closed_form_rows(trials: int, repeats: int) -> list[dict]:
     seq = load_spec("calibration_c1")
     rng = np.random.default_rng([seq.seed, 7])
@@ -146,19 +215,26 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=300, help="noise draws of the refinement benchmark")
     ap.add_argument("--rounds", type=int, default=9, help="interleaved rounds of the refinement benchmark")
+    ap.add_argument("--scaling-trials", type=int, default=40, help="fresh draws per view count (6, 12, 24, 40)")
+    ap.add_argument("--scaling-rounds", type=int, default=5, help="interleaved rounds of the view-count rows")
     ap.add_argument("--cf-trials", type=int, default=100_000, help="trials of the batched closed forms")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default="results/bench/calibration.csv")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
-    rows = refinement_rows(args.trials, args.rounds) + closed_form_rows(args.cf_trials, args.repeats)
+    rows = (refinement_rows(args.trials, args.rounds) + scaling_rows(args.scaling_trials, args.scaling_rounds)
+            + closed_form_rows(args.cf_trials, args.repeats))
     env = {"threads": os.environ.get("OMP_NUM_THREADS", ""), "opencv": cv2.__version__, "numpy": np.__version__,
            "machine": platform.machine(), "python": platform.python_version()}
     write_csv(args.out, pd.DataFrame([{**r, **env} for r in rows]))
     for r in rows:
+        if "fixed_ms" in r:
+            print(f"{r['benchmark']}: {r['fixed_ms']:.3f} ms fixed + {r['per_view_ms']:.4f} ms per view")
+            continue
         ratio = r.get("ratio_vs_opencv")
         extra = f"  x{ratio:.2f} OpenCV (x{r['ratio_vs_opencv_default']:.2f} its default)" if ratio is not None else ""
-        print(f"{r['benchmark']}: {r['calibrations_per_s']:.0f} calibrations/s{extra}")
+        nv = f" ({r['views_per_trial']} views)" if r["benchmark"].startswith("views_") else ""
+        print(f"{r['benchmark']}{nv}: {r['calibrations_per_s']:.0f} calibrations/s{extra}")
     return 0
 
 
