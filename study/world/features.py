@@ -326,9 +326,14 @@ def _fit_line(pts: np.ndarray, name: str, side: str) -> tuple[np.ndarray, np.nda
     return ln, kept, math.sqrt(r @ r / len(r))
 
 
+_NEXT = {n: np.r_[1:n, 0] for n in (3, 4)}
+
+
 def _signed_area(c: np.ndarray) -> float:
     """Shoelace area of a polygon (n, 2); negative for P1 -> P4 clockwise on screen (v down)."""
-    nxt = np.r_[1:len(c), 0]
+    nxt = _NEXT.get(len(c))
+    if nxt is None:
+        nxt = np.r_[1:len(c), 0]
     return 0.5 * float(c[:, 0] @ c[nxt, 1] - c[nxt, 0] @ c[:, 1])
 
 
@@ -373,6 +378,9 @@ def _exact(nz: np.ndarray | None, lines: Sequence[np.ndarray], off: tuple[int, i
     return np.stack([u[sel], v[sel]], axis=1).astype(np.int64)
 
 
+_PAIRS = np.array(list(itertools.combinations(range(4), 2))).T  # the 6 pairs of the 4 lines
+
+
 def _polyline_dist_range(lines: Sequence[np.ndarray], contour: np.ndarray) -> tuple[float, float]:
     """Exact minimum and maximum of ``dist`` (``_dist``) over the closed polyline through the contour pixels.
 
@@ -392,9 +400,10 @@ def _polyline_dist_range(lines: Sequence[np.ndarray], contour: np.ndarray) -> tu
         Fm = np.stack(F, axis=1)
         a = Fm[idx]  # line values at the step's start and their slopes along the step
         b = Fm[(idx + 1) % len(d)] - a
-        i, j = np.array(list(itertools.combinations(range(4), 2))).T
+        i, j = _PAIRS
         with np.errstate(divide="ignore", invalid="ignore"):
-            cross = np.clip(np.nan_to_num((a[:, j] - a[:, i]) / (b[:, i] - b[:, j]), nan=0.0), 0.0, 1.0)
+            cross = (a[:, j] - a[:, i]) / (b[:, i] - b[:, j])
+        cross = np.clip(np.where(np.isnan(cross), 0.0, cross), 0.0, 1.0)  # +-inf clipped to 1 / 0
         tau = np.concatenate([np.zeros((len(a), 1)), np.ones((len(a), 1)), cross], axis=1)  # (m, 8) candidates
         lo = min(lo, float((a[:, None, :] + tau[..., None] * b[:, None, :]).max(axis=2).min()))
     return lo, float(d.max())
@@ -472,47 +481,51 @@ def _marker_corner(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.nda
     """
     H, W = img.shape[:2]
     lo, hi = MARKER_INSET + 0.15 * MARKER_SIZE, MARKER_INSET + 0.85 * MARKER_SIZE
-    sq_unit = np.array([[lo, lo, 1.0], [hi, lo, 1.0], [hi, hi, 1.0], [lo, hi, 1.0]])
-    turn = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # (x, y) -> (1 - y, x)
-    turn_inv = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
-    Lm = np.asarray(lines)
     Hm = homography_unit_square(corners)
     Hi = np.linalg.inv(Hm)
-    flat = img.reshape(-1, 3)
-    scores, hits = [], []
-    for i in range(4):
-        if i:  # corners[i] as P1: the unit square's vertices shifted by one
-            Hm, Hi = Hm @ turn, turn_inv @ Hi
-        q = sq_unit @ Hm.T
-        q = q[:, :2] / q[:, 2:]  # the patch in the image (convex)
-        c0, r0 = np.maximum(np.floor(q.min(axis=0)).astype(int) - 1, 0)
-        c1, r1 = np.minimum(np.ceil(q.max(axis=0)).astype(int) + 2, [W, H])
-        if c1 - c0 < 2 or r1 - r0 < 2:
-            scores.append(0.0)
-            hits.append(None)
-            continue
+    # the four candidate patches in the unit square of corners[0] as P1: corner i taken as P1 turns the square
+    # by i quarter turns, (x, y) -> (1 - y, x); patch i is [lo, hi]^2 turned i times (disjoint: hi < 1/2)
+    sq = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]])
+    pat = np.empty((4, 4, 2))
+    pat[0] = sq
+    for i in range(1, 4):
+        pat[i, :, 0], pat[i, :, 1] = 1.0 - pat[i - 1, :, 1], pat[i - 1, :, 0]
+    q = np.c_[pat.reshape(16, 2), np.ones(16)] @ Hm.T
+    q = (q[:, :2] / q[:, 2:]).reshape(4, 4, 2)  # the patches in the image (convex)
+    c0, r0 = np.maximum(np.floor(q.reshape(16, 2).min(axis=0)).astype(int) - 1, 0)
+    c1, r1 = np.minimum(np.ceil(q.reshape(16, 2).max(axis=0)).astype(int) + 2, [W, H])
+    scores, hits = [0.0] * 4, [None] * 4
+    nz = None
+    if c1 - c0 >= 2 and r1 - r0 >= 2:
         blk = np.zeros((r1 - r0, c1 - c0), np.uint8)
-        cv2.fillConvexPoly(blk, np.rint((q - [c0, r0]) * 256).astype(np.int32), 255, cv2.LINE_8, 8)
-        nz = cv2.findNonZero(blk)  # a superset of the patch (RASTER_SLACK), tested exactly:
-        if nz is None:
-            scores.append(0.0)
-            hits.append(None)
-            continue
+        for i in range(4):  # every patch's raster, a superset of it (RASTER_SLACK), tested exactly below
+            cv2.fillConvexPoly(blk, np.rint((q[i] - [c0, r0]) * 256).astype(np.int32), 255, cv2.LINE_8, 8)
+        nz = cv2.findNonZero(blk)
+    if nz is not None:
         nz = nz.reshape(-1, 2)
         u, v = nz[:, 0] + float(c0), nz[:, 1] + float(r0)
         w = Hi[2, 0] * u + Hi[2, 1] * v + Hi[2, 2]
         s_ = (Hi[0, 0] * u + Hi[0, 1] * v + Hi[0, 2]) / w
         t_ = (Hi[1, 0] * u + Hi[1, 1] * v + Hi[1, 2]) / w
-        sq = (s_ > lo) & (s_ < hi) & (t_ > lo) & (t_ < hi)
-        u, v = u[sq], v[sq]
-        n = len(u)
-        if (q @ Lm[:, :2].T - Lm[:, 2]).max() >= -1.0:  # only pixels > 1 px inside the quad count (the
-            inside = _dist(lines, u, v) < -1.0  # patch is convex: all are if its corners are)
-            u, v = u[inside], v[inside]
-        col = np.take(flat, (v * W + u).astype(np.int64), axis=0).astype(np.float32) - c_quad
+        lo_s, hi_s = pat[:, :, 0].min(axis=1), pat[:, :, 0].max(axis=1)
+        lo_t, hi_t = pat[:, :, 1].min(axis=1), pat[:, :, 1].max(axis=1)
+        pid = np.full(len(u), -1)
+        for i in range(4):
+            pid[(s_ > lo_s[i]) & (s_ < hi_s[i]) & (t_ > lo_t[i]) & (t_ < hi_t[i])] = i
+        sel = pid >= 0
+        u, v, pid = u[sel], v[sel], pid[sel]
+        n = np.bincount(pid, minlength=4)
+        # only pixels > 1 px inside the quad count (a patch is convex: all of its pixels are if its corners are)
+        inside = _dist(lines, u, v) < -1.0
+        u, v, pid = u[inside], v[inside], pid[inside]
+        col = np.take(img.reshape(-1, 3), (v * W + u).astype(np.int64), axis=0).astype(np.float32) - c_quad
         hit = np.einsum("ij,ij->i", col, col) > thr * thr
-        scores.append(np.count_nonzero(hit) / n if n >= 4 else 0.0)
-        hits.append((u[hit], v[hit]))
+        nh = np.bincount(pid[hit], minlength=4)
+        for i in range(4):
+            if n[i] >= 4:
+                scores[i] = nh[i] / n[i]
+            m = hit & (pid == i)
+            hits[i] = (u[m], v[m])
     order = np.argsort(scores)[::-1]
     best, second = scores[order[0]], scores[order[1]]
     if best < 0.6:
@@ -595,9 +608,10 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     # side run along it, as a tool over a corner): its line, and the two corners on it, would be off by pixels
     rms_a = np.array(rms)
     worst = int(np.argmax(rms_a))
-    if rms_a[worst] > max(SIDE_RMS_MIN_PX, SIDE_RMS_RATIO * float(np.median(rms_a))):
+    med_rms = 0.5 * float(np.partition(rms_a, (1, 2))[1:3].sum())  # the median of the four
+    if rms_a[worst] > max(SIDE_RMS_MIN_PX, SIDE_RMS_RATIO * med_rms):
         raise FeatureError(f"{name}: side {worst + 1} is not one straight edge (line RMS {rms_a[worst]:.2f} px against "
-                           f"{float(np.median(rms_a)):.2f} px of the others): occluded or not a quadrilateral")
+                           f"{med_rms:.2f} px of the others): occluded or not a quadrilateral")
     corners = np.array([_intersect(fitted[i], fitted[(i + 1) % 4]) for i in range(4)])
     # coverage check: the quad must explain the region; occluders are tolerated if every side keeps at
     # least half of its edge points, background-coloured notches (not a quadrilateral) are not
@@ -619,9 +633,11 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     corners = corners[[(start + i) % 4 for i in range(4)]]
     # the fitted line through corners P_i and P_i+1 (zero residual at both) is side P_i P_i+1
     lines_out, pts_out, rms_out = [], [], []
+    Fl = np.array(fitted)
+    res = np.abs(corners @ Fl[:, :2].T - Fl[:, 2])  # (corner, line)
+    pair = res + res[_NEXT[4]]  # corners i and i + 1 against every line
     for i in range(4):
-        p, q = corners[i], corners[(i + 1) % 4]
-        best = min(range(4), key=lambda j: abs(fitted[j][:2] @ p - fitted[j][2]) + abs(fitted[j][:2] @ q - fitted[j][2]))
+        best = int(np.argmin(pair[i]))
         lines_out.append(fitted[best])
         pts_out.append(epts[best])
         rms_out.append(rms[best])
