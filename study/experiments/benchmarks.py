@@ -8,6 +8,10 @@ against the analytic truth on the same inputs.
   the rendered views of ``scripts/render_corners.py`` (768x576): ``cv_contour`` (Otsu threshold, largest
   contour, ``approxPolyDP`` to 4 corners, ``cornerSubPix``) and ``cv_lsd`` (LSD segments on the sides of the
   coarse contour quad, a length-weighted total-least-squares line per side, corners as intersections).
+* :func:`size_benchmark`: the same detectors on the paper's calibration geometry (C1 of
+  scenes/calibration_c1.toml, kx 2500, its views at 2.8-3.6 m) with the rectangle scaled so that it spans about
+  60-120, 140-300 and 280-600 px across (the last is the paper's 300 x 200 mm half-sides, ~470 x 310 px), to show
+  how each detector's cost grows with the rectangle's size.
 * The refinement's peer (``cv2.calibrateCamera`` on the same views, the metric rectangle given) is measured by
   scripts/bench_calibration.py (results/bench/calibration.csv).
 
@@ -114,18 +118,10 @@ def _errors(det: np.ndarray, truth: np.ndarray, ordered: bool) -> np.ndarray:
     return det[list(best)] - truth
 
 
-def detection_benchmark(passes: int = 5, calib_spec: str = "scenes/calibration_c1.toml",
-                        rig_spec: str = "scenes/render_rig.toml") -> pd.DataFrame:
-    """Frames per second and corner accuracy of this package's detector and the OpenCV peers (module doc).
-
-    ``passes`` passes over the images; within a pass every detector runs over all images in turn (rendering
-    is not timed). One row per detector: detected views, corner RMS / max (px) against the analytic
-    projection, frames/s of the best and the median pass (wall clock) and of the best pass in process CPU
-    time, and the ratios ``speed_vs_study`` (detector fps / study fps, best pass, CPU time) and
-    ``rms_vs_study`` (detector RMS / study RMS).
-    """
+def _time_detectors(imgs, truths, passes: int) -> pd.DataFrame:
+    """One row per detector (module doc) on ``imgs``: detected views, corner RMS / max (px), frames/s (best and
+    median pass, wall clock; best pass, CPU time), the ratios to this package's detector; passes interleaved."""
     cv2.setNumThreads(1)
-    imgs, truths = corner_views(calib_spec, rig_spec)
     lsd = cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD)
     white = (1.0, 1.0, 1.0)
     methods: dict[str, tuple[Callable[[np.ndarray], np.ndarray], bool]] = {
@@ -171,4 +167,42 @@ def detection_benchmark(passes: int = 5, calib_spec: str = "scenes/calibration_c
     return df
 
 
-__all__ = ["corner_views", "cv_contour", "cv_lsd", "detection_benchmark"]
+#: Scales of the paper's rectangle in :func:`size_benchmark` (1.0: 300 x 200 mm half-sides, ~470 x 310 px in C1).
+SIZE_SCALES = (0.2, 0.5, 1.0)
+
+
+def size_benchmark(passes: int = 5, n_views: int = 20, scales: tuple[float, ...] = SIZE_SCALES,
+                   calib_spec: str = "scenes/calibration_c1.toml") -> pd.DataFrame:
+    """:func:`detection_benchmark`'s detectors on ``n_views`` calibration views of C1 (``calib_spec``) with the
+    rectangle's half-sides scaled by each of ``scales`` (same poses): one row per detector and scale, with the
+    smallest and largest width (px) of the rectangle across the views."""
+    seq, R, t = calibration_views("C1", n_views, spec=calib_spec)
+    frames = []
+    with Renderer() as r:
+        for s in scales:
+            imgs = render_quads(r, seq.camera, R, t, s * seq.a, s * seq.b)
+            truths = np.array(project_world(rectangle_corners(s * seq.a, s * seq.b), R, t, seq.camera))
+            width = np.ptp(truths[..., 0], axis=-1)
+            df = _time_detectors(imgs, truths, passes)
+            df.insert(0, "rectangle_scale", s)
+            df.insert(1, "width_px_min", float(width.min()))
+            df.insert(2, "width_px_max", float(width.max()))
+            frames.append(df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def detection_benchmark(passes: int = 5, calib_spec: str = "scenes/calibration_c1.toml",
+                        rig_spec: str = "scenes/render_rig.toml") -> pd.DataFrame:
+    """Frames per second and corner accuracy of this package's detector and the OpenCV peers (module doc).
+
+    ``passes`` passes over the images; within a pass every detector runs over all images in turn (rendering
+    is not timed). One row per detector: detected views, corner RMS / max (px) against the analytic
+    projection, frames/s of the best and the median pass (wall clock) and of the best pass in process CPU
+    time, and the ratios ``speed_vs_study`` (detector fps / study fps, best pass, CPU time) and
+    ``rms_vs_study`` (detector RMS / study RMS).
+    """
+    imgs, truths = corner_views(calib_spec, rig_spec)
+    return _time_detectors(imgs, truths, passes)
+
+
+__all__ = ["SIZE_SCALES", "corner_views", "cv_contour", "cv_lsd", "detection_benchmark", "size_benchmark"]
