@@ -409,6 +409,9 @@ def _polyline_dist_range(lines: Sequence[np.ndarray], contour: np.ndarray) -> tu
     return lo, float(d.max())
 
 
+_PROBE_F = np.linspace(0.1, 0.9, 10)[:, None]  # the probes' positions along each side
+
+
 def coverage_check(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.ndarray, contour: np.ndarray,
                    comp: np.ndarray, off: tuple[int, int], thr: float, poly_area: float, name: str,
                    fast_path: bool = True) -> None:
@@ -433,9 +436,11 @@ def coverage_check(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.nda
       a superset of each set, whose pixels are then tested by their exact distance.
     """
     shape = comp.shape
-    f = np.linspace(0.1, 0.9, 10)[:, None]
-    probe = np.rint(np.concatenate([corners[k - 1] + f * (corners[k] - corners[k - 1]) + 3.5 * lines[k][:2]
-                                    for k in range(4)])).astype(np.int64) - [off[1], off[0]]
+    f = _PROBE_F
+    a = corners[[3, 0, 1, 2]]  # side k from corners[k - 1] to corners[k]
+    nrm = np.array([ln[:2] for ln in lines])
+    probe = np.rint((a[:, None] + f * (corners - a)[:, None] + 3.5 * nrm[:, None]).reshape(-1, 2)).astype(
+        np.int64) - [off[1], off[0]]
     probe = probe[(probe >= 0).all(axis=1) & (probe[:, 0] < shape[1]) & (probe[:, 1] < shape[0])]
     dp = _dist(lines, probe[:, 0] + off[1], probe[:, 1] + off[0])
     n_ring = np.count_nonzero((dp > 2.0) & (dp < 5.0) & (comp[probe[:, 1], probe[:, 0]] == 0))
