@@ -474,6 +474,10 @@ def coverage_check(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.nda
         raise FeatureError(f"{name}: the region is not a quadrilateral")
 
 
+#: Most pixels of a marker patch that :func:`_marker_corner` tests (a larger patch is subsampled on a grid).
+MARKER_SAMPLES = 100
+
+
 def _marker_corner(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.ndarray, c_quad: np.ndarray,
                    thr: float, name: str) -> tuple[int, np.ndarray | None]:
     """Index of the corner that carries the P1 marker and the marker's centroid (full-image pixels).
@@ -482,7 +486,9 @@ def _marker_corner(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.nda
     rectangle coordinates ``(s, t)``; the score is the fraction of the marker patch ``s, t`` in
     ``[MARKER_INSET, MARKER_INSET + MARKER_SIZE]`` (shrunk by 15 % of its size) whose pixels lie > 1 px
     inside the fitted quad and differ from the quad's colour by more than ``thr`` grey levels. Only the
-    pixels of the rasterised patch (a superset) are tested. Best >= 0.6 and runner-up < 0.35, else refused.
+    pixels of the rasterised patch (a superset) are tested, every ``k``-th pixel of every ``k``-th row when a
+    patch has more than :data:`MARKER_SAMPLES` pixels (``k`` the smallest step that keeps about that many). Best
+    >= 0.6 and runner-up < 0.35, else refused.
     """
     H, W = img.shape[:2]
     lo, hi = MARKER_INSET + 0.15 * MARKER_SIZE, MARKER_INSET + 0.85 * MARKER_SIZE
@@ -501,23 +507,26 @@ def _marker_corner(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.nda
     c1, r1 = np.minimum(np.ceil(q.reshape(16, 2).max(axis=0)).astype(int) + 2, [W, H])
     scores, hits = [0.0] * 4, [None] * 4
     nz = None
+    # a patch of more than MARKER_SAMPLES pixels is tested on every k-th pixel of every k-th row
+    k = max(1, int(math.sqrt(max(abs(_signed_area(qi)) for qi in q) / MARKER_SAMPLES)))
     if c1 - c0 >= 2 and r1 - r0 >= 2:
         blk = np.zeros((r1 - r0, c1 - c0), np.uint8)
-        for i in range(4):  # every patch's raster, a superset of it (RASTER_SLACK), tested exactly below
-            cv2.fillConvexPoly(blk, np.rint((q[i] - [c0, r0]) * 256).astype(np.int32), 255, cv2.LINE_8, 8)
+        for i in range(4):  # patch i's raster (value i + 1), a superset of it (RASTER_SLACK), tested exactly below;
+            # the rasters are disjoint: the patches lie (1 - 2 hi) of a side > 7 px apart in any region this size
+            cv2.fillConvexPoly(blk, np.rint((q[i] - [c0, r0]) * 256).astype(np.int32), i + 1, cv2.LINE_8, 8)
+        if k > 1:
+            blk = np.ascontiguousarray(blk[::k, ::k])
         nz = cv2.findNonZero(blk)
     if nz is not None:
         nz = nz.reshape(-1, 2)
-        u, v = nz[:, 0] + float(c0), nz[:, 1] + float(r0)
+        pid = blk[nz[:, 1], nz[:, 0]].astype(np.intp) - 1
+        u, v = nz[:, 0] * k + float(c0), nz[:, 1] * k + float(r0)
         w = Hi[2, 0] * u + Hi[2, 1] * v + Hi[2, 2]
         s_ = (Hi[0, 0] * u + Hi[0, 1] * v + Hi[0, 2]) / w
         t_ = (Hi[1, 0] * u + Hi[1, 1] * v + Hi[1, 2]) / w
         lo_s, hi_s = pat[:, :, 0].min(axis=1), pat[:, :, 0].max(axis=1)
         lo_t, hi_t = pat[:, :, 1].min(axis=1), pat[:, :, 1].max(axis=1)
-        pid = np.full(len(u), -1)
-        for i in range(4):
-            pid[(s_ > lo_s[i]) & (s_ < hi_s[i]) & (t_ > lo_t[i]) & (t_ < hi_t[i])] = i
-        sel = pid >= 0
+        sel = (s_ > lo_s[pid]) & (s_ < hi_s[pid]) & (t_ > lo_t[pid]) & (t_ < hi_t[pid])
         u, v, pid = u[sel], v[sel], pid[sel]
         n = np.bincount(pid, minlength=4)
         # only pixels > 1 px inside the quad count (a patch is convex: all of its pixels are if its corners are)
