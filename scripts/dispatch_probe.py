@@ -34,9 +34,9 @@ VARIANTS = {
     "opencv_sse42": ("OpenCV's dispatch at SSE4.2 (no AVX/AVX2)", {"OPENCV_CPU_DISABLE": "AVX,FP16,AVX2"}),
     "mesa_128": ("llvmpipe at 128-bit vectors", {"LP_NATIVE_VECTOR_WIDTH": "128"}),
 }
+# the reduced studies of every area (the CI references), the photographs and the noisy renders
 DEFAULT_SCRIPTS = ["scripts/reference_calibration.py", "scripts/reference_pose.py", "scripts/reference_render.py",
-                   "scripts/reference_experiments.py", "scripts/sensitivity_examples.py",
-                   "scripts/calibration_vs_opencv.py"]
+                   "scripts/reference_experiments.py", "scripts/real_calibration.py", "scripts/render_noise_sweep.py"]
 
 
 def tracked(root: Path) -> list[str]:
