@@ -4,7 +4,8 @@
 # claims_pose ~2 s).
 LEDGER_TABLES := results/tables/claims_minimal_views.csv results/tables/claims_parallelism.csv \
 	results/tables/claims_box_one_view.csv results/tables/claims_lines_per_group.csv \
-	results/tables/claims_moving_camera.csv results/tables/claims_control.csv results/tables/claims_control_summary.csv
+	results/tables/claims_moving_camera.csv results/tables/claims_control.csv results/tables/claims_control_summary.csv \
+	results/tables/claims_calibration_trials.csv
 RESULTS += $(LEDGER_TABLES)
 
 # The three scripts each merge their ids into results/values/claims.json: one at a time (the tables rule of
@@ -21,3 +22,9 @@ results/tables/claims_lines_per_group.csv results/tables/claims_moving_camera.cs
 results/tables/claims_control.csv results/tables/claims_control_summary.csv &: $(call py,scripts/claims_control.py) | results/tables/claims_lines_per_group.csv
 	@echo "study: claims, control runs (about 40 s)"
 	@nice $(PY) scripts/claims_control.py
+
+# Sec. VI-A's calibrated values on a distribution (issue 15): 2 x 1000 batched closed-form trials, ~2 s; its own
+# values area `evidence` (one writer).
+results/tables/claims_calibration_trials.csv: $(call py,scripts/claims_evidence.py)
+	@echo "study: claims, the VI-A calibrated values over seeded trials"
+	@nice $(PY) scripts/claims_evidence.py

@@ -25,6 +25,7 @@ A run that raises a :class:`StudyError` counts as failed (not accepted).
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Callable
 
 import numpy as np
@@ -42,6 +43,36 @@ SIZE_FACTORS = (0.6, 1.6)
 GAIN_FACTORS = (0.5, 2.0)
 
 
+#: the steps a relative distance error is taken over: the tool farther than this from the target (the relative
+#: error |d - d_true| / d_true diverges as d_true -> 0; the last steps are shorter than the robot's noise allows to
+#: resolve). One choice for every claim on the distance (vi_b_rough, vii_a_distance_varied, vii_b_distance_end_stage).
+MIN_DISTANCE_MM = 5.0
+
+
+def early_end(x: np.ndarray) -> tuple[float, float]:
+    """Medians over the first two thirds and the last third of ``x`` (at least 2 entries; the end stage of Fig. 8(c))."""
+    x = np.asarray(x, dtype=float)
+    cut = int(np.ceil(2 * x.size / 3))
+    return float(np.median(x[:cut])), float(np.median(x[cut:]))
+
+
+def binomial_diff_se(p1: float, p2: float, n1: int, n2: int) -> float:
+    """Standard error of the difference of two success fractions of ``n1``, ``n2`` runs under the hypothesis that
+    they are equal (pooled, with one success and one failure added so that it is never zero)."""
+    p = (p1 * n1 + p2 * n2 + 1.0) / (n1 + n2 + 2.0)
+    return float(np.sqrt(p * (1.0 - p) * (1.0 / n1 + 1.0 / n2)))
+
+
+def sign_test_critical(n: int, alpha: float = 0.05) -> int:
+    """Smallest count c with P(X >= c) <= alpha for X ~ Binomial(n, 1/2): the one-sided sign test's critical value."""
+    tail = 0.0
+    for c in range(n, -1, -1):
+        tail += math.comb(n, c) / 2.0 ** n
+        if tail > alpha:
+            return c + 1
+    return 0
+
+
 def run_metrics(rows: list[dict], summary: dict) -> dict:
     """Facts of one run: acceptance, final errors, the RMS tool-to-object direction error (steps farther than 20 mm),
     the median relative error of the raw cross-ratio distance (steps farther than 5 mm), whether a step was
@@ -57,8 +88,13 @@ def run_metrics(rows: list[dict], summary: dict) -> dict:
     cosang = np.clip(np.sum(est * tru, -1) / (np.linalg.norm(est, axis=-1) * np.linalg.norm(tru, axis=-1)), -1, 1)
     ang = np.degrees(np.arccos(cosang))
     raw = col("raw_distance_mm")
-    ok = np.isfinite(raw) & (true_d > 5.0)
+    ok = np.isfinite(raw) & (true_d > MIN_DISTANCE_MM)
     rel = np.abs(raw[ok] - true_d[ok]) / true_d[ok]
+    est_d = col("est_distance_mm")
+    okf = ok & np.isfinite(est_d)
+    rel_f = np.abs(est_d[okf] - true_d[okf]) / true_d[okf]
+    rel_r = np.abs(raw[okf] - true_d[okf]) / true_d[okf]
+    early, end = early_end(rel_f) if rel_f.size >= 3 else (np.nan, np.nan)
     steps = col("step_mm")
     past = bool(np.any(steps[:-1] > true_d[:-1] + 1e-9)) if len(rows) > 1 else False
     P = np.stack([col("x_mm"), col("y_mm"), col("z_mm")], -1)
@@ -75,6 +111,11 @@ def run_metrics(rows: list[dict], summary: dict) -> dict:
                              and s["final_orientation_error_deg"] <= ORI_TOL_DEG),
             "direction_rms_deg": float(np.sqrt(np.mean(ang[far] ** 2))) if far.any() else np.nan,
             "raw_distance_rel_median": float(np.median(rel)) if rel.size else np.nan,
+            "filtered_distance_rel_median": float(np.median(rel_f)) if rel_f.size else np.nan,
+            "filtered_over_raw": float(np.median(rel_f) / np.median(rel_r)) if rel_f.size and np.median(rel_r) > 0 else np.nan,
+            "distance_rel_err_early": early, "distance_rel_err_end": end,
+            "distance_end_early_ratio": end / early if np.isfinite(early) and early > 0 else np.nan,
+            "max_orientation_increase_deg": float(np.max(np.diff(col("orientation_error_deg")))) if len(rows) > 1 else 0.0,
             "step_past_target": past, "path_deviation_mm": dev, "path_deviation_rel": dev / max(length, 1e-12),
             "max_step_mm": float(np.nanmax(steps)) if steps.size else np.nan,
             "R12_error_deg": float(s.get("R_12_error_deg", np.nan))}
@@ -136,7 +177,8 @@ def control_runs(seeds: int = SEEDS, seed0: int = SEED0, progress: Callable[[str
     df = pd.DataFrame(rows)
     cols = ["cell", "experiment", "method", "seed", "noise_px", "failed", "accepted", "converged", "steps",
             "final_position_error_mm", "final_orientation_error_deg", "direction_rms_deg", "raw_distance_rel_median",
-            "step_past_target", "max_step_mm", "path_deviation_mm", "path_deviation_rel", "R12_error_deg", "error"]
+            "filtered_distance_rel_median", "filtered_over_raw", "distance_rel_err_early", "distance_rel_err_end",
+            "distance_end_early_ratio", "max_orientation_increase_deg", "step_past_target", "max_step_mm", "path_deviation_mm", "path_deviation_rel", "R12_error_deg", "error"]
     for c in cols:
         if c not in df.columns:
             df[c] = np.nan
@@ -232,6 +274,76 @@ def control_values(df: pd.DataFrame) -> dict:
             "value": acc(c), "note": f"Experiment {exp}, pose-based, C1 turned 1 deg from W_r's axes (1R_r still assumed "
             f"aligned): accepted; median final orientation error {med(c, 'final_orientation_error_deg'):.2f} deg (aligned: "
             f"{acc(cell('nominal', exp)):.2f} accepted, {med(cell('nominal', exp), 'final_orientation_error_deg'):.2f} deg); {seeds}"}
+    # --- issue 15: every stochastic claim on the distribution over the seeds
+    for exp, methods in ((1, ("pose_based",)), (2, ("pose_based", "position_based"))):
+        for m in methods:
+            c = cell("nominal", exp, m)
+            for k, unit, tag in (("final_position_error_mm", "mm", "pos"), ("final_orientation_error_deg", "deg", "ori")):
+                x = c[k].astype(float).dropna().to_numpy()
+                q10, q50, q90 = (float(np.percentile(x, q)) for q in (10, 50, 90))
+                note = (f"Experiment {exp}, {m.replace('_', '-')}, final {k.split('_')[1]} error over the runs at "
+                        f"{float(c.noise_px.iloc[0]):g} px: median {q50:.2f} {unit}, 10-90 % [{q10:.2f}, {q90:.2f}] {unit}; "
+                        f"accepted {acc(c):.2f}; {seeds}")
+                v[f"exp{exp}_{m}_{tag}_median"] = {"value": round(q50, 4), "note": note}
+                v[f"exp{exp}_{m}_{tag}_p10"] = {"value": round(q10, 4), "note": note}
+                v[f"exp{exp}_{m}_{tag}_p90"] = {"value": round(q90, 4), "note": note}
+            v[f"exp{exp}_{m}_accept_frac"] = {"value": acc(c), "note": f"Experiment {exp} as specified, "
+                                             f"{m.replace('_', '-')}: fraction within {POS_TOL_MM:g} mm and {ORI_TOL_DEG:g} deg; {seeds}"}
+    inc = n1.max_orientation_increase_deg.astype(float).dropna().to_numpy()
+    v["exp1_max_orientation_increase_p90_deg"] = {
+        "value": round(float(np.percentile(inc, 90)), 4),
+        "note": f"Experiment 1, pose-based: 90th percentile over the runs of the largest step-to-step increase of the true "
+        f"orientation error (median {float(np.median(inc)):.3f}, largest {float(inc.max()):.3f} deg); {seeds}"}
+    p2, b2 = cell("nominal", 2), cell("nominal", 2, "position_based")
+    v["exp2_similar_accept_diff_se"] = {
+        "value": round(binomial_diff_se(acc(p2), acc(b2), len(p2), len(b2)), 4),
+        "note": f"binomial standard error of the difference of the two acceptance fractions of Experiment 2 "
+        f"({acc(p2):.3f} pose-based, {acc(b2):.3f} position-based) if they were equal; {seeds}"}
+    for e in MATCH_ERRORS_PX:
+        a_, b_ = cell(f"match_error_{e:g}px", 2), cell(f"match_error_{e:g}px", 2, "position_based")
+        v[f"exp2_match_error_{e:g}px_accept_diff_se"] = {
+            "value": round(binomial_diff_se(acc(a_), acc(b_), len(a_), len(b_)), 4),
+            "note": f"binomial standard error of the difference of the acceptance fractions with {e:g} px match error; {seeds}"}
+    n2 = cell("nominal", 2)
+    v["exp2_R12_error_deg_median"] = {
+        "value": round(med(n2, "R12_error_deg"), 4),
+        "note": f"Experiment 2: median start-up 1R2 error over the runs, self-calibrated intrinsics, 10-90 % "
+        f"[{np.nanpercentile(n2.R12_error_deg.astype(float), 10):.3f}, {np.nanpercentile(n2.R12_error_deg.astype(float), 90):.3f}] deg; {seeds}"}
+    paired = n1.set_index("seed").raw_distance_rel_median.astype(float) - z1.set_index("seed").raw_distance_rel_median.astype(float)
+    v["exp1_raw_distance_noise_part"] = {
+        "value": round(float(np.nanmedian(paired)), 4),
+        "note": f"Experiment 1: the part of the raw cross-ratio distance's relative error due to the {noise:g} px feature "
+        f"noise, median over the seeds of (error at {noise:g} px) - (the same seed's error without noise): total "
+        f"{med(n1, 'raw_distance_rel_median'):.3f}, without noise {med(z1, 'raw_distance_rel_median'):.3f} (the path "
+        f"not being a line); steps farther than {MIN_DISTANCE_MM:g} mm; {seeds}"}
+    crit = {}
+    for exp in (1, 2):
+        c = cell("nominal", exp)
+        r = c.distance_end_early_ratio.astype(float).dropna()
+        crit[exp] = sign_test_critical(len(r))
+        v[f"exp{exp}_distance_end_better_frac"] = {
+            "value": round(float((r < 1).mean()), 4),
+            "note": f"Experiment {exp}, pose-based: fraction of the {len(r)} runs whose median relative error of the "
+            f"(filtered) cross-ratio distance over the last third of the steps farther than {MIN_DISTANCE_MM:g} mm is "
+            f"below that over the steps before; median ratio end / early {float(np.median(r)):.2f} "
+            f"(early {med(c, 'distance_rel_err_early') * 100:.1f} %, end {med(c, 'distance_rel_err_end') * 100:.1f} %); "
+            f"one-sided sign test at 5 %: at least {crit[exp]} of {len(r)}; {seeds}"}
+        v[f"exp{exp}_sign_test_critical_frac"] = {
+            "value": round(crit[exp] / len(r), 4),
+            "note": f"one-sided 5 % sign test over {len(r)} runs: at least {crit[exp]} runs ({crit[exp] / len(r):.3f}) "
+            "must go the stated way (P(X >= c) <= 0.05 for X ~ Binomial(n, 1/2))"}
+        f = c.filtered_over_raw.astype(float).dropna()
+        v[f"exp{exp}_filter_better_frac"] = {
+            "value": round(float((f < 1).mean()), 4),
+            "note": f"Experiment {exp}, pose-based: fraction of the {len(f)} runs whose low-pass filtered distance has a "
+            f"smaller median relative error than the raw cross-ratio distance (43) over the same steps (farther than "
+            f"{MIN_DISTANCE_MM:g} mm); median ratio filtered / raw {float(np.median(f)):.2f} (filtered "
+            f"{med(c, 'filtered_distance_rel_median') * 100:.1f} %, raw {med(c, 'raw_distance_rel_median') * 100:.1f} %); {seeds}"}
+    v["exp2_cross_ratio_over_stereo_median"] = {
+        "value": round(med(p2, "raw_distance_rel_median") / med(b2, "raw_distance_rel_median"), 3),
+        "note": f"Experiment 2: median over the runs of the raw cross-ratio distance's relative error "
+        f"({100 * med(p2, 'raw_distance_rel_median'):.2f} %) over that of the position-based run's stereo distance "
+        f"({100 * med(b2, 'raw_distance_rel_median'):.2f} %), steps farther than {MIN_DISTANCE_MM:g} mm; {seeds}"}
     v["claims_control_seed0"] = {"value": int(df.seed.min()), "note": f"first seed of the claims_control runs ({seeds})"}
     return v
 

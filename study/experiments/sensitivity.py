@@ -130,6 +130,38 @@ def worked_examples(rig: Rig) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
                                 f"over 500 random lines of our two-camera rig (cameras ~18 deg apart, 1R2 != I) it holds "
                                 f"for {match.mean():.0%} of lines: Case 2 is the maximum only for some geometries"}
     vals["eq59_k"] = {"value": float(ex["k"]), "note": "the k in (59) that reproduces the printed dLx, dLy: kx1"}
+    vals["example_points"] = {
+        "value": [float(x) for x in np.concatenate([np.asarray(P1, float).ravel(), np.asarray(P2, float).ravel()])],
+        "note": "the feature points of the VI-A worked example used by every number of it (C1: two points, then C2: "
+                "two points, [u, v] each; study.geometry.sensitivity.EXAMPLE_POINTS1/2)"}
+    vals["Lx_input_rounding"] = {
+        "value": float(lx_round), "note": "first-order bound of how far Lx moves when each of the eight printed "
+        "intrinsics (rounded to 0.1 px) moves by its rounding half-unit +-0.05 px: sum of the eight |changes|"}
+    # (55)/(59) take one k for kx1, ky1, kx2, ky2 ("are taken as k"), without saying which: every admissible
+    # choice (each of the four, their mean lies between) gives a value; the range over them is the reproduction
+    ks = {"kx1": C1.kx, "ky1": C1.ky, "kx2": C2.kx, "ky2": C2.ky}
+    per_k = {name: s.line_example(k=kv) for name, kv in ks.items()}
+    series = {"dLx": [e["dLx"] for e in per_k.values()], "dLy": [e["dLy"] for e in per_k.values()],
+              **{f"dL12{c}": [float(e["dL"][i]) for e in per_k.values()] for i, c in enumerate("xyz")}}
+    for q, xs in series.items():
+        shown = ", ".join(f"{n} {x:.4f}" for n, x in zip(ks, xs))
+        txt = (f"(59) with the one k of (55) 'taken as' each of kx1, ky1, kx2, ky2 ({shown}); the mean "
+               f"{kmean:.1f} gives a value in between")
+        vals[f"{q}_k_lo"] = {"value": float(min(xs)), "note": f"smallest {q} over the admissible k: {txt}"}
+        vals[f"{q}_k_hi"] = {"value": float(max(xs)), "note": f"largest {q} over the admissible k: {txt}"}
+    vals["eq59_k_digits_choice"] = {
+        "value": min(ks, key=lambda n: abs(per_k[n]["dLx"] - 0.3064) + abs(per_k[n]["dLy"] + 0.1053)),
+        "note": "the one admissible k whose (59) gives the printed dLx = 0.3064, dLy = -0.1053 to the printed digits"}
+    # VI-B: "(69) indicates that the main sources of errors ... are the errors in r_e1^i and r_e1^{i-1}": the share of
+    # the full first-order (67) variance of d_ed at the VI-B example due to r and r' when every image distance
+    # (r', r, r_de) has the same pixel error (d_em comes from the robot, exact here)
+    gimg = {x: float(g[x]) for x in ("r_prev", "r", "r_de")}
+    share = (gimg["r_prev"] ** 2 + gimg["r"] ** 2) / sum(v ** 2 for v in gimg.values())
+    vals["vib_r_error_share"] = {
+        "value": round(share, 4),
+        "note": f"share of the first-order (67) variance of d_ed due to r^i and r^(i-1) at r = r' = {r:g}, r_de = "
+        f"{r_de:g} px, d_em = {d_em:g} mm, the same pixel error on r', r, r_de (gradients "
+        + ", ".join(f"{k} {v:.3g} mm/px" for k, v in gimg.items()) + ")"}
     return df, other, vals
 
 

@@ -59,6 +59,8 @@ SHOWN = "shown"
 VERDICTS = (REPRODUCED, DIFFERS, SETTING, BY_CONSTRUCTION, MISSING, NOT_REPRODUCIBLE)
 KINDS = ("measured", "setting", "by construction", "not reproducible", "beyond")
 COMPARES = ("within", "at_most", "at_least")
+#: where a tolerance comes from (paper/claims.toml, tolerance.basis)
+BASES = ("printed digits", "sd", "binomial", "test", "count", "exact", "threshold")
 _ID = re.compile(r"^[a-z][A-Za-z0-9_]*$")
 _SOURCE = re.compile(r"^[a-z0-9_]+:[A-Za-z0-9_.\-]+$")
 _EVIDENCE = re.compile(r"^results/(tables|figures|values)/[A-Za-z0-9_.\-]+(\?[A-Za-z0-9_]+=[^&=]+(&[A-Za-z0-9_]+=[^&=]+)*)?$")
@@ -82,6 +84,7 @@ class Tolerance:
     reason: str = ""
     sd: str | tuple[str, ...] = ""
     k: float = 3.0
+    basis: str = ""
 
     def part(self, which: str, i: int) -> float:
         v = getattr(self, which)
@@ -206,7 +209,7 @@ def _number_or_list(x: Any, name: str) -> float | tuple[float, ...]:
 def _tolerance(v: Any, name: str) -> Tolerance:
     if not isinstance(v, dict):
         raise InputError(f"{name}.tolerance: expected a table {{abs = x | rel = x, reason = \"...\"}}")
-    unknown = sorted(set(v) - {"abs", "rel", "reason", "sd", "k"})
+    unknown = sorted(set(v) - {"abs", "rel", "reason", "sd", "k", "basis"})
     if unknown:
         raise InputError(f"{name}.tolerance: unknown key(s) {', '.join(unknown)}")
     vals = {k: _number_or_list(v.get(k, 0.0), f"{name}.tolerance.{k}") for k in ("abs", "rel")}
@@ -221,7 +224,10 @@ def _tolerance(v: Any, name: str) -> Tolerance:
     k = v.get("k", 3.0)
     if not _is_number(k) or not math.isfinite(k) or k <= 0:
         raise InputError(f"{name}.tolerance.k: expected a positive number, got {k!r}")
-    return Tolerance(vals["abs"], vals["rel"], reason.strip(), sd, float(k))
+    basis = v.get("basis", "")
+    if basis and basis not in BASES:
+        raise InputError(f"{name}.tolerance.basis: expected one of {', '.join(BASES)}, got {basis!r}")
+    return Tolerance(vals["abs"], vals["rel"], reason.strip(), sd, float(k), basis)
 
 
 def _flatten(x: Any) -> list:

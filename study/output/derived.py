@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from study.errors import InputError
+from study.experiments.claims_control import binomial_diff_se, early_end
 from study.io import read_toml
 
 TRAJECTORY_COLUMNS = ("step", "method", "phase", "step_mm", "true_distance_mm", "est_distance_mm", "raw_distance_mm")
@@ -27,12 +28,6 @@ def _check(df: pd.DataFrame, name: str, columns=TRAJECTORY_COLUMNS) -> None:
         raise InputError(f"{name}: missing column(s) {', '.join(missing)}")
     if df.empty:
         raise InputError(f"{name}: no rows")
-
-
-def _early_end(x: np.ndarray) -> tuple[float, float]:
-    """Medians over the first two thirds and the last third of ``x`` (at least 3 entries)."""
-    cut = int(math.ceil(2 * x.size / 3))
-    return float(np.median(x[:cut])), float(np.median(x[cut:]))
 
 
 def trajectory_facts(df: pd.DataFrame, method: str, name: str = "trajectory") -> dict[str, float]:
@@ -61,11 +56,11 @@ def trajectory_facts(df: pd.DataFrame, method: str, name: str = "trajectory") ->
     err = np.abs(est - true)[ok]
     if err.size < 3:
         raise InputError(f"{name}: fewer than 3 rows with an estimated distance for {method!r}")
-    early, end = _early_end(err)
-    rel_early, rel_end = _early_end(err / true[ok])
+    early, end = early_end(err)
+    rel_early, rel_end = early_end(err / true[ok])
     ok5 = ok & (true > 5.0)
     r5 = np.abs(est - true)[ok5] / true[ok5]
-    rel5 = _early_end(r5) if r5.size >= 3 else (float("nan"), float("nan"))
+    rel5 = early_end(r5) if r5.size >= 3 else (float("nan"), float("nan"))
     okr = np.isfinite(raw) & (true > 5.0)
     out = {"max_step_mm": float(np.nanmax(step)), "constant_steps": int((g["phase"] == "constant").sum()),
            "moves_before_distance": int(has[0]) if has.size else -1,
@@ -78,10 +73,6 @@ def trajectory_facts(df: pd.DataFrame, method: str, name: str = "trajectory") ->
         out["max_orientation_increase_deg"] = float(np.max(np.diff(g["orientation_error_deg"].to_numpy(float)))) \
             if len(g) > 1 else 0.0
     return out
-
-
-def _spec_control(spec: Path) -> dict:
-    return read_toml(spec, "scene spec").get("control", {})
 
 
 def trajectory_values(tables: Path, specs: dict[int, Path]) -> dict:
@@ -132,7 +123,25 @@ def trajectory_values(tables: Path, specs: dict[int, Path]) -> dict:
                                               "note": f"1R2 from the object's parallels at start-up vs truth, {summ.as_posix()}"}
     for n in (1, 2):
         spec = Path(specs[n])
-        ctl = _spec_control(spec)
+        doc = read_toml(spec, "scene spec")
+        ctl = doc.get("control", {})
+        tool = doc.get("tool", {}).get("kind")
+        if tool is not None:
+            vals[f"exp{n}_tool_kind"] = {"value": str(tool), "note": f"[tool] kind of {spec.as_posix()}"}
+        if "low_pass_alpha" in ctl:
+            a = float(ctl["low_pass_alpha"])
+            vals[f"exp{n}_distance_filter"] = {
+                "value": "low-pass" if 0.0 < a < 1.0 else "none",
+                "note": f"the estimated distance of {spec.as_posix()} is filtered before use: first-order low-pass, "
+                        f"alpha = {a:g} (ours: the paper names the filter, not its parameters), "
+                        f"{'after carrying the previous estimate forward by the distance moved' if ctl.get('filter_moved') else 'plain'}"}
+        if "reach_px" in ctl and "r_zero_px" in ctl:
+            rp = float(ctl["reach_px"])
+            vals[f"exp{n}_stop_rule"] = {
+                "value": "both moved image distances zero" if not math.isfinite(rp) else
+                         "both moved image distances zero and both tool-to-target image distances small",
+                "note": f"{spec.as_posix()}: moved image distances below r_zero_px = {float(ctl['r_zero_px']):g} px count "
+                        f"as zero; reached only when both tool-to-target image distances are below reach_px = {rp:g} px"}
         if "Ki" in ctl and "Kd" in ctl:
             vals[f"exp{n}_Ki_Kd"] = {"value": [float(np.max(np.abs(ctl["Ki"]))), float(np.max(np.abs(ctl["Kd"])))],
                                      "note": f"largest |Ki|, |Kd| of {spec.as_posix()} [control]"}
@@ -203,6 +212,20 @@ def sweep_values(tables: Path) -> dict:
     if p.exists():
         df = pd.read_csv(p)
         _check(df, str(p), ("experiment", "axis", "level", "method", "accept_frac"))
+        for axis, level, tag in (("noise", 0.1, "noise_0p1px"), ("noise", 0.2, "noise_0p2px"), ("noise", 1.0, "noise_1px"),
+                                 ("intrinsic", 0.01, "intrinsic_1pct")):
+            c = df[(df.experiment == 2) & (df.axis == axis) & (df.level == level)].set_index("method")
+            if {"pose_based", "position_based"} <= set(c.index):
+                pa, pb = float(c.accept_frac["pose_based"]), float(c.accept_frac["position_based"])
+                na, nb = int(c.seeds["pose_based"]), int(c.seeds["position_based"])
+                for m, pm in (("pose_based", pa), ("position_based", pb)):
+                    vals[f"robust_{tag}_{m}_accept_frac"] = {
+                        "value": pm, "note": f"Experiment 2 geometry, analytic observer, {int(c.seeds[m])} seeds, {axis} = "
+                                             f"{level:g}, {m}: fraction converged with <= 2 mm and <= 1 deg ({p.as_posix()})"}
+                vals[f"robust_{tag}_accept_diff_se"] = {
+                    "value": round(binomial_diff_se(pa, pb, na, nb), 4),
+                    "note": f"binomial standard error of the difference of the two acceptance fractions ({pa:.2f} pose-based, "
+                            f"{pb:.2f} position-based, {na} and {nb} seeds) if they were equal, {axis} = {level:g} ({p.as_posix()})"}
         for lev in (1.0, 2.0):
             c = df[(df.experiment == 1) & (df.axis == "extrinsic") & (df.level == lev) & (df.method == "pose_based")]
             if len(c):

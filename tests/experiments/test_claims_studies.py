@@ -99,3 +99,77 @@ def test_run_metrics_of_a_hand_made_run():
     assert m["raw_distance_rel_median"] == pytest.approx(0.2)  # |60-50|/50, |20-25|/25
     assert m["step_past_target"]  # 30 mm commanded with 25 mm left
     assert m["path_deviation_mm"] == pytest.approx(3.0, abs=1e-9)
+
+
+# ------------------------------------------------------------------ issue 15: the evidence behind the verdicts
+def test_binomial_tools_against_closed_forms_and_tables():
+    # equal fractions of 50 runs: pooled p = (25 + 25 + 1) / 102 = 1/2, SE = sqrt(1/4 * 2/50) = 0.1
+    assert ctl.binomial_diff_se(0.5, 0.5, 50, 50) == pytest.approx(0.1)
+    # 40/50 against 50/50: p = 91/102
+    p = 91 / 102
+    assert ctl.binomial_diff_se(0.8, 1.0, 50, 50) == pytest.approx(np.sqrt(p * (1 - p) * 0.04))
+    assert ctl.binomial_diff_se(1.0, 1.0, 32, 32) > 0  # never zero, so a tolerance never collapses
+    # one-sided 5 % sign test critical values (tables: n = 10 -> 9, n = 20 -> 15, n = 32 -> 22)
+    assert [ctl.sign_test_critical(n) for n in (10, 20, 32)] == [9, 15, 22]
+    assert ctl.early_end(np.array([1.0, 2, 3, 4, 5, 6])) == (2.5, 5.5)
+
+
+def test_run_metrics_distance_errors_filter_and_orientation_increase():
+    true = np.array([100.0, 80.0, 60.0, 40.0, 20.0, 10.0, 4.0])
+    raw = true * np.array([np.nan, np.nan, 1.2, 0.9, 1.1, 1.2, 2.0])   # rel 0.2, 0.1, 0.1, 0.2 (4 mm left out)
+    est = true * np.array([np.nan, np.nan, 1.1, 0.95, 1.05, 1.02, 1.5])  # rel 0.1, 0.05, 0.05, 0.02
+    ori = [5.0, 3.0, 3.4, 2.0, 1.0, 1.3, 0.2]
+    rows = [{"true_distance_mm": d, "raw_distance_mm": r, "est_distance_mm": e, "step_mm": 10.0, "x_mm": 0.0,
+             "y_mm": 100.0 - d, "z_mm": 0.0, "est_dir_x": 0.0, "est_dir_y": 1.0, "est_dir_z": 0.0, "true_dir_x": 0.0,
+             "true_dir_y": 1.0, "true_dir_z": 0.0, "orientation_error_deg": o}
+            for d, r, e, o in zip(true, raw, est, ori)]
+    m = ctl.run_metrics(rows, {"converged": True, "steps": 6, "final_position_error_mm": 0.5,
+                               "final_orientation_error_deg": 0.2})
+    assert m["raw_distance_rel_median"] == pytest.approx(0.15)
+    assert m["filtered_distance_rel_median"] == pytest.approx(0.05)
+    assert m["filtered_over_raw"] == pytest.approx(0.05 / 0.15)
+    # early = first ceil(2*4/3) = 3 steps (0.1, 0.05, 0.05) -> 0.05, end = last (0.02)
+    assert m["distance_rel_err_early"] == pytest.approx(0.05) and m["distance_rel_err_end"] == pytest.approx(0.02)
+    assert m["distance_end_early_ratio"] == pytest.approx(0.4)
+    assert m["max_orientation_increase_deg"] == pytest.approx(0.4)
+
+
+def test_calibration_distribution_is_exact_without_noise_and_records_its_seeds():
+    from study.experiments.claims_evidence import calibration_distribution, paper_kx_ky
+
+    cams = {"c1": SEQ, "c2": load_spec("scenes/calibration_c2.toml")}
+    df, v = calibration_distribution(cams, trials=20, sigma=0.0)
+    for tag, seq in cams.items():
+        for p, truth in seq.camera.as_dict().items():
+            assert v[f"{tag}_{p}_cf_median"]["value"] == pytest.approx(truth, abs=0.01)
+            assert v[f"{tag}_{p}_cf_sd"]["value"] < 1e-3
+        assert v[f"{tag}_cf_rms_u0_px"]["value"] < 1e-3
+    assert len(df) == 40 and df.seed.nunique() == 2 and df.valid.all()
+    # with noise the spread is real and the estimates are those of the calibration study's own cell
+    _, vn = calibration_distribution({"c1": SEQ}, trials=50, sigma=0.2)
+    assert 5.0 < vn["c1_u0_cf_sd"]["value"] < 40.0
+    # the paper's own printed values: kx1/ky1 = 2499.9/2364.1
+    assert paper_kx_ky(cams)["kx_over_ky_max_dev"]["value"] == pytest.approx(2499.9 / 2364.1 - 1, abs=1e-5)
+
+
+def test_eq59_range_over_the_admissible_k_and_the_main_error_sources():
+    from study.experiments.pose import load_rig
+    from study.experiments.sensitivity import worked_examples
+    from study.geometry.cross_ratio import cross_ratio_distance
+
+    _, _, v = worked_examples(load_rig("scenes/pose_two_cameras.toml"))
+    # (59) is linear in 1/k: the range's ends are in the ratio of the largest to the smallest admissible k
+    assert v["dLx_k_hi"]["value"] / v["dLx_k_lo"]["value"] == pytest.approx(C1.kx / C2.ky)
+    assert v["dLy_k_lo"]["value"] / v["dLy_k_hi"]["value"] == pytest.approx(C1.kx / C2.ky)
+    assert v["eq59_k_digits_choice"]["value"] == "kx1" and v["dLx_k_lo"]["value"] == pytest.approx(0.3064, abs=5e-5)
+    assert v["example_points"]["value"] == [52, 247, 221, 194, 400, 242, 566, 186]
+    # VI-B's main sources: the share of r, r' in the variance, from finite differences of (43) itself
+    h, base = 1e-5, dict(d_em_prev=25.0, d_em=25.0, r_prev=5.0, r=5.0, r_de=50.0)
+    g = {}
+    for k in ("r_prev", "r", "r_de"):
+        up, dn = dict(base), dict(base)
+        up[k] += h
+        dn[k] -= h
+        g[k] = (cross_ratio_distance(**up) - cross_ratio_distance(**dn)) / (2 * h)
+    share = (g["r_prev"] ** 2 + g["r"] ** 2) / sum(x ** 2 for x in g.values())
+    assert v["vib_r_error_share"]["value"] == pytest.approx(share, abs=1e-4)

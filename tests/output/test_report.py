@@ -200,14 +200,23 @@ def test_claims_toml_is_well_formed_and_covers_the_worked_example():
     assert len(claims) >= 80
     by_source = {s: c for c in claims for s in c.source}
     printed = {"a1": 0.0224, "a2": 0.0676, "a3": -0.0039, "b1": 0.0238, "b2": 0.0670, "b3": -0.0003,
-               "Lx": 2.2518, "Ly": -0.8048, "L12x": 0.8688, "L12y": -0.3105, "L12z": 0.3858, "dLx": 0.3064,
-               "dLy": -0.1053, "dL12x": 0.0180, "dL12y": -0.0048, "dL12z": -0.0445}
+               "Lx": 2.2518, "Ly": -0.8048, "L12x": 0.8688, "L12y": -0.3105, "L12z": 0.3858}
     for name, value in printed.items():
         c = by_source[f"sensitivity:{name}"]
         assert c.paper == value and c.tolerance.abs == pytest.approx(5e-5), name
+    # (59)'s values: the range over the admissible k (issue 15) must hold the printed value
+    for name, value in {"dLx": 0.3064, "dLy": -0.1053, "dL12x": 0.0180, "dL12y": -0.0048, "dL12z": -0.0445}.items():
+        c = by_source[f"sensitivity:{name}_k_lo"]
+        assert c.source == (f"sensitivity:{name}_k_lo", f"sensitivity:{name}_k_hi") and c.paper == [value, value]
+        assert c.compare == ("at_most", "at_least") and c.tolerance.abs == pytest.approx(5e-5), name
+    # the printed kx, ky: on the closed form's distribution; the principal points: one claim with the precision
     for cam, truth in (("c1", C1), ("c2", C2)):
-        for k, v in truth.as_dict().items():
-            assert by_source[f"calibration:{cam}_{k}"].paper == pytest.approx(v)
+        for k in ("kx", "ky"):
+            c = by_source[f"evidence:{cam}_{k}_cf_median"]
+            assert c.paper == pytest.approx(getattr(truth, k)) and c.tolerance.sd == f"evidence:{cam}_{k}_cf_sd"
+    prec = next(c for c in claims if c.id == "vi_a_precision")
+    assert all(f"{k} = {v:g}" in prec.text for cam, K in (("1", C1), ("2", C2))
+               for k, v in ((f"u0{cam}", K.u0), (f"v0{cam}", K.v0)))
     assert by_source["derived:exp1_k_theta"].paper == 0.4 and by_source["derived:exp1_k_theta"].kind == "setting"
     assert by_source["derived:exp1_Kp"].paper == [0.3, 0.5, 0.5]
     assert by_source["claims:eq58_exact_dL"].paper == [0.001, 0.001]
@@ -257,9 +266,11 @@ def test_every_printed_number_of_the_worked_example_is_in_the_paper_text():
     para = text[start:start + 1500]
     found = [float(x) for x in re.findall(r"=[\s$]*(-?\d+\.\d+)", para)]
     claims = load_claims(ROOT / "paper/claims.toml")
-    listed = [c.paper for c in claims if isinstance(c.paper, float)]
+    listed = [p for c in claims for p in (c.paper if isinstance(c.paper, list) else [c.paper]) if isinstance(p, float)]
     for x in found:
-        assert any(abs(x - p) < 1e-12 for p in listed), f"{x} of Sec. VI-A is not listed in claims.toml"
+        # a number judged in a claim, or a printed principal point quoted in the claim that judges it (vi_a_precision)
+        assert any(abs(x - p) < 1e-12 for p in listed) or any(f"= {x:g}" in c.text for c in claims if c.id == "vi_a_precision"), \
+            f"{x} of Sec. VI-A is not listed in claims.toml"
     assert len(found) >= 24  # 8 intrinsics + 16 worked-example numbers
 
 
@@ -450,7 +461,8 @@ def test_readme_states_the_verdict_counts_the_generator_produces():
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
     want = (f"judges {len(paper)} statements of the paper, each once and each by a computation that could have come "
             f"out otherwise: {n[REPRODUCED]} reproduced, {n[DIFFERS]} differ, {n[SETTING]} are settings the "
-            f"reproduction uses, {n[BY_CONSTRUCTION]} holds by construction, {n[NOT_REPRODUCIBLE]} are not "
+            f"reproduction uses, {n[BY_CONSTRUCTION]} {'holds' if n[BY_CONSTRUCTION] == 1 else 'hold'} by construction, "
+            f"{n[NOT_REPRODUCIBLE]} are not "
             f"reproducible in simulation")
     assert want in readme, f"README.md should say: {want}"
     assert f"{len(js) - len(paper)} additions of ours" in readme
@@ -480,3 +492,27 @@ def test_sweep_facts_against_hand_made_tables(tmp_path):
     assert v["R12_more_lines_ratio"]["value"] == pytest.approx(0.75)
     assert v["cr_error_exponents"]["value"] == pytest.approx([1.0, 2.0], abs=1e-3)
     assert np.isnan(v["eq69_break_r_over_rde"]["value"])  # the ratio is 1 everywhere: (69) never breaks
+
+
+def test_stochastic_claims_are_judged_on_seeded_distributions_not_on_one_rendered_run():
+    """Issue 15: a single rendered run (the experiments' own values, the facts of their trajectory tables) is an
+    illustration; no judged claim takes it as its reproduced value or baseline, and the sentences of VII-B and VIII
+    on similar effectiveness and robustness are the paper's claims (no "beyond" copy of them)."""
+    import re
+
+    claims = load_claims(ROOT / "paper/claims.toml")
+    one_run = re.compile(r"^(experiments:exp[12]_|derived:exp[12]_(pose_based|position_based)_|derived:exp2_R12|"
+                         r"derived:exp2_cross_ratio)")
+    judged = [c for c in claims if c.kind in ("measured", "beyond") and c.tolerance is not None]
+    bad = {c.id: [s for s in c.source + c.baseline if one_run.match(s)] for c in judged}
+    assert not {k: v for k, v in bad.items() if v}, "claims judged on one rendered run"
+    ids = {c.id for c in claims}
+    assert not ids & {"beyond_similar_success", "beyond_noise_robust", "beyond_intrinsic_robust", "c1_u0", "c2_u0",
+                      "c2_v0", "c1_v0"}
+    by_id = {c.id: c for c in claims}
+    assert by_id["vii_b_similar"].kind == "measured" and by_id["vii_b_similar"].tolerance.basis == "binomial"
+    assert by_id["viii_line_matching_robust"].kind == "measured" and len(by_id["viii_line_matching_robust"].source) == 3
+    assert by_id["v_stop_rule"].kind == "setting" and by_id["vii_a_gain_tuning"].kind == "not reproducible"
+    # every claim of ledger-a's part says where its tolerance comes from
+    mine = re.compile(r"^(vii_|viii_(no_|line_|r12_)|c[12]_|vi_a_(precision|dL|Lx|max_|case2|feature|kx_ky)|vi_b_(rough|main)|v_stop)")
+    assert all(c.tolerance.basis for c in claims if mine.match(c.id) and c.tolerance is not None)
