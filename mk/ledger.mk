@@ -5,7 +5,8 @@
 LEDGER_TABLES := results/tables/claims_minimal_views.csv results/tables/claims_parallelism.csv \
 	results/tables/claims_box_one_view.csv results/tables/claims_lines_per_group.csv \
 	results/tables/claims_moving_camera.csv results/tables/claims_control.csv results/tables/claims_control_summary.csv \
-	results/tables/claims_calibration_trials.csv
+	results/tables/claims_calibration_trials.csv results/tables/claims_parallelism_screen.csv \
+	results/tables/claims_calibration_summary.csv results/tables/claims_parallelism_screen_summary.csv
 RESULTS += $(LEDGER_TABLES)
 
 # The three scripts each merge their ids into results/values/claims.json: one at a time (the tables rule of
@@ -23,8 +24,9 @@ results/tables/claims_control.csv results/tables/claims_control_summary.csv &: $
 	@echo "study: claims, control runs (about 40 s)"
 	@nice $(PY) scripts/claims_control.py
 
-# Sec. VI-A's calibrated values on a distribution (issue 15): 2 x 1000 batched closed-form trials, ~2 s; its own
-# values area `evidence` (one writer).
-results/tables/claims_calibration_trials.csv: $(call py,scripts/claims_evidence.py)
+# Sec. VI-A's calibrated values on a distribution and (18) as a screen (issue 15): batched closed-form trials,
+# ~3 s; its own values area `evidence` (one writer).
+results/tables/claims_calibration_trials.csv results/tables/claims_parallelism_screen.csv \
+		results/tables/claims_calibration_summary.csv results/tables/claims_parallelism_screen_summary.csv &: $(call py,scripts/claims_evidence.py)
 	@echo "study: claims, the VI-A calibrated values over seeded trials"
 	@nice $(PY) scripts/claims_evidence.py

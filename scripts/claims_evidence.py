@@ -1,7 +1,7 @@
 """Sec. VI-A's calibrated values judged on a distribution (:func:`study.experiments.claims_evidence.evidence_study`):
 the model-4 closed form over seeded trials of C1 and C2 at 20 views, 0.2 px, and the paper's own kx/ky.
 
-Writes results/tables/claims_calibration_trials.csv (one row per trial, with its seed) and values of area
+Writes results/tables/claims_calibration_{trials,summary}.csv and claims_parallelism_screen{,_summary}.csv (one row per trial, with its seeds; one per cell) and values of area
 ``evidence`` (results/values/evidence.json).
 """
 from __future__ import annotations

@@ -148,7 +148,7 @@ def worked_examples(rig: Rig) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
         txt = (f"(59) with the one k of (55) 'taken as' each of kx1, ky1, kx2, ky2 ({shown}); the mean "
                f"{kmean:.1f} gives a value in between")
         vals[f"{q}_k_lo"] = {"value": float(min(xs)), "note": f"smallest {q} over the admissible k: {txt}"}
-        vals[f"{q}_k_hi"] = {"value": float(max(xs)), "note": f"largest {q} over the admissible k: {txt}"}
+        vals[f"{q}_k_hi"] = {"value": float(max(xs)), "note": f"largest {q} over the same admissible k"}
     vals["eq59_k_digits_choice"] = {
         "value": min(ks, key=lambda n: abs(per_k[n]["dLx"] - 0.3064) + abs(per_k[n]["dLy"] + 0.1053)),
         "note": "the one admissible k whose (59) gives the printed dLx = 0.3064, dLy = -0.1053 to the printed digits"}

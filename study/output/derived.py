@@ -102,11 +102,12 @@ def trajectory_values(tables: Path, specs: dict[int, Path]) -> dict:
                     "value": round(f["raw_rel_err_median"], 4),
                     "note": f"median |raw cross-ratio distance - true| / true over the steps farther than 5 mm, {src}"}
             vals[f"exp{n}_{method}_distance_end_early_ratio"] = {
-                "value": round(f["distance_rel_err_end"] / f["distance_rel_err_early"], 4),
-                "note": f"median relative distance error |estimated - true| / true over the last third of the steps "
-                        f"({100 * f['distance_rel_err_end']:.1f} %) over that before ({100 * f['distance_rel_err_early']:.1f} %); "
-                        f"leaving out the steps closer than 5 mm: {100 * f['distance_rel_err_end_gt5']:.1f} % vs "
-                        f"{100 * f['distance_rel_err_early_gt5']:.1f} %; absolute: {f['distance_abs_err_end_mm']:.3g} mm vs "
+                "value": round(f["distance_rel_err_end_gt5"] / f["distance_rel_err_early_gt5"], 4),
+                "note": f"one run: median relative distance error |estimated - true| / true over the last third of the "
+                        f"steps farther than 5 mm ({100 * f['distance_rel_err_end_gt5']:.1f} %) over that before "
+                        f"({100 * f['distance_rel_err_early_gt5']:.1f} %), the one choice of steps of every distance claim; "
+                        f"with every step: {100 * f['distance_rel_err_end']:.1f} % vs "
+                        f"{100 * f['distance_rel_err_early']:.1f} %; absolute: {f['distance_abs_err_end_mm']:.3g} mm vs "
                         f"{f['distance_abs_err_early_mm']:.3g} mm, {src}"}
         if n == 2 and {"pose_based", "position_based"} <= set(facts):
             a, b = facts["pose_based"]["raw_rel_err_median"], facts["position_based"]["raw_rel_err_median"]

@@ -138,15 +138,16 @@ def test_calibration_distribution_is_exact_without_noise_and_records_its_seeds()
     from study.experiments.claims_evidence import calibration_distribution, paper_kx_ky
 
     cams = {"c1": SEQ, "c2": load_spec("scenes/calibration_c2.toml")}
-    df, v = calibration_distribution(cams, trials=20, sigma=0.0)
+    df, summ, v = calibration_distribution(cams, trials=20, sigma=0.0)
     for tag, seq in cams.items():
         for p, truth in seq.camera.as_dict().items():
             assert v[f"{tag}_{p}_cf_median"]["value"] == pytest.approx(truth, abs=0.01)
             assert v[f"{tag}_{p}_cf_sd"]["value"] < 1e-3
         assert v[f"{tag}_cf_rms_u0_px"]["value"] < 1e-3
     assert len(df) == 40 and df.seed.nunique() == 2 and df.valid.all()
+    assert len(summ) == 8 and np.allclose(summ["median"], summ["truth"], atol=0.01)
     # with noise the spread is real and the estimates are those of the calibration study's own cell
-    _, vn = calibration_distribution({"c1": SEQ}, trials=50, sigma=0.2)
+    _, _, vn = calibration_distribution({"c1": SEQ}, trials=50, sigma=0.2)
     assert 5.0 < vn["c1_u0_cf_sd"]["value"] < 40.0
     # the paper's own printed values: kx1/ky1 = 2499.9/2364.1
     assert paper_kx_ky(cams)["kx_over_ky_max_dev"]["value"] == pytest.approx(2499.9 / 2364.1 - 1, abs=1e-5)
@@ -173,3 +174,20 @@ def test_eq59_range_over_the_admissible_k_and_the_main_error_sources():
         g[k] = (cross_ratio_distance(**up) - cross_ratio_distance(**dn)) / (2 * h)
     share = (g["r_prev"] ** 2 + g["r"] ** 2) / sum(x ** 2 for x in g.values())
     assert v["vib_r_error_share"]["value"] == pytest.approx(share, abs=1e-4)
+
+
+def test_parallelism_screen_keeps_the_views_of_smallest_fp_and_is_exact_without_noise():
+    from study.experiments.claims_evidence import parallelism_screen
+    from study.experiments.calibration import make_cell, with_tilt
+    from study.geometry.calibration import parallelism_index
+
+    df, summ, v = parallelism_screen(SEQ, trials=30, sigma=0.0)
+    assert list(summ.views) == ["fp_screen", "random", "all"] and (summ.rms_rel_kx < 1e-6).all()
+    for k in ("abs_rel_kx_fp_screen", "abs_rel_kx_random", "abs_rel_kx_all"):
+        assert df[k].max() < 1e-6  # any subset of noise-free views recovers kx exactly
+    assert (df.fp_max_kept <= df.fp_max_dropped).all()
+    # the kept threshold is the 8th smallest F_p of the trial's own views (recomputed from the same cell)
+    cell = make_cell(with_tilt(SEQ, (3.0, 60.0)), 12, 0.0, 30, tilt_code=7001)
+    fp = np.sort(parallelism_index(cell.uv).max(-1), 1)
+    assert np.allclose(df.fp_max_kept, fp[:, 7])
+    assert v["fp_screen_critical_frac"]["value"] == pytest.approx(ctl.sign_test_critical(30) / 30, abs=1e-4)
