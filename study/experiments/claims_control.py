@@ -344,6 +344,12 @@ def control_values(df: pd.DataFrame) -> dict:
         "note": f"Experiment 2: median over the runs of the raw cross-ratio distance's relative error "
         f"({100 * med(p2, 'raw_distance_rel_median'):.2f} %) over that of the position-based run's stereo distance "
         f"({100 * med(b2, 'raw_distance_rel_median'):.2f} %), steps farther than {MIN_DISTANCE_MM:g} mm; {seeds}"}
+    for exp in (1, 2):
+        a_, b_ = cell("misaligned_1deg", exp), cell("nominal", exp)
+        v[f"exp{exp}_misaligned_1deg_accept_diff_se"] = {
+            "value": round(binomial_diff_se(acc(a_), acc(b_), len(a_), len(b_)), 4),
+            "note": f"Experiment {exp}: binomial standard error of the difference of the acceptance fractions with C1 "
+            f"turned 1 deg ({acc(a_):.3f}) and aligned ({acc(b_):.3f}) if they were equal; {seeds}"}
     v["claims_control_seed0"] = {"value": int(df.seed.min()), "note": f"first seed of the claims_control runs ({seeds})"}
     return v
 

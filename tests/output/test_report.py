@@ -516,3 +516,29 @@ def test_stochastic_claims_are_judged_on_seeded_distributions_not_on_one_rendere
     # every claim of ledger-a's part says where its tolerance comes from
     mine = re.compile(r"^(vii_|viii_(no_|line_|r12_)|c[12]_|vi_a_(precision|dL|Lx|max_|case2|feature|kx_ky)|vi_b_(rough|main)|v_stop)")
     assert all(c.tolerance.basis for c in claims if mine.match(c.id) and c.tolerance is not None)
+
+
+def test_derived_settings_and_binomial_errors_from_hand_made_specs_and_sweeps(tmp_path):
+    """The Exp. 2 set-up, the filter and the stop rule read from a spec; the standard error of the difference of two
+    acceptance fractions of the robustness table, computed by hand (pooled, one success and one failure added)."""
+    import pandas as pd
+
+    from study.output.derived import sweep_values, trajectory_values
+
+    spec = tmp_path / "e.toml"
+    spec.write_text('[tool]\nkind = "bar"\n[control]\nlow_pass_alpha = 0.5\nfilter_moved = true\n'
+                    'reach_px = 1.0\nr_zero_px = 0.5\n', encoding="utf-8")
+    none = tmp_path / "n.toml"
+    none.write_text('[control]\nlow_pass_alpha = 1.0\nreach_px = inf\nr_zero_px = 0.5\n', encoding="utf-8")
+    v = trajectory_values(tmp_path, {1: none, 2: spec})
+    assert v["exp2_tool_kind"]["value"] == "bar" and "exp1_tool_kind" not in v
+    assert v["exp2_distance_filter"]["value"] == "low-pass" and v["exp1_distance_filter"]["value"] == "none"
+    assert v["exp1_stop_rule"]["value"] == "both moved image distances zero"
+    assert v["exp2_stop_rule"]["value"] != v["exp1_stop_rule"]["value"]
+    rows = [{"experiment": 2, "axis": "noise", "level": 0.2, "method": m, "accept_frac": f, "seeds": 50}
+            for m, f in (("pose_based", 0.8), ("position_based", 1.0))]
+    pd.DataFrame(rows).to_csv(tmp_path / "robustness.csv", index=False)
+    s = sweep_values(tmp_path)
+    p = (40 + 50 + 1) / 102
+    assert s["robust_noise_0p2px_accept_diff_se"]["value"] == pytest.approx(np.sqrt(p * (1 - p) * (2 / 50)), abs=1e-4)
+    assert s["robust_noise_0p2px_pose_based_accept_frac"]["value"] == 0.8
