@@ -364,7 +364,14 @@ def control_summary(df: pd.DataFrame) -> pd.DataFrame:
                      "failed": int(g.failed.astype(bool).sum()), "accepted_frac": float(g.accepted.astype(bool).mean()),
                      **{f"median_{k}": float(np.nanmedian(g[k].astype(float))) if g[k].notna().any() else np.nan
                         for k in ("final_position_error_mm", "final_orientation_error_deg", "steps", "direction_rms_deg",
-                                  "raw_distance_rel_median", "path_deviation_mm", "R12_error_deg")},
+                                  "raw_distance_rel_median", "path_deviation_mm", "R12_error_deg", "filtered_over_raw",
+                                  "distance_end_early_ratio", "max_orientation_increase_deg")},
+                     **{f"p10_{k}": float(np.nanpercentile(g[k].astype(float), 10)) if g[k].notna().any() else np.nan
+                        for k in ("final_position_error_mm", "final_orientation_error_deg")},
+                     **{f"p90_{k}": float(np.nanpercentile(g[k].astype(float), 90)) if g[k].notna().any() else np.nan
+                        for k in ("final_position_error_mm", "final_orientation_error_deg")},
+                     "filter_better_frac": float((g.filtered_over_raw.astype(float) < 1).mean()),
+                     "end_better_frac": float((g.distance_end_early_ratio.astype(float) < 1).mean()),
                      "step_past_target_frac": float(g.step_past_target.astype(bool).mean()),
                      "max_step_mm": float(np.nanmax(g.max_step_mm.astype(float))) if g.max_step_mm.notna().any() else np.nan})
     return pd.DataFrame(rows)

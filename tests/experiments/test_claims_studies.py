@@ -191,3 +191,46 @@ def test_parallelism_screen_keeps_the_views_of_smallest_fp_and_is_exact_without_
     fp = np.sort(parallelism_index(cell.uv).max(-1), 1)
     assert np.allclose(df.fp_max_kept, fp[:, 7])
     assert v["fp_screen_critical_frac"]["value"] == pytest.approx(ctl.sign_test_critical(30) / 30, abs=1e-4)
+
+
+def test_control_values_on_a_hand_made_table_of_runs():
+    """The distribution values of the claims (issue 15) from a table of runs whose answers are known."""
+    import pandas as pd
+
+    cells = [("nominal", 1, "pose_based"), ("nominal_0px", 1, "pose_based"), ("nominal", 2, "pose_based"),
+             ("nominal", 2, "position_based"), ("literal_stop", 1, "pose_based"), ("literal_stop", 2, "pose_based"),
+             ("no_step_limit", 1, "pose_based"), ("no_step_limit", 2, "pose_based"), ("nominal_0px", 2, "pose_based"),
+             *[(f"object_size_x{f:g}{s}", 2, "pose_based") for s in ("", "_0px") for f in ctl.SIZE_FACTORS],
+             *[(f"match_error_{m:g}px", 2, meth) for m in ctl.MATCH_ERRORS_PX for meth in ("pose_based", "position_based")],
+             *[(f"gain_x{f:g}", 1, "pose_based") for f in ctl.GAIN_FACTORS], ("true_intrinsics", 1, "pose_based"),
+             ("misaligned_1deg", 1, "pose_based"), ("misaligned_1deg", 2, "pose_based")]
+    rows = []
+    for cell, exp, meth in cells:
+        for s in range(10):
+            noisy = not cell.endswith("0px")
+            rows.append({"cell": cell, "experiment": exp, "method": meth, "seed": 100 + s, "noise_px": 0.15 if noisy else 0.0,
+                         "failed": False, "accepted": not (meth == "pose_based" and exp == 2 and s < 2),
+                         "converged": True, "steps": 20, "final_position_error_mm": 0.1 * (s + 1),
+                         "final_orientation_error_deg": 0.05 * (s + 1), "direction_rms_deg": 0.3 if noisy else 0.0,
+                         "raw_distance_rel_median": (0.05 + 0.002 * s) if noisy else 0.04,
+                         "filtered_over_raw": 0.5 if s < 7 else 2.0, "distance_end_early_ratio": 0.5 if s < 3 else 1.5,
+                         "filtered_distance_rel_median": 0.03, "distance_rel_err_early": 0.04, "distance_rel_err_end": 0.05,
+                         "max_orientation_increase_deg": 0.01 * s, "step_past_target": False, "max_step_mm": 25.0,
+                         "path_deviation_mm": 1.0, "path_deviation_rel": 0.01, "R12_error_deg": 0.1 * s})
+    v = ctl.control_values(pd.DataFrame(rows))
+    # final errors 0.1 .. 1.0 mm: median 0.55, percentiles by linear interpolation
+    assert v["exp2_position_based_pos_median"]["value"] == pytest.approx(0.55)
+    assert v["exp2_position_based_pos_p90"]["value"] == pytest.approx(0.91)
+    assert v["exp2_pose_based_accept_frac"]["value"] == 0.8 and v["exp2_position_based_accept_frac"]["value"] == 1.0
+    p = (8 + 10 + 1) / 22
+    assert v["exp2_similar_accept_diff_se"]["value"] == pytest.approx(np.sqrt(p * (1 - p) * 0.2), abs=1e-4)
+    # paired by seed: (0.05 + 0.002 s) - 0.04, median over s = 0..9 -> 0.019
+    assert v["exp1_raw_distance_noise_part"]["value"] == pytest.approx(0.019)
+    assert v["exp2_filter_better_frac"]["value"] == 0.7 and v["exp2_distance_end_better_frac"]["value"] == 0.3
+    assert v["exp2_sign_test_critical_frac"]["value"] == pytest.approx(ctl.sign_test_critical(10) / 10)
+    assert v["exp2_R12_error_deg_median"]["value"] == pytest.approx(0.45)
+    assert v["exp1_max_orientation_increase_p90_deg"]["value"] == pytest.approx(0.081)
+    assert v["exp2_cross_ratio_over_stereo_median"]["value"] == pytest.approx(1.0)
+    s = ctl.control_summary(pd.DataFrame(rows))
+    row = s[(s.cell == "nominal") & (s.experiment == 2) & (s.method == "pose_based")].iloc[0]
+    assert row.filter_better_frac == 0.7 and row.end_better_frac == 0.3
