@@ -106,6 +106,7 @@ portability: setup
 #    its summary line ends the run, and its exit status is the run's.
 # The bytes do not depend on JOBS, SWEEP_WORKERS or the scheduler.
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
+VERIFY ?= 1
 SWEEP_WORKERS ?= $(or $(STUDY_WORKERS),1)
 # the longest studies first (longest first: robustness ~45 s, the ledger's control cells and the coverage
 # study ~30 s each, calibration accuracy ~20 s), so that the short ones fill the job slots at the end
@@ -119,7 +120,7 @@ reproduce: setup
 	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s" && \
-	$(PY) scripts/verify.py --quiet
+	{ [ "$(VERIFY)" = 0 ] || $(PY) scripts/verify.py --quiet; }
 
 .PHONY: studies
 studies: $(STUDIES)

@@ -18,6 +18,7 @@ import datetime
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import tempfile
@@ -97,16 +98,43 @@ def numerics() -> dict:
     return info
 
 
+def steps(log: Path) -> list[dict]:
+    """The timing log of mk/timed_shell.py summed per script (``scripts/NAME.py`` named on the line; other lines, the
+    sub-makes and set-up, are left out): ``[{"script", "wall_s", "cpu_s"}]``, the longest first."""
+    found: dict[str, list[float]] = {}
+    if not log.exists():
+        return []
+    for line in log.read_text(encoding="utf-8").splitlines():
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        cmd = rec.get("cmd", "")
+        if "$(MAKE)" in cmd or " make " in f" {cmd} " or "--no-print-directory" in cmd:
+            continue  # a sub-make: its lines are logged themselves
+        names = re.findall(r"scripts/[A-Za-z0-9_]+\.py", cmd)
+        if not names:
+            continue
+        acc = found.setdefault(names[0], [0.0, 0.0])
+        acc[0] += float(rec.get("wall_s", 0.0))
+        acc[1] += float(rec.get("cpu_s", 0.0))
+    rows = [{"script": k, "wall_s": round(w, 1), "cpu_s": round(c, 1)} for k, (w, c) in found.items()]
+    return sorted(rows, key=lambda r: (-r["wall_s"], r["script"]))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=int, required=True, help="wall-clock seconds of the full reproduce")
     ap.add_argument("--out", default="results/runtime.json")
+    ap.add_argument("--timing", default="", help="the timing log of mk/timed_shell.py (per-script wall and CPU time)")
     args = ap.parse_args(argv)
     if args.seconds < 0:
         sys.stderr.write("record_runtime: error: --seconds must be non-negative\n")
         return 2
     doc = {"reproduce_seconds": args.seconds, "date": datetime.date.today().isoformat(),
            "python": platform.python_version(), "machine": machine(), "numerics": numerics()}
+    if args.timing:
+        doc["steps"] = steps(Path(args.timing))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=".runtime-")

@@ -51,9 +51,14 @@ report: paper/REPORT.md
 # reruns): it removes the cached tables, figures and render cache (not the benchmarks), times `make reproduce`
 # from there (the same parallel run a user gets; set-up excluded, it is done first), records the time and the
 # machine (mk/record_runtime.py) and rebuilds the report. About 2-4 min on the 2-core machine.
+# Every recipe line runs through mk/timed_shell.py, which logs its wall and CPU time; record_runtime.py sums them per
+# script into runtime.json's "steps" (what the time is spent on; README, "Speed and scale"). make verify runs last
+# and gives the target its status (after an intended change of results it fails until they are committed).
+TIMING_LOG := results/cache/timing.jsonl
 runtime: setup
-	@rm -rf results/tables results/figures results/cache; \
+	@rm -rf results/tables results/figures results/cache; mkdir -p results/cache; \
 	start=$$(date +%s); \
-	$(MAKE) --no-print-directory reproduce && \
-	$(PY) mk/record_runtime.py --seconds $$(( $$(date +%s) - start )) --out results/runtime.json && \
-	$(MAKE) --no-print-directory report
+	STUDY_TIMING_LOG=$(CURDIR)/$(TIMING_LOG) $(MAKE) --no-print-directory reproduce VERIFY=0 SHELL=$(CURDIR)/mk/timed_shell.py && \
+	$(PY) mk/record_runtime.py --seconds $$(( $$(date +%s) - start )) --timing $(TIMING_LOG) --out results/runtime.json && \
+	$(MAKE) --no-print-directory report && \
+	$(PY) scripts/verify.py --quiet
