@@ -24,7 +24,6 @@ from typing import Any
 
 from study.errors import DegenerateGeometryError, FeatureError, InputError, RenderError, StudyError
 
-__version__ = "0.2.0"
 
 #: public name -> module that defines it
 _LAZY = {
@@ -47,7 +46,34 @@ __all__ = sorted(_LAZY) + ["StudyError", "InputError", "DegenerateGeometryError"
                            "__version__"]
 
 
+def _version() -> str:
+    """The package's version from its metadata (pyproject.toml's ``version``, the one place it is written); in a
+    source checkout that was never installed, read from that pyproject.toml."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("study")
+    except PackageNotFoundError:
+        from pathlib import Path
+
+        try:
+            import tomllib
+        except ImportError:  # Python 3.10: no TOML reader in the standard library
+            return "0+unknown"
+
+        pyproject = Path(__file__).resolve().parent.parent / "pyproject.toml"
+        try:
+            project = tomllib.loads(pyproject.read_text(encoding="utf-8")).get("project", {})
+        except (OSError, tomllib.TOMLDecodeError):
+            return "0+unknown"
+        return str(project.get("version", "0+unknown")) if project.get("name") == "study" else "0+unknown"
+
+
 def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        value = _version()
+        globals()[name] = value
+        return value
     if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), name)
         globals()[name] = value

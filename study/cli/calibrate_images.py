@@ -116,40 +116,11 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
 
 
 def _read_known(path: str):
-    """(K (4,), coefficients (5,)) from an OpenCV calibration file."""
-    import os
+    """(K (4,), coefficients (5,)) from an OpenCV calibration file (:func:`study.world.camera_file.read_camera_yml`)."""
+    from study.world.camera_file import read_camera_yml
 
-    import cv2
-    import numpy as np
-
-    from study.errors import InputError
-
-    if not os.path.isfile(path):
-        raise InputError(f"--known-distortion {path}: no such file")
-    bad = InputError(f"--known-distortion {path}: not an OpenCV calibration file (YAML, XML or JSON with "
-                     "camera_matrix and distortion_coefficients)")
-    try:  # OpenCV logs its parse errors on stderr itself: silence it, the one-line error says it
-        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
-    except AttributeError:
-        pass
-    try:
-        fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
-        if not fs.isOpened():
-            raise bad
-        K = fs.getNode("camera_matrix").mat()
-        d = fs.getNode("distortion_coefficients").mat()
-        fs.release()
-    except (cv2.error, SystemError):
-        raise bad from None
-    if K is None or np.shape(K) != (3, 3) or not np.all(np.isfinite(K)) or not (K[0, 0] > 0 and K[1, 1] > 0):
-        raise InputError(f"--known-distortion {path}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
-    if d is None or np.size(d) not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
-        raise InputError(f"--known-distortion {path}: 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 finite numbers")
-    d = np.ravel(d).astype(float)
-    if np.size(d) > 5 and np.any(d[5:] != 0):
-        raise InputError(f"--known-distortion {path}: only k1, k2, p1, p2, k3 are modelled (rational and prism terms must be 0)")
-    d = np.concatenate([d[:5], np.zeros(max(0, 5 - d.size))])
-    return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]], dtype=float), d
+    cam = read_camera_yml(path, f"--known-distortion {path}")
+    return cam.intrinsics.array, cam.distortion
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -163,25 +134,6 @@ def _check_options(args: argparse.Namespace) -> None:
         raise InputError(f"--principal-point: only model 1 takes a known principal point; model {args.model} estimates it")
     if args.known_distortion is not None and args.distortion is not None:
         raise InputError("--known-distortion and --distortion: give one of them")
-
-
-def _write_camera_yml(path, K, coeffs, size, rms) -> None:
-    import cv2
-    import numpy as np
-
-    from study.io import atomic_write
-
-    def _w(tmp: str) -> None:
-        fs = cv2.FileStorage(tmp, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
-        fs.write("image_width", int(size[0]))
-        fs.write("image_height", int(size[1]))
-        fs.write("camera_matrix", np.array([[K[0], 0.0, K[2]], [0.0, K[1], K[3]], [0.0, 0.0, 1.0]]))
-        fs.write("distortion_coefficients", np.asarray(coeffs, dtype=float).reshape(5, 1))
-        if rms is not None:
-            fs.write("avg_reprojection_error", float(rms))
-        fs.release()
-
-    atomic_write(path, _w)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -254,7 +206,9 @@ def run(args: argparse.Namespace) -> int:
         from study.output.real_figures import overlay, residual_figure
         from study.world.images import write_png
 
-        _write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
+        from study.world.camera_file import write_camera_yml
+
+        write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
         files = ["camera.yml"]
         for i, (img, f) in enumerate(zip(images, res.features)):
             stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"

@@ -112,12 +112,34 @@ def output_dir(path: str | os.PathLike, flag: str = "--out", create: bool = True
     return out
 
 
-def emit(obj: Any, what: str) -> str:
-    """JSON text of a command's result; a non-finite number in it is degenerate input, not NaN on stdout."""
-    from study.errors import DegenerateGeometryError
-    from study.io import dumps
+#: Indentation of the JSON a command prints: None (the default) prints one compact line; ``--json-indent N`` (every
+#: command, set by :func:`study.cli.main.main`) N spaces per level, for people.
+JSON_INDENT: int | None = None
+
+
+def json_indent(text: str) -> int:
+    """``--json-indent N``: 0..16 spaces."""
+    import argparse
 
     try:
-        return dumps(obj)
+        n = int(text)
+    except ValueError:
+        n = -1
+    if not 0 <= n <= 16:
+        raise argparse.ArgumentTypeError(f"expected a number of spaces 0..16, got {text!r}")
+    return n
+
+
+def emit(obj: Any, what: str) -> str:
+    """JSON text of a command's result (one line, or indented by :data:`JSON_INDENT`); a non-finite number in it is
+    degenerate input, not NaN on stdout."""
+    import json
+
+    from study.errors import DegenerateGeometryError
+    from study.io import _jsonable
+
+    try:
+        data = _jsonable(obj)
     except ValueError:
         raise DegenerateGeometryError(f"{what}: the result is not finite (degenerate input)") from None
+    return json.dumps(data, indent=JSON_INDENT, allow_nan=False) + "\n"

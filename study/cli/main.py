@@ -57,6 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         mod.add_arguments(name, p)
+        from study.cli.checks import json_indent
+
+        p.add_argument("--json-indent", type=json_indent, default=None, metavar="N",
+                       help="indent the printed JSON by N spaces (default: one compact line)")
     return parser
 
 
@@ -117,6 +121,9 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from study.cli import checks
+
+    checks.JSON_INDENT = getattr(args, "json_indent", None)
     debug = bool(os.environ.get("STUDY_DEBUG"))
     with warnings.catch_warnings():
         # numpy's overflow/invalid-value RuntimeWarnings on hostile numbers (and library deprecation notes)

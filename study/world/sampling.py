@@ -120,3 +120,85 @@ def sample_rectangle_views(rng: np.random.Generator, n: int, K: Intrinsics, imag
         raise InputError(f"view sampling: could not place {n} views with all corners inside the image; "
                          "widen distance_mm or shrink the rectangle")
     return np.concatenate(Rs)[:n], np.concatenate(ts)[:n]
+
+
+@dataclass(frozen=True)
+class SyntheticViews:
+    """Seeded views of a rectangle (:func:`synthetic_views`): ``corners`` (n, 4, 2) with the noise,
+    ``exact`` (n, 4, 2) without it, the poses ``R`` (n, 3, 3) and ``t`` (n, 3) (``x_c = R x_w + t``, mm), the
+    ``camera``, ``image_size``, half-sides ``a``, ``b`` (mm), ``seed`` and ``noise_px``."""
+
+    corners: np.ndarray
+    exact: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    camera: Intrinsics
+    image_size: tuple[int, int]
+    a: float
+    b: float
+    seed: int
+    noise_px: float
+
+    def as_input(self) -> dict:
+        """The views as ``study calibrate`` reads them: ``{"image_size", "views": [{"corners"}]}``."""
+        return {"image_size": list(self.image_size), "views": [{"corners": c.tolist()} for c in self.corners]}
+
+
+def synthetic_views(camera: Intrinsics | dict, n: int = 12, seed: int = 0, noise_px: float = 0.0, *,
+                    image_size: tuple[int, int] = (768, 576), half_sides: tuple[float, float] = (300.0, 200.0),
+                    sampling: ViewSampling | None = None) -> SyntheticViews:
+    """Seeded synthetic views of a rectangle for a camera: poses, exact corners and corners with pixel noise.
+
+    The poses are drawn as for the calibration studies (:func:`sample_rectangle_views`: tilted 25-55 deg off the
+    rectangle's normal, away from its axes, in every roll (a level horizon leaves v0 nearly unobservable), every corner inside the image); the distance is
+    scaled to the camera so that the rectangle spans about 45-70 % of the image width. The corner noise is
+    Gaussian, ``noise_px`` per coordinate, drawn after the poses from the same ``numpy.random.default_rng(seed)``.
+
+    Parameters
+    ----------
+    camera : Intrinsics or mapping {kx, ky, u0, v0}
+        The camera of model (1).
+    n : int
+        Number of views.
+    seed : int
+        Seed of every random draw (poses, then noise).
+    noise_px : float
+        Standard deviation of the corner noise per coordinate (px).
+    image_size : (W, H)
+        Image size (px); every corner lies inside it.
+    half_sides : (a, b)
+        Half-sides of the rectangle (mm): corners P1..P4 = [a,b,0], [-a,b,0], [-a,-b,0], [a,-b,0] (Fig. 1).
+    sampling : ViewSampling, optional
+        How the poses are drawn (default: as above, the distance scaled to the camera).
+
+    Returns
+    -------
+    SyntheticViews
+        ``corners`` (n, 4, 2), ``exact``, ``R``, ``t`` and the settings; ``as_input()`` is ``study calibrate``'s input.
+
+    Examples
+    --------
+    >>> from study import Intrinsics, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=5, seed=1, noise_px=0.2)
+    >>> v.corners.shape, v.R.shape
+    ((5, 4, 2), (5, 3, 3))
+    >>> bool(abs(v.corners - v.exact).max() < 2.0)
+    True
+    """
+    K = camera if isinstance(camera, Intrinsics) else Intrinsics.from_mapping(camera)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InputError(f"n: expected a positive number of views, got {n!r}")
+    if not (np.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number of pixels, got {noise_px!r}")
+    a, b = (float(x) for x in half_sides)
+    if not (a > 0 and b > 0 and np.isfinite(a) and np.isfinite(b)):
+        raise InputError(f"half_sides: expected two positive numbers (mm), got {half_sides!r}")
+    W, H = (int(x) for x in image_size)
+    if sampling is None:
+        span = 2.0 * max(a, b) * K.kx / W  # distance (mm) at which the rectangle spans the image width
+        sampling = ViewSampling(count=n, distance_mm=(span / 0.7, span / 0.45), roll_deg=(-180.0, 180.0))
+    rng = np.random.default_rng(seed)
+    R, t = sample_rectangle_views(rng, n, K, (W, H), a, b, sampling)
+    exact = project_world(rectangle_corners(a, b), R, t, K)
+    corners = exact + rng.normal(0.0, noise_px, exact.shape) if noise_px > 0 else exact.copy()
+    return SyntheticViews(corners, exact, R, t, K, (W, H), a, b, int(seed), float(noise_px))
