@@ -56,6 +56,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="maximum-likelihood refinement of the closed form, with standard errors")
     parser.add_argument("--distortion", choices=("none", "k1", "k1k2"), default="none",
                         help="with --refine: radial lens distortion estimated jointly (OpenCV's k1, or k1 and k2)")
+    parser.add_argument("--per-view", action="store_true",
+                        help="add 'views': per view its index (and image), corner reprojection rms_px, pose R and t")
 
 
 def _parse_pp(text: str):
@@ -73,7 +75,17 @@ def _parse_pp(text: str):
     return vals
 
 
+#: Keys of a view that ``calibrate`` reads past: what ``render-views``' truth.json and ``detect-rectangle`` write
+#: beside the corners (the truth is not used: the answer rests on the corners alone).
+VIEW_KEYS = ("corners", "index", "image", "file", "R", "t", "in_image", "front_facing", "line_rms_px",
+             "visible_fraction")
+#: Top-level keys read past likewise (truth.json's camera and rectangle, detect-rectangle's rejected views).
+DOC_KEYS = ("image_size", "views", "camera", "rectangle", "corners_w", "marker", "convention", "rejected_views",
+            "warnings")
+
+
 def _read_views(path: str):
+    """(corners (n, 4, 2), image size or None, the image name of each view or None)."""
     import numpy as np
 
     from study.cli.checks import check_near_image, check_quad, known_keys
@@ -85,13 +97,19 @@ def _read_views(path: str):
     if not isinstance(doc, dict):
         raise InputError(f"{name}: expected a JSON object with 'views'")
     views = field(doc, "views", name)
-    known_keys(doc, ("image_size", "views"), name)
+    known_keys(doc, DOC_KEYS, name)
     if not isinstance(views, list) or not views:
         raise InputError(f"{name}: 'views' must be a non-empty list")
     corners = np.stack([as_points(field(v, "corners", f"{name}: views[{i}]"), f"{name}: views[{i}].corners", (4, 2))
                         for i, v in enumerate(views)])
     for i, v in enumerate(views):
-        known_keys(v, ("corners",), f"{name}: views[{i}]")
+        known_keys(v, VIEW_KEYS, f"{name}: views[{i}]")
+    images = []
+    for i, v in enumerate(views):
+        img = v.get("image", v.get("file"))
+        if img is not None and not isinstance(img, str):
+            raise InputError(f"{name}: views[{i}].image: expected a file name, got {img!r}")
+        images.append(img)
     for i, c in enumerate(corners):
         check_quad(c, f"{name}: views[{i}].corners")
     size = None
@@ -100,7 +118,7 @@ def _read_views(path: str):
         for i, c in enumerate(corners):
             check_near_image(c, (W, H), f"{name}: views[{i}].corners")
         size = [float(W), float(H)]
-    return corners, size
+    return corners, size, images
 
 
 def _named(fn, path: str):
@@ -137,7 +155,11 @@ def run(args: argparse.Namespace) -> int:
     from study.geometry.assessed import assess_calibration
     from study.io import shown
 
-    corners, size = _read_views(args.views)
+    corners, size, images = _read_views(args.views)
+
+    def view(i: int, **fields) -> dict:
+        return {"index": int(i), **({"image": images[i]} if images[i] is not None else {}), **fields}
+
     if args.noise_px is not None and not (math.isfinite(args.noise_px) and args.noise_px >= 0):
         raise InputError(f"--noise-px: expected a non-negative number of pixels, got {args.noise_px}")
     pp = None
@@ -166,9 +188,9 @@ def run(args: argparse.Namespace) -> int:
                  "noise_source": a.noise_source if a.noise_source != "estimated" else "estimated from the residuals",
                  "noise_dof": a.noise_dof if math.isfinite(a.noise_dof) else None,
                  "views_used": a.views_used,
-                 "rejected_views": [{"index": i, "reason": r} for i, r in a.rejected_views]}
+                 "rejected_views": [view(i, reason=r) for i, r in a.rejected_views]}
     if a.closed_form_excluded:
-        out["closed_form_excluded"] = [{"index": i, "reason": r} for i, r in a.closed_form_excluded]
+        out["closed_form_excluded"] = [view(i, reason=r) for i, r in a.closed_form_excluded]
     out["method"] = "closed form (Sec. III)"
     if a.refined is not None:
         ref = a.refined
@@ -180,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
         cse, cci = _intervals(cfu.values, cfu.stderr, cfu.ci95, cfu.fixed)
         out["closed_form"] = {"kx": float(cfu.values[0]), "ky": float(cfu.values[1]), "u0": float(cfu.values[2]),
                               "v0": float(cfu.values[3]), "stderr": cse, "ci95": cci}
-        out["refinement_rejected_views"] = [{"index": i, "reason": r} for i, r in a.refinement_rejected_views]
+        out["refinement_rejected_views"] = [view(i, reason=r) for i, r in a.refinement_rejected_views]
         out["distortion"] = [float(x) for x in (a.distortion if a.distortion is not None else np.zeros(5))]
         for k in ("k1", "k2"):
             if k in ref.stderr:
@@ -188,10 +210,10 @@ def run(args: argparse.Namespace) -> int:
     out["rectangle_aspect"] = float(a.aspect)
     if math.isfinite(a.aspect_stderr):
         out["rectangle_aspect_stderr"] = float(a.aspect_stderr)
-    out["t_units"] = "half-side a of the rectangle (no metric size is known)"
-    out["views"] = [{"index": int(i), "R": np.asarray(a.R[k]).tolist(), "t": np.asarray(a.t[k]).tolist(),
-                     "rms_px": float(a.per_view_rms_px[k])} for k, i in enumerate(a.pose_views)]
-    out["per_view_rms_px"] = [float(x) for x in a.per_view_rms_px]
+    if args.per_view:
+        out["t_units"] = "half-side a of the rectangle (no metric size is known)"
+        out["views"] = [view(i, rms_px=float(a.per_view_rms_px[k]), R=np.asarray(a.R[k]).tolist(),
+                             t=np.asarray(a.t[k]).tolist()) for k, i in enumerate(a.pose_views)]
     out["warnings"] = a.warnings
     sys.stdout.write(emit(out, shown(args.views)))
     return 0

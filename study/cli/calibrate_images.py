@@ -88,6 +88,32 @@ def _warnings(cal, refine_requested: bool) -> list[str]:
     return warns
 
 
+def _uncertainty(cal, model: int) -> dict:
+    """``stderr`` and ``ci95`` per parameter (``null`` for a parameter held fixed, model 1's principal point, and
+    for all when the refinement did not run), ``noise_px`` / ``noise_source`` / ``noise_dof``: as ``calibrate``."""
+    import math
+
+    names = ("kx", "ky", "u0", "v0")
+    ref = cal.refined
+    fixed = {"u0", "v0"} if model == 1 else set()
+
+    def ok(k: str) -> bool:
+        return ref is not None and k not in fixed and k in ref.stderr and math.isfinite(float(ref.stderr[k]))
+
+    se = {k: float(ref.stderr[k]) if ok(k) else None for k in names}
+    ci = {k: [float(x) for x in ref.ci95[k]] if ok(k) and k in ref.ci95 else None for k in names}
+    for k in ("k1", "k2"):
+        if ref is not None and k in ref.stderr and math.isfinite(float(ref.stderr[k])):
+            se[k] = float(ref.stderr[k])
+    if ref is None:
+        noise = {"noise_px": None, "noise_source": "unknown (no refinement)", "noise_dof": None}
+    else:
+        noise = {"noise_px": float(ref.sigma_px) if math.isfinite(float(ref.sigma_px)) else None,
+                 "noise_source": "given" if ref.sigma_given else "estimated from the residuals",
+                 "noise_dof": float(ref.dof)}
+    return {"stderr": se, "ci95": ci, **noise}
+
+
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
     parser.epilog = EPILOG
     parser.add_argument("images", nargs="+", metavar="IMAGE", help="photographs (PNG, JPEG, ...) of one camera")
@@ -111,6 +137,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="rectangle target: its colour (floats in [0, 1]) when it differs from the background in colour")
     parser.add_argument("--no-refine", action="store_true", help="report the closed form; no maximum-likelihood refinement")
     parser.add_argument("--out", metavar="DIR", default=None, help="write camera.yml, overlays and the residual plot here")
+    parser.add_argument("--per-view", action="store_true",
+                        help="add 'views': per used photograph its index, image and corner reprojection rms_px")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                         help="one progress line per image on stderr (default: when stderr is a terminal)")
 
@@ -188,15 +216,19 @@ def run(args: argparse.Namespace) -> int:
         "method": ("maximum-likelihood refinement of the closed form (Sec. III), after undistortion"
                    if cal.refined is not None else "closed form (Sec. III), after undistortion"),
         "refinement": "converged" if cal.refined is not None else cal.refine_note,
-        "views_used": [cal.names[i] for i in cal.used],
-        "rejected_views": [{"image": cal.names[i], "reason": r} for i, r in cal.rejected],
-        "per_view_rms_px": {cal.names[i]: float(r) for i, r in sorted(cal.per_view_rms_px.items())},
+        "images": list(cal.names),
+        "views_used": [int(i) for i in cal.used],
+        "rejected_views": [{"index": int(i), "image": cal.names[i], "reason": r} for i, r in cal.rejected],
         "rms_reprojection_px": rms_all,
-        "stderr": cal.stderr,
+        **_uncertainty(cal, args.model),
         "closed_form": {"kx": float(cf.kx), "ky": float(cf.ky), "u0": float(cf.u0), "v0": float(cf.v0)},
-        "dropped_lines": [{"image": cal.names[i], "line": int(j), "reason": r} for i, j, r in cal.dropped_lines],
+        "dropped_lines": [{"index": int(i), "image": cal.names[i], "line": int(j), "reason": r}
+                          for i, j, r in cal.dropped_lines],
         "warnings": _warnings(cal, not args.no_refine),
     }
+    if args.per_view:
+        out["views"] = [{"index": int(i), "image": cal.names[i], "rms_px": float(r)}
+                        for i, r in sorted(cal.per_view_rms_px.items())]
     if cal.plumb is not None:
         out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,
                              "lines": cal.plumb.n_lines, "points": cal.plumb.n_points,

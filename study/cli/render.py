@@ -61,7 +61,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                             help="opt-in render cache: reuse (and store) the renders of an identical spec in DIR")
         parser.add_argument("--no-cache", action="store_true", help="do not use a render cache (the default)")
     else:
-        parser.add_argument("image", metavar="IMAGE.png", help="an image (8- or 16-bit, grey or colour)")
+        parser.add_argument("images", nargs="+", metavar="IMAGE",
+                            help="images (PNG; 8- or 16-bit, grey or colour; '-': one image on stdin)")
         parser.add_argument("--color", type=_color, default=None, metavar="R,G,B",
                             help="the rectangle's colour (floats in [0, 1]); default: the largest bright quad")
         parser.add_argument("--no-marker", action="store_true",
@@ -128,43 +129,80 @@ def run(args: argparse.Namespace) -> int:
         front = [bool(w.get("front_facing", True)) for w in truth["views"]]
         warns = [f"view {i} ({w['file']}) shows the rectangle's back: no P1 marker is visible (front_facing false "
                  "in truth.json)" for i, w in enumerate(truth["views"]) if not w.get("front_facing", True)]
-        summary = {"out": str(out), "views": len(truth["views"]), "files": [w["file"] for w in truth["views"]] + ["truth.json"],
-                   "front_facing": front, "warnings": warns}
+        summary = {"out": str(out),
+                   "views": [{"index": i, "image": w["file"], "front_facing": f} for i, (w, f) in enumerate(zip(truth["views"], front))],
+                   "files": [w["file"] for w in truth["views"]] + ["truth.json"], "warnings": warns}
         sys.stdout.write(emit(summary, name))
         return 0
+    return _detect(args)
+
+
+def _detect(args: argparse.Namespace) -> int:
+    """detect-rectangle IMAGE... (module doc): one JSON object whose ``views`` list ``calibrate`` reads."""
     import math
+    import sys
 
     import numpy as np
 
+    from study.cli.checks import emit
     from study.errors import FeatureError
-    from study.world.features import detect_rectangle
-    from study.world.images import read_png
+    from study.io import shown
 
-    name = shown(args.image)
     if args.photo:
-        return _detect_photo(args, name)
-    if args.dark:
+        if args.no_marker:
+            raise InputError("--no-marker: photographs have no P1 marker; --photo orders the corners by its own convention")
+        if args.dark and args.color is not None:
+            raise InputError("--dark: not with --color (a coloured face is found by its colour, not its brightness)")
+    elif args.dark:
         raise InputError("--dark: only with --photo")
-    img = read_png(args.image)
-    corners = detect_rectangle(img, args.color, marker=not args.no_marker, name=name)
-    if not all(math.isfinite(float(x)) for x in np.ravel(corners)):
-        raise FeatureError(f"{name}: the detected corners are not finite")
-    print(json.dumps({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners], "warnings": []}))
+    views, rejected, warns, sizes = [], [], [], []
+    for k, path in enumerate(args.images):
+        name = shown(path)
+        image = path.replace("\\", "/").rsplit("/", 1)[-1] if path != "-" else "-"
+        try:
+            view, size, w = (_detect_photo if args.photo else _detect_render)(args, path, name)
+        except FeatureError as exc:  # nothing found in this image: one of many is a rejected view
+            if len(args.images) == 1:
+                raise
+            rejected.append({"index": k, "image": image, "reason": str(exc)})
+            continue
+        if not all(math.isfinite(float(x)) for x in np.ravel(view["corners"])):
+            raise FeatureError(f"{name}: the detected corners are not finite")
+        views.append({"index": k, "image": image, **view})
+        sizes.append(size)
+        warns += [f"view {k} ({image}): {x}" for x in w]
+    if not views:
+        raise FeatureError(f"no rectangle found in any of the {len(args.images)} images: "
+                           + "; ".join(f"{r['image']}: {r['reason']}" for r in rejected[:3]))
+    out: dict = {}
+    if len(set(sizes)) == 1:
+        out["image_size"] = list(sizes[0])
+    else:
+        warns.append(f"the images differ in size ({', '.join(sorted({f'{w}x{h}' for w, h in sizes}))}): no image_size "
+                     "is given, and calibrate needs one camera setting")
+    if rejected:
+        warns.append(f"{len(rejected)} of {len(args.images)} images without a rectangle (see rejected_views)")
+    out.update({"views": views, "rejected_views": rejected, "warnings": warns})
+    sys.stdout.write(emit(out, "detect-rectangle"))
     return 0
 
 
-def _detect_photo(args: argparse.Namespace, name: str) -> int:
-    """detect-rectangle --photo (module doc)."""
-    import sys
+def _detect_render(args: argparse.Namespace, path: str, name: str):
+    """A rendered image: corners ordered by the P1 marker."""
+    from study.world.features import detect_rectangle
+    from study.world.images import read_png
 
-    from study.cli.checks import emit
+    img = read_png(path)
+    corners = detect_rectangle(img, args.color, marker=not args.no_marker, name=name)
+    return ({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners]},
+            (int(img.shape[1]), int(img.shape[0])), [])
+
+
+def _detect_photo(args: argparse.Namespace, path: str, name: str):
+    """detect-rectangle --photo (module doc): one photograph."""
     from study.world.photo import detect_photo_rectangle, read_photo
 
-    if args.no_marker:
-        raise InputError("--no-marker: photographs have no P1 marker; --photo orders the corners by its own convention")
-    if args.dark and args.color is not None:
-        raise InputError("--dark: not with --color (a coloured face is found by its colour, not its brightness)")
-    img = read_photo(args.image, name)
+    img = read_photo(path, name)
     color = None if args.color is None else [255.0 * c for c in args.color]
     det = detect_photo_rectangle(img, polarity="dark" if args.dark else "bright", color=color, name=name)
     sides = ("P1P2", "P2P3", "P3P4", "P4P1")
@@ -173,10 +211,8 @@ def _detect_photo(args: argparse.Namespace, name: str) -> int:
     warns += [f"side {sides[i]}: only {100 * f:.0f} % of its length inside the image gave edge points (covered or "
               "weak); its line rests on that part"
               for i, f in enumerate(det.visible_fraction) if f < 0.5]
-    sys.stdout.write(emit({"image_size": [int(det.image_size[0]), int(det.image_size[1])],
-                           "corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det.corners],
-                           "in_image": [bool(x) for x in det.in_image],
-                           "line_rms_px": [round(float(x), 4) for x in det.line_rms],
-                           "visible_fraction": [round(float(x), 3) for x in det.visible_fraction],
-                           "warnings": warns}, name))
-    return 0
+    view = {"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det.corners],
+            "in_image": [bool(x) for x in det.in_image],
+            "line_rms_px": [round(float(x), 4) for x in det.line_rms],
+            "visible_fraction": [round(float(x), 3) for x in det.visible_fraction]}
+    return view, (int(det.image_size[0]), int(det.image_size[1])), warns

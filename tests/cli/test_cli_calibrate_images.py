@@ -63,7 +63,7 @@ def boards(tmp_path_factory):
 @pytest.fixture(scope="module")
 def chess_run(boards, tmp_path_factory):
     out = tmp_path_factory.mktemp("cal")
-    return out, study("calibrate-images", *boards, "--target", "chessboard", "--pattern", "9x6", "--out", out, "--progress")
+    return out, study("calibrate-images", *boards, "--target", "chessboard", "--pattern", "9x6", "--out", out, "--progress", "--per-view")
 
 
 def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
@@ -73,11 +73,13 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     r = strict(p.stdout)
     K = np.array([r["kx"], r["ky"], r["u0"], r["v0"]])
     assert np.all(np.abs(K[:2] / K4[:2] - 1) < 0.01) and np.all(np.abs(K[2:] - K4[2:]) < 3.0), K
-    assert r["image_size"] == [640, 480] and r["views_used"] == [b.name for b in boards] and r["rejected_views"] == []
+    assert r["image_size"] == [640, 480] and r["images"] == [b.name for b in boards] and r["views_used"] == list(range(len(boards))) and r["rejected_views"] == []
     assert not any("not used" in w or "did not run" in w for w in r["warnings"]), r["warnings"]
     assert abs(r["distortion"][0] - DIST[0]) < 0.03 and np.allclose(r["K"], [[K[0], 0, K[2]], [0, K[1], K[3]], [0, 0, 1]])
-    assert set(r["per_view_rms_px"]) == {b.name for b in boards} and r["rms_reprojection_px"] < 0.5
+    assert [(v["index"], v["image"]) for v in r["views"]] == list(enumerate(b.name for b in boards))
+    assert r["rms_reprojection_px"] < 0.5 and all(0 < v["rms_px"] < 1 for v in r["views"])
     assert set(r["stderr"]) == {"kx", "ky", "u0", "v0"} and r["refinement"] == "converged"
+    assert all(r["ci95"][k][0] < r[k] < r["ci95"][k][1] for k in ("kx", "ky", "u0", "v0"))
     fs = cv2.FileStorage(str(out / "camera.yml"), cv2.FILE_STORAGE_READ)
     assert np.allclose(fs.getNode("camera_matrix").mat(), r["K"])
     assert np.allclose(fs.getNode("distortion_coefficients").mat().ravel(), r["distortion"])
@@ -109,7 +111,7 @@ def test_sheets_with_the_known_distortion_of_a_camera_yml(chess_run, tmp_path):
               "--known-distortion", cal / "camera.yml")
     assert p.returncode == 0, p.stderr
     r = strict(p.stdout)
-    assert [v["image"] for v in r["rejected_views"]] == ["empty.png"] and r["rejected_views"][0]["reason"].startswith("no quadrilateral")
+    assert [(v["index"], v["image"]) for v in r["rejected_views"]] == [(7, "empty.png")] and r["rejected_views"][0]["reason"].startswith("no quadrilateral")
     assert len(r["views_used"]) == 7 and "given" in r["distortion_source"]
     assert any(w.startswith("1 of 8 photographs not used") for w in r["warnings"]), r["warnings"]
     K = np.array([r["kx"], r["ky"], r["u0"], r["v0"]])
@@ -187,17 +189,19 @@ def test_detect_rectangle_photo_finds_a_drawn_sheet_with_a_covered_corner(tmp_pa
     assert cv2.imwrite(str(f), img)
     r = study("detect-rectangle", "--photo", f)
     assert r.returncode == 0, r.stderr
-    out = strict(r.stdout)
-    assert out["image_size"] == [480, 400] and out["in_image"] == [True] * 4
+    doc = strict(r.stdout)
+    out = doc["views"][0]
+    assert doc["image_size"] == [480, 400] and out["image"] == "sheet.jpg" and out["in_image"] == [True] * 4
     assert np.max(np.linalg.norm(np.array(out["corners"]) - C, axis=1)) < 0.1
     assert out["visible_fraction"][1] < 0.95 and out["visible_fraction"][2] < 0.9
     C2 = C + [0, 80]  # P3 at v = 410, below the image
     f2 = tmp_path / "cut.png"
     assert cv2.imwrite(str(f2), draw_quad((480, 400), C2, inside=200, outside=70, clutter=10, seed=4))
-    out = strict(study("detect-rectangle", "--photo", f2).stdout)
+    doc = strict(study("detect-rectangle", "--photo", f2).stdout)
+    out = doc["views"][0]
     assert out["in_image"] == [True, True, False, True]
     assert np.max(np.linalg.norm(np.array(out["corners"]) - C2, axis=1)) < 0.15
-    assert any("P3 lies outside the image" in w for w in out["warnings"])
+    assert any("view 0 (cut.png): P3 lies outside the image" in w for w in doc["warnings"])
     # the rendered-image detector, without --photo, needs the P1 marker and refuses this photograph
     r = study("detect-rectangle", f)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr

@@ -156,7 +156,7 @@ def test_render_then_detect_within_a_tenth_of_a_pixel(tmp_path):
     for i, view in enumerate(truth["views"]):
         exact = project_world(rectangle_corners(A, B), VR[i], VT[i], C1)
         assert np.allclose(view["corners"], exact, atol=1e-6)
-        got = _strict_json(_ok(study("detect-rectangle", tmp_path / "out" / view["file"])).stdout)["corners"]
+        got = _strict_json(_ok(study("detect-rectangle", tmp_path / "out" / view["file"])).stdout)["views"][0]["corners"]
         assert np.abs(np.array(got) - exact).max() < 0.1
 
 

@@ -64,7 +64,7 @@ def _one_line_error(p):
 # --------------------------------------------------------------------------------------------- calibrate
 def test_calibrate_prints_error_bars_poses_and_warnings(tmp_path, capsys):
     R, t, c = _views()
-    rc, out, err = _run(["calibrate", _write(tmp_path, _doc(c)), "--model", "4"], capsys)
+    rc, out, err = _run(["calibrate", _write(tmp_path, _doc(c)), "--model", "4", "--per-view"], capsys)
     res = json.loads(out)
     assert rc == 0 and err == ""
     assert np.allclose(res["K"], [[res["kx"], 0, res["u0"]], [0, res["ky"], res["v0"]], [0, 0, 1]])
@@ -73,7 +73,8 @@ def test_calibrate_prints_error_bars_poses_and_warnings(tmp_path, capsys):
         assert lo <= C1.array[j] <= hi and res["stderr"][k] > 0
     assert res["principal_point_fixed"] is False and res["warnings"] == [] and "aspect_ratio" not in res
     assert res["rectangle_aspect"] == pytest.approx(B / A, rel=0.02)
-    assert [v["index"] for v in res["views"]] == res["views_used"] and len(res["per_view_rms_px"]) == len(c)
+    assert [v["index"] for v in res["views"]] == res["views_used"] == list(range(len(c)))
+    assert all(v["rms_px"] >= 0 for v in res["views"])
     assert "half-side a" in res["t_units"]
     for v, Rv, tv in zip(res["views"], R, t):
         assert np.degrees(np.arccos(np.clip((np.trace(np.array(v["R"]) @ Rv.T) - 1) / 2, -1, 1))) < 3.0
@@ -263,13 +264,13 @@ def test_render_views_replaces_out_exactly_and_flags_back_faces(tmp_path):
     assert p.returncode == 0 and sorted(os.listdir(out)) == ["truth.json", "view_000.png", "view_001.png", "view_002.png"]
     d = subprocess.run([STUDY, "detect-rectangle", "-"], input=(out / "view_000.png").read_bytes(), capture_output=True,
                        env=ENV, timeout=120)
-    got = np.array(json.loads(d.stdout)["corners"])
+    got = np.array(json.loads(d.stdout)["views"][0]["corners"])
     assert d.returncode == 0 and np.abs(got - project_world(X, R1, T1, C1)).max() < 0.1
     back = dict(SPEC, poses=[{"R": np.eye(3).tolist(), "t": [0.0, 0.0, 4000.0]}])
     p = study("render-views", _write(tmp_path, back, "s1.json"), "--out", out)
     res = json.loads(p.stdout)
     assert p.returncode == 0 and sorted(os.listdir(out)) == ["truth.json", "view_000.png"]
-    assert res["front_facing"] == [False] and "back" in res["warnings"][0]
+    assert [v["front_facing"] for v in res["views"]] == [False] and "back" in res["warnings"][0]
     assert json.loads((out / "truth.json").read_text())["views"][0]["front_facing"] is False
     (out / "notes.txt").write_text("mine")
     _one_line_error(study("render-views", _write(tmp_path, back, "s1.json"), "--out", out))

@@ -103,4 +103,4 @@ def test_render_views_writes_nothing_outside_out(installed, tmp_path):
     p = _run(installed, work, "detect-rectangle", tmp_path / "out" / "view_000.png")
     assert p.returncode == 0, p.stderr
     exact = project_world(rectangle_corners(300.0, 200.0), R, t, C1)
-    assert np.abs(np.array(json.loads(p.stdout)["corners"]) - exact).max() < 0.1
+    assert np.abs(np.array(json.loads(p.stdout)["views"][0]["corners"]) - exact).max() < 0.1

@@ -223,7 +223,7 @@ def test_cli_render_and_detect(tmp_path, views):
     assert p.returncode == 0, p.stderr
     p = _cli("detect-rectangle", str(tmp_path / "out" / "view_000.png"))
     assert p.returncode == 0, p.stderr
-    corners = np.array(json.loads(p.stdout)["corners"])
+    corners = np.array(json.loads(p.stdout)["views"][0]["corners"])
     truth = json.loads((tmp_path / "out" / "truth.json").read_text())["views"][0]["corners"]
     assert np.abs(corners - truth).max() < 0.3
 
