@@ -40,6 +40,17 @@ _LAZY = {
     "cuboid_rotation": "study.geometry.pose",
     "cross_ratio_distance": "study.geometry.cross_ratio",
     "detect_rectangle": "study.world.features",
+    # the assessed pipelines of the command line: answers with error bars, warnings and refusals
+    "assess_calibration": "study.geometry.assessed",
+    "assess_camera_pose": "study.geometry.assessed",
+    "assess_line_pose": "study.geometry.assessed",
+    "assess_plane_pose": "study.geometry.assessed",
+    "assess_cuboid_pose": "study.geometry.assessed",
+    "calibrate_images": "study.experiments.real",
+    # files and synthetic data
+    "read_camera_yml": "study.world.camera_file",
+    "write_camera_yml": "study.world.camera_file",
+    "synthetic_views": "study.world.sampling",
 }
 
 __all__ = sorted(_LAZY) + ["StudyError", "InputError", "DegenerateGeometryError", "FeatureError", "RenderError",

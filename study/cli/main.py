@@ -121,9 +121,9 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from study.cli import checks
+    import study.cli.checks
 
-    checks.JSON_INDENT = getattr(args, "json_indent", None)
+    study.cli.checks.JSON_INDENT = getattr(args, "json_indent", None)
     debug = bool(os.environ.get("STUDY_DEBUG"))
     with warnings.catch_warnings():
         # numpy's overflow/invalid-value RuntimeWarnings on hostile numbers (and library deprecation notes)

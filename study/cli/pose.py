@@ -267,14 +267,7 @@ def _line_pose(args: argparse.Namespace) -> dict:
 
 
 def _plane_pose(args: argparse.Namespace) -> dict:
-    import math
-
-    import numpy as np
-
-    from study.errors import InputError
-    from study.geometry.assessed import ANGLE_WARN_DEG
-    from study.geometry.pose import plane_normal_from_points
-    from study.geometry.uncertainty import angle_bound, numeric_cov
+    from study.geometry.assessed import assess_plane_pose
     from study.io import as_points, field
 
     doc, src = _read(args, ("camera1", "camera2", "R12", "points1", "points2", "noise_px"))
@@ -282,35 +275,16 @@ def _plane_pose(args: argparse.Namespace) -> dict:
     R12 = _R12(doc, src)
     p1 = as_points(field(doc, "points1", src), f"{src}: points1", (None, 2))
     p2 = as_points(field(doc, "points2", src), f"{src}: points2", (None, 2))
-    if len(p1) < 3 or p1.shape != p2.shape:
-        raise InputError(f"{src}: points1/points2: expected the same k >= 3 points in both images, got "
-                         f"{len(p1)} and {len(p2)}")
     sigma, how = _noise(args, doc, src)
-    ang = _min_angle(args)
-    k = len(p1)
-
-    def fun(x):
-        return plane_normal_from_points(x[:k], x[k:], K1, K2, R12, ang)
-
-    x = np.concatenate([p1, p2])
-    n = _named(lambda: fun(x), src)
-    cov = _named(lambda: numeric_cov(fun, x, sigma, "unit"), src)
-    std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
-    b95 = math.degrees(float(angle_bound(cov)))
-    warns = [f"the normal is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
-    return {"normal_c1": n, "std_deg": std, "bound95_deg": b95, "noise_px": sigma, "noise_source": how,
-            "warnings": warns}
+    ans = _named(lambda: assess_plane_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=_min_angle(args)),
+                 src)
+    return {"normal_c1": ans.normal, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg, "noise_px": sigma,
+            "noise_source": how, "warnings": ans.warnings}
 
 
 def _cuboid_pose(args: argparse.Namespace) -> dict:
-    import math
-
-    import numpy as np
-
     from study.errors import InputError
-    from study.geometry.assessed import ANGLE_WARN_DEG
-    from study.geometry.pose import cuboid_rotation, line_direction
-    from study.geometry.uncertainty import angle_bound, numeric_cov
+    from study.geometry.assessed import assess_cuboid_pose
     from study.io import field
 
     doc, src = _read(args, ("camera1", "camera2", "R12", "edges", "noise_px"))
@@ -320,24 +294,10 @@ def _cuboid_pose(args: argparse.Namespace) -> dict:
     if len(p1) != 3:
         raise InputError(f"{src}: edges: expected 3 edges (along the cuboid's x, y and z axes), got {len(p1)}")
     sigma, how = _noise(args, doc, src)
-    ang = _min_angle(args)
-
-    def dirs(x):
-        return line_direction(x[:3], x[3:], K1, K2, R12, ang)
-
-    def fun(x):
-        d = dirs(x)
-        return cuboid_rotation(d[0], d[1], d[2])
-
-    x = np.concatenate([p1, p2])
-    d = _named(lambda: dirs(x), f"{src}: edges")
-    R = _named(lambda: fun(x), f"{src}: edges")
-    cov = _named(lambda: numeric_cov(fun, x, sigma, "rotation"), f"{src}: edges")
-    std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
-    b95 = math.degrees(float(angle_bound(cov)))
-    warns = [f"the rotation is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
-    return {"R_c1": R, "std_deg": std, "bound95_deg": b95, "directions_c1": d, "noise_px": sigma,
-            "noise_source": how, "warnings": warns}
+    ans = _named(lambda: assess_cuboid_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=_min_angle(args)),
+                 f"{src}: edges")
+    return {"R_c1": ans.R, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg, "directions_c1": ans.directions,
+            "noise_px": sigma, "noise_source": how, "warnings": ans.warnings}
 
 
 def _named(fn, prefix: str):

@@ -36,6 +36,7 @@ and the refinement runs on the undistorted rectangles.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -51,7 +52,7 @@ from study.geometry.pose import rotation_from_parallels
 from study.geometry.refine import RefinementResult, refine
 from study.geometry.vanishing import Screen, VanishingPoint, quad_from_groups, screen_views, vanishing_point
 from study.world.chessboard import Chessboard, find_chessboard, outer_border
-from study.world.photo import RectangleDetection, detect_photo_rectangle
+from study.world.photo import RectangleDetection, detect_photo_rectangle, read_photo
 
 #: Largest accepted factor between the refined and the closed-form kx, ky (else the closed form is kept).
 MAX_REFINE_CHANGE = 1.5
@@ -539,18 +540,69 @@ class ImageCalibration:
     calibration: RealCalibration
 
 
-def calibrate_images(images: Sequence[np.ndarray], names: Sequence[str], target: str = "rectangle", *,
+def calibrate_images(images: Sequence[np.ndarray | str | os.PathLike], names: Sequence[str] | None = None,
+                     target: str = "rectangle", *,
                      pattern: tuple[int, int] = (9, 6), model: int = 4, distortion: str | Distortion = "k1k2",
                      principal_point: Sequence[float] | None = None, refine: bool = True, polarity: str = "bright",
                      color: Sequence[float] | None = None,
                      progress: Callable[[str], None] | None = None) -> ImageCalibration:
-    """Intrinsics and distortion from photographs of a rectangle or a chessboard (module doc).
+    """Intrinsics and distortion from photographs of a rectangle or a chessboard (module doc): ``study
+    calibrate-images``.
 
-    ``images``: (H, W) grey or (H, W, 3) RGB arrays, all of one size; ``names`` name them in the result and
-    in messages. ``progress(line)`` is called once per image. An image where the detector finds nothing is
-    a rejected view with the detector's reason; too few views left raise :class:`DegenerateGeometryError`
-    naming the images and the reasons.
+    An image where the detector finds nothing is a rejected view with the detector's reason; too few views left
+    raise :class:`DegenerateGeometryError` naming the images and the reasons.
+
+    Parameters
+    ----------
+    images : sequence of arrays or paths
+        Photographs of one camera, all of one size: (H, W) grey or (H, W, 3) RGB arrays, or image files.
+    names : sequence of str, optional
+        Names of the images in the result and in messages (default: the files' names, or ``image_0``, ...).
+    target : {"rectangle", "chessboard"}
+        A sheet's (board's, box face's) four straight edges, or a chessboard's rows and columns.
+    pattern : (cols, rows)
+        The chessboard's inner corners.
+    model : {1, 3, 4}
+        The intrinsics model of :func:`study.geometry.calibration.calibrate`.
+    distortion : {"none", "k1", "k1k2"} or Distortion
+        Radial distortion estimated from the straightness of the edges and lines (plumb-line), or a known one
+        (:meth:`Distortion.known`, e.g. from :func:`study.world.camera_file.read_camera_yml`).
+    principal_point : (u0, v0), optional
+        Model 1's known principal point (default: the image centre).
+    refine : bool
+        Run the maximum-likelihood refinement (the standard errors come from it).
+    polarity : {"bright", "dark"}
+        Rectangle target: brighter or darker than its surroundings.
+    color : (r, g, b) in 0..255, optional
+        Rectangle target: its colour.
+    progress : callable, optional
+        Called with one line per image.
+
+    Returns
+    -------
+    ImageCalibration
+        ``features`` per image and ``calibration`` (:class:`RealCalibration`: ``K``, ``coefficients`` (OpenCV's
+        k1, k2, p1, p2, k3), ``refined`` with its ``stderr``, ``used``, ``rejected``, ``names``).
+
+    References
+    ----------
+    Xu, Li, Shen, Tan (2006), Sec. III on real photographs; the plumb-line distortion, the screen of the views and
+    the refinement are this package's additions.
+
+    Examples
+    --------
+    >>> import glob, os, mvtbdata
+    >>> from study import calibrate_images
+    >>> photos = sorted(glob.glob(os.path.join(os.path.dirname(mvtbdata.__file__), "images", "calibration",
+    ...                                        "left0[1-6].jpg")))
+    >>> cal = calibrate_images(photos, target="chessboard", model=1).calibration
+    >>> [cal.names[i] for i in cal.used][:2], bool(500 < cal.K[0] < 600)
+    (['left01.jpg', 'left03.jpg'], True)
     """
+    if names is None:
+        names = [os.path.basename(os.fspath(im)) if isinstance(im, (str, os.PathLike)) else f"image_{k}"
+                 for k, im in enumerate(images)]
+    images = [read_photo(os.fspath(im)) if isinstance(im, (str, os.PathLike)) else im for im in images]
     if len(images) != len(names) or not images:
         raise InputError("images: expected one name per image and at least one image")
     sizes = {(int(np.shape(im)[1]), int(np.shape(im)[0])) for im in images}

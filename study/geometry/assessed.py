@@ -40,6 +40,8 @@ from study.geometry.refine import refine as ml_refine
 from study.geometry.uncertainty import (rectangle_aspect, NAMES, IntrinsicsUncertainty, angle_bound, closed_form_uncertainty,
                                         distinct_pose_groups, line_direction_uncertainty, normal_quantile, relative_rotation_cov,
                                         rotation_uncertainty, t_quantile, translation_from_rectangle)
+from study.geometry.pose import cuboid_rotation, plane_normal_from_points
+from study.geometry.uncertainty import numeric_cov
 
 #: Warn when the 95 % interval of kx or ky is wider than +- this fraction of the value.
 REL_WARN = 0.10
@@ -281,11 +283,31 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
     distortion : {"none", "k1", "k1k2"}
         With ``refine``: the radial lens distortion estimated jointly (:mod:`study.geometry.distortion`).
 
+    Returns
+    -------
+    AssessedCalibration
+        ``values`` ``[kx, ky, u0, v0]`` (refined with ``refine``), ``stderr`` and ``ci95`` (NaN for a parameter held
+        fixed), the noise behind them, the views used and rejected with reasons, per-view poses and ``warnings`` in
+        words: what ``study calibrate`` prints.
+
     Raises
     ------
     DegenerateGeometryError
         Too few usable views, an ill-conditioned system, or an answer whose 95 % interval of kx or ky reaches 0
         (the views do not determine it).
+
+    References
+    ----------
+    Xu, Li, Shen, Tan (2006), Sec. III, (12)-(21); the refinement and error bars are this package's additions.
+
+    Examples
+    --------
+    >>> from study import Intrinsics, assess_calibration, synthetic_views
+    >>> views = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=12, seed=1, noise_px=0.2)
+    >>> a = assess_calibration(views.corners, 4, image_size=views.image_size, refine=True)
+    >>> kx, ky, u0, v0 = a.values
+    >>> bool(abs(kx - 2499.9) < 3 * a.stderr[0]), a.warnings
+    (True, [])
     """
     model = check_model(model)
     c = check_corners(corners)
@@ -493,6 +515,46 @@ def assess_camera_pose(corners1: np.ndarray, K1: Intrinsics | np.ndarray, corner
     is shifted by a corner when the two aspects are each other's inverse), or an aspect that disagrees with the given
     half-sides. A rotation determined worse than :data:`ROTATION_REFUSE_DEG` is refused
     (:class:`DegenerateGeometryError`).
+
+    Parameters
+    ----------
+    corners1 : (4, 2) array
+        The rectangle's corners P1..P4 of Fig. 1 in camera 1 (px).
+    K1 : Intrinsics or array [kx, ky, u0, v0]
+        Camera 1.
+    corners2, K2 : optional
+        The same rectangle in camera 2: adds ``R_2w`` and ``R_12 = R_1w R_2w^T``.
+    noise_px : float
+        Corner noise per coordinate (px) of the first-order error bars.
+    half_sides : (a, b), optional
+        The rectangle's half-sides (mm): adds the translations ``t`` with their covariance.
+    method : {"svd", "paper"}
+        The null vector by SVD or the paper's normalized least squares (28)-(29).
+    K1_cov, K2_cov : (4, 4) arrays, optional
+        Covariances of the intrinsics, propagated too.
+    level : float
+        Coverage of the reported bounds.
+
+    Returns
+    -------
+    AssessedCameraPose
+        ``cameras`` (an :class:`AssessedPose` per camera: ``R``, ``std_deg``, ``bound95_deg``, the aspect, ``t``),
+        ``R12`` with ``R12_std_deg`` and ``R12_bound95_deg``, ``warnings``: what ``study camera-pose`` prints.
+
+    References
+    ----------
+    Xu, Li, Shen, Tan (2006), Sec. IV-A, (27)-(29); the uncertainty and order checks are this package's additions.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, assess_camera_pose, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=1, seed=4, noise_px=0.1)
+    >>> ans = assess_camera_pose(v.corners[0], v.camera, noise_px=0.1, half_sides=(v.a, v.b))
+    >>> cam = ans.cameras[0]
+    >>> err = np.degrees(np.arccos((np.trace(cam.R @ v.R[0].T) - 1) / 2))
+    >>> bool(err < cam.bound95_deg < 5), bool(np.linalg.norm(cam.t - v.t[0]) < 0.05 * np.linalg.norm(v.t[0]))
+    (True, True)
     """
     if not (math.isfinite(noise_px) and noise_px >= 0):
         raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
@@ -593,6 +655,46 @@ def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.n
     A line whose two points coincide, whose coordinates exceed :data:`MAX_COORD_PX`, whose interpretation planes are
     within ``min_plane_angle_deg`` (Sec. VII-B), or whose 95 % error bound exceeds :data:`LINE_REFUSE_DEG` is not
     answered: its row is NaN and its status says why; the other lines are answered.
+
+    Parameters
+    ----------
+    points1, points2 : (m, 2, 2) arrays
+        Two image points of each of m lines in camera 1 and camera 2 (any two points of the line; no
+        correspondence between the cameras' points is needed).
+    K1, K2 : Intrinsics
+        The two cameras.
+    R12 : (3, 3) array
+        The rotation from camera 2 to camera 1 (:func:`study.geometry.pose.relative_rotation`).
+    noise_px : float
+        Point noise per coordinate (px) of the first-order error bars.
+    min_plane_angle_deg : float, optional
+        Smallest angle between a line's two interpretation planes (default
+        :data:`study.geometry.pose.MIN_PLANE_ANGLE_DEG`).
+    level : float
+        Coverage of the reported bounds.
+
+    Returns
+    -------
+    AssessedLines
+        Per line: ``directions`` (unit, from the first to the second camera-1 point; NaN when not answered),
+        ``status``, ``std_deg``, ``bound95_deg``, ``plane_angle_deg`` and ``warnings``: what ``study line-pose``
+        prints.
+
+    References
+    ----------
+    Xu, Li, Shen, Tan (2006), Sec. IV-B, (30)-(35); the uncertainty is Sec. VI-A's error model.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, assess_line_pose
+    >>> from study.geometry.camera import project
+    >>> K = Intrinsics(2499.9, 2364.1, 367.4, 285.2)
+    >>> X = np.array([[[-200.0, -100, 3000], [150, 120, 3300]]])   # one line, two points (camera-1 frame, mm)
+    >>> ans = assess_line_pose(project(X, K), project(X - [400.0, 300, 0], K), K, K, np.eye(3), noise_px=0.1)
+    >>> d = (X[0, 1] - X[0, 0]) / np.linalg.norm(X[0, 1] - X[0, 0])
+    >>> ans.status, bool(np.allclose(ans.directions[0], d, atol=1e-6))
+    (['ok'], True)
     """
     p1 = np.asarray(points1, dtype=float)
     p2 = np.asarray(points2, dtype=float)
@@ -641,3 +743,161 @@ def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.n
                             + (f": the interpretation planes are {ang[i]:.2f} deg apart" if ang[i] < 10 else ""))
     return AssessedLines(directions=D, status=status, std_deg=std, bound95_deg=b95, plane_angle_deg=ang,
                          warnings=warns, noise_px=float(noise_px))
+
+
+# ------------------------------------------------------------------------------------------ plane and cuboid pose
+@dataclass
+class AssessedPlane:
+    """The answer of :func:`assess_plane_pose`: the unit ``normal`` in camera 1, ``std_deg`` (RMS error angle),
+    ``bound95_deg`` (95 % bound of the error angle), ``noise_px`` and ``warnings``."""
+
+    normal: np.ndarray
+    std_deg: float
+    bound95_deg: float
+    noise_px: float
+    warnings: list[str]
+
+
+@dataclass
+class AssessedCuboid:
+    """The answer of :func:`assess_cuboid_pose`: the rotation ``R`` (columns: the cuboid's axes in camera 1), the
+    measured edge ``directions`` (3, 3), ``std_deg``, ``bound95_deg`` (of the rotation's error angle), ``noise_px``
+    and ``warnings``."""
+
+    R: np.ndarray
+    directions: np.ndarray
+    std_deg: float
+    bound95_deg: float
+    noise_px: float
+    warnings: list[str]
+
+
+def _angles(cov: np.ndarray) -> tuple[float, float]:
+    return math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0))), math.degrees(float(angle_bound(cov)))
+
+
+def assess_plane_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.ndarray,
+                      noise_px: float = DEFAULT_POSE_NOISE_PX,
+                      min_plane_angle_deg: float | None = None) -> AssessedPlane:
+    """The normal of a plane through k >= 3 points seen by two cameras (Sec. IV-B2), with its uncertainty.
+
+    Parameters
+    ----------
+    points1, points2 : (k, 2) arrays
+        The same k >= 3 points of the plane, in the same order, in the images of camera 1 and camera 2 (px).
+    K1, K2 : Intrinsics
+        The two cameras.
+    R12 : (3, 3) array
+        The rotation from camera 2 to camera 1 (:func:`study.geometry.pose.relative_rotation`).
+    noise_px : float
+        Point noise per coordinate (px) of the first-order error bars.
+    min_plane_angle_deg : float, optional
+        Smallest angle between the interpretation planes of a line (default
+        :data:`study.geometry.pose.MIN_PLANE_ANGLE_DEG`).
+
+    Returns
+    -------
+    AssessedPlane
+        ``normal`` (sign of (P0->P1) x (P0->P2)), ``std_deg``, ``bound95_deg`` and ``warnings`` (a normal determined
+        only to more than :data:`ANGLE_WARN_DEG`).
+
+    References
+    ----------
+    Xu, Li, Shen, Tan (2006), Sec. IV-B2: the normal from two lines of the plane, each from (30)-(35).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, assess_plane_pose
+    >>> from study.geometry.camera import project
+    >>> K = Intrinsics(2499.9, 2364.1, 367.4, 285.2)
+    >>> X = np.array([[-200.0, -150, 3000], [250, -100, 3100], [-50, 200, 2900]])  # camera-1 frame, mm
+    >>> X2 = X - [500.0, 0, 0]                                                      # camera 2: 0.5 m to the right
+    >>> ans = assess_plane_pose(project(X, K), project(X2, K), K, K, np.eye(3), noise_px=0.1)
+    >>> n = np.cross(X[1] - X[0], X[2] - X[0]); n /= np.linalg.norm(n)
+    >>> bool(np.degrees(np.arccos(ans.normal @ n)) < 1e-6), ans.bound95_deg < 5
+    (True, True)
+    """
+    p1, p2 = np.asarray(points1, dtype=float), np.asarray(points2, dtype=float)
+    if p1.ndim != 2 or p1.shape[1:] != (2,) or len(p1) < 3 or p1.shape != p2.shape:
+        raise InputError(f"points1/points2: expected the same k >= 3 points in both images, got {len(p1)} and {len(p2)}")
+    if not (math.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
+    ang = MIN_PLANE_ANGLE_DEG if min_plane_angle_deg is None else float(min_plane_angle_deg)
+    k = len(p1)
+
+    def fun(x):
+        return plane_normal_from_points(x[:k], x[k:], K1, K2, R12, ang)
+
+    x = np.concatenate([p1, p2])
+    n = fun(x)
+    std, b95 = _angles(numeric_cov(fun, x, noise_px, "unit"))
+    warns = [f"the normal is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
+    return AssessedPlane(np.asarray(n, dtype=float), std, b95, float(noise_px), warns)
+
+
+def assess_cuboid_pose(edges1: np.ndarray, edges2: np.ndarray, K1, K2, R12: np.ndarray,
+                       noise_px: float = DEFAULT_POSE_NOISE_PX,
+                       min_plane_angle_deg: float | None = None) -> AssessedCuboid:
+    """The rotation of a cuboid from three of its edges seen by two cameras (Sec. IV-B2), with its uncertainty.
+
+    Parameters
+    ----------
+    edges1, edges2 : (3, 2, 2) arrays
+        Two image points of the edges along the cuboid's x, y and z axes (right-handed) in camera 1 and camera 2
+        (px); each edge as a line of :func:`study.geometry.pose.line_direction`.
+    K1, K2 : Intrinsics
+        The two cameras.
+    R12 : (3, 3) array
+        The rotation from camera 2 to camera 1.
+    noise_px : float
+        Point noise per coordinate (px) of the first-order error bars.
+    min_plane_angle_deg : float, optional
+        Smallest angle between a line's interpretation planes (default
+        :data:`study.geometry.pose.MIN_PLANE_ANGLE_DEG`).
+
+    Returns
+    -------
+    AssessedCuboid
+        ``R`` (columns: the cuboid's axes in camera 1), the measured ``directions``, ``std_deg``, ``bound95_deg``
+        and ``warnings``.
+
+    References
+    ----------
+    Xu, Li, Shen, Tan (2006), Sec. IV-B2: a rigid object's pose from three edge directions, each from (30)-(35).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, assess_cuboid_pose
+    >>> from study.geometry.camera import project
+    >>> K = Intrinsics(2499.9, 2364.1, 367.4, 285.2)
+    >>> O = np.array([-100.0, 50.0, 3000.0])                     # a corner of the cuboid, camera-1 frame (mm)
+    >>> axes = np.array([[0.8, 0.0, 0.6], [0.0, 1.0, 0.0], [-0.6, 0.0, 0.8]])   # its x, y, z axes (rows)
+    >>> ends = np.stack([np.stack([O, O + 300 * a]) for a in axes])            # (3 edges, 2 points, 3)
+    >>> e1 = project(ends, K); e2 = project(ends - [400.0, 300.0, 0], K)   # camera 2: 0.5 m away
+    >>> ans = assess_cuboid_pose(e1, e2, K, K, np.eye(3), noise_px=0.1)
+    >>> bool(np.allclose(ans.R, axes.T, atol=1e-6)), ans.bound95_deg < 5
+    (True, True)
+    """
+    e1, e2 = np.asarray(edges1, dtype=float), np.asarray(edges2, dtype=float)
+    if e1.shape != (3, 2, 2) or e2.shape != (3, 2, 2):
+        raise InputError(f"edges: expected 3 edges (along the cuboid's x, y and z axes) of 2 points in each image, "
+                         f"got shapes {list(e1.shape)} and {list(e2.shape)}")
+    if not (math.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
+    ang = MIN_PLANE_ANGLE_DEG if min_plane_angle_deg is None else float(min_plane_angle_deg)
+
+    def dirs(x):
+        return line_direction(x[:3], x[3:], K1, K2, R12, ang)
+
+    def fun(x):
+        d = dirs(x)
+        return cuboid_rotation(d[0], d[1], d[2])
+
+    x = np.concatenate([e1, e2])
+    d = dirs(x)
+    R = fun(x)
+    std, b95 = _angles(numeric_cov(fun, x, noise_px, "rotation"))
+    warns = [f"the rotation is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
+    return AssessedCuboid(np.asarray(R, dtype=float), np.asarray(d, dtype=float), std, b95, float(noise_px), warns)

@@ -66,13 +66,16 @@ def write_camera_yml(path: str | os.PathLike, camera: Intrinsics | dict | np.nda
 
     Examples
     --------
-    >>> import tempfile, pathlib, cv2
+    >>> import pathlib, tempfile, cv2
     >>> from study import Intrinsics, write_camera_yml, read_camera_yml
-    >>> path = pathlib.Path(tempfile.mkdtemp()) / "camera.yml"
-    >>> _ = write_camera_yml(path, Intrinsics(2499.9, 2364.1, 367.4, 285.2), image_size=(768, 576))
-    >>> cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ).getNode("camera_matrix").mat()[0, 0]
-    np.float64(2499.9)
-    >>> read_camera_yml(path).intrinsics
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = write_camera_yml(pathlib.Path(d) / "camera.yml", Intrinsics(2499.9, 2364.1, 367.4, 285.2),
+    ...                             image_size=(768, 576))
+    ...     fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)    # OpenCV reads it
+    ...     print(fs.getNode("camera_matrix").mat()[0, 0], fs.getNode("image_width").real())
+    ...     fs.release()
+    ...     print(read_camera_yml(path).intrinsics)
+    2499.9 768.0
     Intrinsics(kx=2499.9, ky=2364.1, u0=367.4, v0=285.2)
     """
     import cv2
@@ -128,11 +131,12 @@ def read_camera_yml(path: str | os.PathLike, name: str | None = None) -> CameraF
 
     Examples
     --------
-    >>> import tempfile, pathlib
+    >>> import pathlib, tempfile
     >>> from study import Intrinsics, write_camera_yml, read_camera_yml
-    >>> path = pathlib.Path(tempfile.mkdtemp()) / "camera.yml"
-    >>> _ = write_camera_yml(path, Intrinsics(530.0, 531.0, 320.0, 240.0), [-0.28, 0.1, 0.0, 0.0, 0.0], (640, 480))
-    >>> cam = read_camera_yml(path)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = write_camera_yml(pathlib.Path(d) / "camera.yml", Intrinsics(530.0, 531.0, 320.0, 240.0),
+    ...                             [-0.28, 0.1, 0.0, 0.0, 0.0], (640, 480))
+    ...     cam = read_camera_yml(path)
     >>> cam.image_size, cam.distortion[:2].tolist()
     ((640, 480), [-0.28, 0.1])
     """
