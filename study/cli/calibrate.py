@@ -6,18 +6,19 @@ Input (``-`` reads standard input)::
     {"image_size": [W, H],                       optional (model 1's default principal point, corner checks)
      "views": [{"corners": [[u1, v1], [u2, v2], [u3, v3], [u4, v4]]}, ...]}     corners P1..P4 of Fig. 1
 
-Minimal example (model 4 needs at least 4 views; 5 or more give error bars)::
-
-    {"views": [{"corners": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}, ...]}
+Model 4 needs at least 4 views; 5 or more give error bars. ``render-views``' ``truth.json`` and the output of
+``detect-rectangle IMAGE...`` are read as they are (their views' corners; the other keys they carry, the truth
+among them, are read past and not used), so ``study detect-rectangle views/*.png | study calibrate - --model 4``
+works; a view's ``image`` (or truth.json's ``file``) is echoed in the per-view output. Examples: ``--help``.
 
 Output: one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``, ``K`` (3x3), ``stderr`` and ``ci95`` (95 %
 intervals) per parameter (``null`` for a parameter held fixed: model 1's principal point), ``principal_point`` (how
 it was obtained) and ``principal_point_fixed`` (bool), ``noise_px`` with ``noise_source`` (given, or estimated from
 the residuals) and ``noise_dof``, ``views_used`` (closed form), ``rejected_views`` ``[{"index", "reason"}]`` (views
-used by no estimate: copies, views too small, views without a determined vanishing point, ...), ``views``: for each
-view with a pose, its ``index``, ``R`` and ``t`` (``x_c = R x_w + t``; t in units of the rectangle's half-side a,
-since no metric size is known) and ``rms_px`` (corner reprojection error), ``per_view_rms_px`` (the same list),
-``rectangle_aspect`` (b / a), ``method`` and ``warnings`` (a list of sentences, empty when none). With ``--refine``
+used by no estimate: copies, views too small, views without a determined vanishing point, ...; with ``image``
+when the input names the view's file), with ``--per-view`` ``views``: for each view with a pose, its ``index``
+(``image``), ``rms_px`` (corner reprojection error), ``R`` and ``t`` (``x_c = R x_w + t``; t in units of the
+rectangle's half-side a, since no metric size is known), ``rectangle_aspect`` (b / a), ``method`` and ``warnings`` (a list of sentences, empty when none). With ``--refine``
 the values are the maximum-likelihood ones, ``views_refined`` lists the views of the refinement (never a rejected
 view), ``closed_form`` holds the closed form with its own ``stderr`` / ``ci95``, and ``rms_reprojection_px``,
 ``initial_rms_reprojection_px``, ``rectangle_aspect_stderr``, ``distortion`` (OpenCV's order k1, k2, p1, p2, k3;
@@ -37,10 +38,23 @@ import sys
 
 EPILOG = """input: {"image_size": [W, H], "views": [{"corners": [[u1,v1],[u2,v2],[u3,v3],[u4,v4]]}, ...]}
   corners P1..P4 of Fig. 1: P1 = [a, b, 0], P2 = [-a, b, 0], P3 = [-a, -b, 0], P4 = [a, -b, 0] (counter-clockwise
-  on screen seen from the front); image_size is optional; "-" reads standard input.
-example: {"views": [{"corners": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}, ...]}
+  on screen seen from the front); image_size is optional; "-" reads standard input. render-views' truth.json and
+  detect-rectangle's output are read as they are: their views' corners (the truth they carry is not used).
+examples (six views of a 640x480 camera with kx = ky = 800, u0 = 320, v0 = 240; the views of render-views'
+  example, detected):
+$ study calibrate - --model 4 <<'EOF'
+{"image_size": [640, 480], "views": [
+ {"corners": [[431.1, 363.0], [500.6, 72.6], [313.9, 88.0], [215.6, 341.6]]},
+ {"corners": [[53.8, 300.0], [396.4, 328.5], [558.8, 165.5], [199.3, 52.4]]},
+ {"corners": [[419.5, 407.2], [305.8, 124.1], [137.7, 164.4], [257.6, 407.2]]},
+ {"corners": [[208.4, 377.2], [343.5, 179.8], [258.6, 32.2], [80.8, 219.4]]},
+ {"corners": [[446.3, 65.1], [95.1, 87.3], [98.9, 271.0], [391.6, 227.9]]},
+ {"corners": [[376.2, 27.3], [72.1, 185.9], [191.0, 317.1], [453.6, 192.3]]}]}
+EOF
+$ study detect-rectangle views/view_*.png | study calibrate - --model 4 --per-view --json-indent 2
 output: {"model", "kx", "ky", "u0", "v0", "K", "stderr", "ci95", "noise_px", "noise_source", "views_used",
-  "rejected_views", "views": [{"index", "R", "t", "rms_px"}], "rectangle_aspect", "warnings", ...} (README)"""
+  "rejected_views": [{"index", "image", "reason"}], "rectangle_aspect", "warnings", ...}; with --per-view
+  "views": [{"index", "image", "rms_px", "R", "t"}] (schema: study/schemas/output.schema.json)"""
 
 
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:

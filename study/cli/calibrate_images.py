@@ -5,9 +5,11 @@ four edges (a white sheet, a board or box face; no pattern or size needed) or a 
 in every image, radial distortion from the straightness of those edges and lines (plumb-line; OpenCV's
 model), the closed form (12)-(21) after undistortion, a robust screen of the views and the maximum-likelihood
 refinement. Prints one JSON object: ``image_size``, ``kx, ky, u0, v0``, ``K`` (3x3), ``distortion``
-(OpenCV's k1, k2, p1, p2, k3 about K), ``views_used`` (image file names), ``rejected_views``
-(``[{"image", "reason"}]``), ``per_view_rms_px``, ``rms_reprojection_px``, ``stderr`` (null when the
-refinement did not run or failed: ``refinement`` says why), ``closed_form``, ``dropped_lines`` and ``warnings``
+(OpenCV's k1, k2, p1, p2, k3 about K), ``images`` (the file names, by index), ``views_used`` (indices),
+``rejected_views`` (``[{"index", "image", "reason"}]``), ``rms_reprojection_px``, ``stderr`` and ``ci95`` (as
+``calibrate``: null per parameter when held fixed, all null when the refinement did not run or failed: ``refinement``
+says why), ``noise_px``, ``closed_form``, ``dropped_lines``, with ``--per-view`` ``views`` (``[{"index", "image",
+"rms_px"}]``) and ``warnings``
 (sentences: no refinement, photographs not used, lines dropped, weakly determined parameters; empty when none).
 
 With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
@@ -60,11 +62,14 @@ def _point(text: str) -> tuple[float, float]:
 
 EPILOG = """input: photographs of one camera (PNG, JPEG, ...), each showing the target, as many distinct views as
   the model needs (model 4: four, model 3: three, model 1: one)
-example: study calibrate-images left*.jpg --target chessboard --pattern 9x6 --out cam/
-         study calibrate-images sheet_*.jpg --target rectangle --model 4
-output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "views_used",
-  "rejected_views" [{"image", "reason"}], "per_view_rms_px", "rms_reprojection_px", "stderr", "closed_form",
-  "dropped_lines", "warnings"}; with --out: DIR/camera.yml (cv2.FileStorage), overlays, residuals.png"""
+examples (OpenCV's sample photographs left01.jpg ... left09.jpg, from mvtb-data: a 9x6 chessboard held on a white
+  card; the card's edges as the rectangle, with the distortion of the first run's camera.yml):
+$ study calibrate-images left0*.jpg --target chessboard --pattern 9x6 --out cam
+$ study calibrate-images left0*.jpg --target rectangle --known-distortion cam/camera.yml --per-view
+output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "images", "views_used",
+  "rejected_views" [{"index", "image", "reason"}], "rms_reprojection_px", "stderr", "ci95", "noise_px",
+  "closed_form", "dropped_lines", "warnings"}; with --per-view "views" [{"index", "image", "rms_px"}]; with --out:
+  DIR/camera.yml (cv2.FileStorage; study.read_camera_yml), overlays, residuals.png"""
 
 
 def _warnings(cal, refine_requested: bool) -> list[str]:

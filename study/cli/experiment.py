@@ -30,7 +30,10 @@ import argparse
 
 EPILOG = """input: none (the shipped scene spec scenes/experiment{1,2}.toml), or --spec FILE (TOML, kind experiment1/2)
 output: DIR/trajectory.csv, DIR/summary.json (+ figures with --plot); stdout {"experiment", "converged", "steps",
-  "final_position_error_mm", "final_orientation_error_deg", "out", "files", "warnings"}; progress on stderr"""
+  "final_position_error_mm", "final_orientation_error_deg", "out", "files", "warnings"}; progress on stderr
+examples (the fast analytic observer; drop --observer for the rendered one, the default):
+$ study experiment 1 --observer analytic --seed 3 --out run1
+$ study experiment 2 --observer analytic --plot --quiet --out run2"""
 
 HEADLINE = ("converged", "steps", "final_position_error_mm", "final_orientation_error_deg")
 

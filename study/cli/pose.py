@@ -35,25 +35,50 @@ import argparse
 import sys
 
 CAMERA = '{"kx": 2499.9, "ky": 2364.1, "u0": 367.4, "v0": 285.2}'
+CAMERA2 = '{"kx": 2478.1, "ky": 2352.6, "u0": 374.1, "v0": 261.5}'
+#: The examples' two cameras: the paper's C1 and C2, camera 2 800 mm right of and 250 mm below camera 1, turned
+#: 16.3 deg toward it (R12 maps camera-2 vectors into camera 1).
+R12 = "[[0.96, 0, -0.28], [0, 1, 0], [0.28, 0, 0.96]]"
 EPILOGS = {
     "camera-pose": f"""input: {{"camera1": CAM, "corners1": [[u,v] x 4], "camera2": CAM, "corners2": [[u,v] x 4],
   "rectangle": {{"a": mm, "b": mm}}, "noise_px": S}}   (camera2/corners2, rectangle, noise_px optional)
-  CAM = {{"kx", "ky", "u0", "v0"}} (+ optional "stderr": {{"kx", "ky", "u0", "v0"}}); corners P1..P4 of Fig. 1
-example: {{"camera1": {CAMERA}, "corners1": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}}
+  CAM = {{"kx", "ky", "u0", "v0"}} (+ optional "stderr": {{"kx", "ky", "u0", "v0"}}); corners P1..P4 of Fig. 1,
+  counter-clockwise on screen seen from the front
+example (a 600 x 400 mm rectangle 4.25 m in front of the paper's camera C1):
+$ study camera-pose - <<'EOF'
+{{"camera1": {CAMERA}, "rectangle": {{"a": 300, "b": 200}},
+ "corners1": [[591.8, 261.0], [332.9, 281.9], [245.2, 455.5], [507.3, 451.8]], "noise_px": 0.1}}
+EOF
 output: {{"R1w", "R1w_std_deg", "R1w_bound95_deg", "aspect1", "t1_mm", ..., "R12", "R12_std_deg", "warnings"}}""",
     "line-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "lines": [{{"points1": [[u,v],[u,v]],
-  "points2": [[u,v],[u,v]]}}, ...], "noise_px": S}}
-example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": [[1,0,0],[0,1,0],[0,0,1]],
-  "lines": [{{"points1": [[52, 247], [221, 194]], "points2": [[400, 242], [566, 186]]}}]}}
+  "points2": [[u,v],[u,v]]}}, ...], "noise_px": S}}   (R12 maps camera-2 vectors into camera 1)
+example (two edges of a box 3 m in front of camera 1, camera 2 0.8 m to its right):
+$ study line-pose - <<'EOF'
+{{"camera1": {CAMERA}, "camera2": {CAMERA2},
+ "R12": {R12}, "noise_px": 0.1,
+ "lines": [{{"points1": [[325.7, 285.2], [486.4, 285.2]], "points2": [[393.2, 72.9], [573.5, 78.0]]}},
+           {{"points1": [[325.7, 285.2], [325.7, 482.2]], "points2": [[393.2, 72.9], [393.2, 261.5]]}}]}}
+EOF
 output: {{"directions_c1": [[x,y,z] or null], "status": ["ok" or reason], "std_deg", "bound95_deg",
   "plane_angle_deg", "warnings"}}""",
     "plane-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "points1": [[u,v] x k], "points2": [[u,v] x k]}}
-example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": [[1,0,0],[0,1,0],[0,0,1]],
-  "points1": [[100, 100], [300, 120], [150, 300]], "points2": [[420, 110], [610, 150], [470, 320]]}}
+example (three corners of a box's face, the cameras of line-pose's example):
+$ study plane-pose - <<'EOF'
+{{"camera1": {CAMERA}, "camera2": {CAMERA2},
+ "R12": {R12}, "noise_px": 0.1,
+ "points1": [[325.7, 285.2], [486.4, 285.2], [325.7, 482.2]], "points2": [[393.2, 72.9], [573.5, 78.0], [393.2, 261.5]]}}
+EOF
 output: {{"normal_c1": [x,y,z], "std_deg", "bound95_deg", "warnings"}}""",
     "cuboid-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "edges": [{{"points1": [[u,v],[u,v]],
   "points2": [[u,v],[u,v]]}} x 3]}}  (edges along the cuboid's x, y, z axes, right-handed)
-example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": 3x3, "edges": [{{...}}, {{...}}, {{...}}]}}
+example (the box of line-pose's example, its three edges from one corner):
+$ study cuboid-pose - <<'EOF'
+{{"camera1": {CAMERA}, "camera2": {CAMERA2},
+ "R12": {R12}, "noise_px": 0.1,
+ "edges": [{{"points1": [[325.7, 285.2], [486.4, 285.2]], "points2": [[393.2, 72.9], [573.5, 78.0]]}},
+           {{"points1": [[325.7, 285.2], [325.7, 482.2]], "points2": [[393.2, 72.9], [393.2, 261.5]]}},
+           {{"points1": [[325.7, 285.2], [211.2, 285.2]], "points2": [[393.2, 72.9], [326.8, 86.0]]}}]}}
+EOF
 output: {{"R_c1": 3x3, "std_deg", "bound95_deg", "directions_c1", "warnings"}}""",
 }
 

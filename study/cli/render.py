@@ -1,4 +1,4 @@
-"""``study render-views SPEC.json --out DIR`` and ``study detect-rectangle IMAGE.png``.
+"""``study render-views SPEC.json --out DIR`` and ``study detect-rectangle IMAGE...``.
 
 render-views reads ``{"image_size": [W, H], "camera": {"kx", "ky", "u0", "v0"}, "rectangle": {"a", "b"},
 "poses": [{"R": 3x3, "t": [x, y, z]}, ...]}`` (``x_c = R x_w + t``, paper camera frame, rectangle corners
@@ -11,13 +11,15 @@ input (exit 2), as is an ``--out`` that is empty, a file, a folder of other file
 shows the rectangle's back (no P1 marker visible) is flagged ``front_facing: false`` in ``truth.json`` and warned
 about.
 
-detect-rectangle reads an image (8- or 16-bit, grey or colour) and prints ``{"corners": [[u, v] x 4], "warnings":
-[]}`` in the order P1..P4. With ``--photo`` it reads a photograph (PNG or JPEG; a white sheet, a board or a box
+detect-rectangle reads images (8- or 16-bit, grey or colour) and prints one object ``{"image_size", "views":
+[{"index", "image", "corners": [[u, v] x 4]}], "rejected_views", "warnings"}`` (corners in the order P1..P4), which
+``study calibrate -`` reads: ``study detect-rectangle views/*.png | study calibrate - --model 4``. An image without a
+rectangle is a rejected view with the reason (with one image, or none found in any, exit 2). With ``--photo`` it reads photographs (PNG or JPEG; a white sheet, a board or a box
 face; clutter, uneven light, a covered corner or a side cut by the image border) with the real-photograph
 detector of ``calibrate-images`` (:func:`study.world.photo.detect_photo_rectangle`): every side is fitted to
 sub-pixel edge points along its visible straight part, the corners are the intersections of the fitted lines (in
 the image or not), ordered by the stated convention (P1 the corner with the smallest u + v, P1..P4
-counter-clockwise on screen), and the output adds ``image_size``, ``in_image``, ``line_rms_px`` and
+counter-clockwise on screen), and every view adds ``in_image``, ``line_rms_px`` and
 ``visible_fraction`` per side (P1P2, P2P3, P3P4, P4P1), with warnings for a corner outside the image or a side
 mostly covered.
 """
@@ -31,14 +33,26 @@ from study.errors import InputError
 EPILOGS = {
     "render-views": """input: {"image_size": [W, H], "camera": {"kx", "ky", "u0", "v0"}, "rectangle": {"a": mm, "b": mm},
   "poses": [{"R": 3x3, "t": [x, y, z]}, ...]}   (x_c = R x_w + t; "-" reads stdin)
-example: {"image_size": [768, 576], "camera": {"kx": 2499.9, "ky": 2364.1, "u0": 367.4, "v0": 285.2},
-  "rectangle": {"a": 300, "b": 200}, "poses": [{"R": [[1,0,0],[0,-1,0],[0,0,-1]], "t": [0, 0, 4000]}]}
-output: DIR/view_000.png ..., DIR/truth.json; stdout {"out", "views", "files", "front_facing", "warnings"}""",
-    "detect-rectangle": """input: an image file (PNG, 8- or 16-bit, grey or colour) with one bright rectangle and its P1 marker;
-  with --photo: a photograph (PNG or JPEG) of a sheet, board or box face, no marker needed
-output: {"corners": [[u, v] x 4] (P1..P4), "warnings": []}; with --photo also "image_size", "in_image",
-  "line_rms_px", "visible_fraction" (per side P1P2, P2P3, P3P4, P4P1)
-example: study detect-rectangle --photo left01.jpg""",
+example (four views of a 600 x 400 mm rectangle 4 m in front of the paper's camera C1, tilted and turned):
+$ study render-views - --out views <<'EOF'
+{"image_size": [768, 576], "camera": {"kx": 2499.9, "ky": 2364.1, "u0": 367.4, "v0": 285.2},
+ "rectangle": {"a": 300, "b": 200}, "poses": [
+  {"R": [[0.6, -0.8, 0], [-0.64, -0.48, 0.6], [-0.48, -0.36, -0.8]], "t": [0, 0, 4000]},
+  {"R": [[0.8, -0.6, 0], [-0.48, -0.64, -0.6], [0.36, 0.48, -0.8]], "t": [0, 0, 4000]},
+  {"R": [[0.8, 0.6, 0], [0.36, -0.48, 0.8], [0.48, -0.64, -0.6]], "t": [0, 0, 4000]},
+  {"R": [[-0.6, -0.8, 0], [-0.64, 0.48, 0.6], [-0.48, 0.36, -0.8]], "t": [0, 0, 4000]}]}
+EOF
+$ study calibrate views/truth.json --model 4
+output: DIR/view_000.png ..., DIR/truth.json (calibrate reads it: the exact corners); stdout {"out",
+  "views": [{"index", "image", "front_facing"}], "files", "warnings"}""",
+    "detect-rectangle": """input: image files (PNG, 8- or 16-bit, grey or colour), each with one bright rectangle and its P1 marker
+  ("-": one image on stdin); with --photo: photographs (PNG or JPEG) of a sheet, board or box face, no marker
+output: one object {"image_size", "views": [{"index", "image", "corners": [[u, v] x 4] (P1..P4)}],
+  "rejected_views": [{"index", "image", "reason"}], "warnings"}: calibrate reads it; with --photo every view adds
+  "in_image", "line_rms_px", "visible_fraction" (per side P1P2, P2P3, P3P4, P4P1)
+examples (the views of render-views' example; OpenCV's sample photograph left01.jpg, from mvtb-data):
+$ study detect-rectangle views/view_*.png | study calibrate - --model 4
+$ study detect-rectangle --photo left01.jpg""",
 }
 
 
