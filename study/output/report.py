@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import study
 from study.errors import InputError
 from study.io import read_toml, write_text
 from study.output.claims import (BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
@@ -467,7 +468,8 @@ def tables_markdown(inp: ReportInputs, judgements: list[Judgement]) -> str:
 # ------------------------------------------------------------------------------------------------ first page
 def environment_markdown(inp: ReportInputs) -> str:
     py, pkgs = read_lock(inp.path(inp.lock))
-    out = []
+    out = [f"Produced by `study` {study.__version__} (the package's version, as `study --version` prints it; "
+           f"[`CHANGELOG.md`]({_rel('CHANGELOG.md', inp)}) lists what changed)."]
     if pkgs:
         out.append(f"The environment is pinned by [`{inp.lock}`]({_rel(inp.lock, inp)}) (exact versions and sha256 hashes "
                    f"of every distribution; `make reproduce` and `make test` install it with `pip --require-hashes`, "

@@ -104,3 +104,19 @@ def test_render_views_writes_nothing_outside_out(installed, tmp_path):
     assert p.returncode == 0, p.stderr
     exact = project_world(rectangle_corners(300.0, 200.0), R, t, C1)
     assert np.abs(np.array(json.loads(p.stdout)["views"][0]["corners"]) - exact).max() < 0.1
+
+
+def test_one_version_from_the_metadata_and_the_schema_ships(installed, tmp_path):
+    """``study --version``, ``study.__version__`` and the installed metadata all say pyproject.toml's version; the
+    output schema is package data."""
+    import tomllib
+
+    want = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["version"]
+    p = _run(installed, tmp_path, "--version")
+    assert p.returncode == 0 and p.stdout.strip() == f"study {want}", p.stdout
+    code = ("import importlib.metadata as m, study, pathlib; print(m.version('study'), study.__version__, "
+            "(pathlib.Path(study.__file__).parent / 'schemas' / 'output.schema.json').is_file())")
+    env = dict(os.environ, PYTHONPATH=str(installed))
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == [want, want, "True"]
