@@ -101,10 +101,11 @@ def workdir(tmp_path_factory) -> Path:
     for k in range(1, 10):
         shutil.copy(image_dir() / f"left0{k}.jpg", work)
     shutil.copytree(ROOT / "examples", work / "examples")
-    shim = work / ".bin" / "study"
-    shim.parent.mkdir()
-    shim.write_text(f'#!/bin/sh\nexec "{sys.executable}" -m study "$@"\n')
-    shim.chmod(0o755)
+    (work / ".bin").mkdir()
+    for name, cmd in (("study", f'"{sys.executable}" -m study'), ("python", f'"{sys.executable}"')):
+        shim = work / ".bin" / name
+        shim.write_text(f'#!/bin/sh\nexec {cmd} "$@"\n')
+        shim.chmod(0o755)
     return work
 
 
@@ -117,8 +118,10 @@ def _run(snippet: str, work: Path) -> subprocess.CompletedProcess:
 
 def _check(snippet: str, p: subprocess.CompletedProcess, check_output) -> None:
     assert p.returncode == 0, f"{snippet[:120]}\n-> exit {p.returncode}: {p.stderr[-800:]}"
-    last = re.findall(r"\bstudy ([a-z-]+)", snippet)[-1]
-    obj = check_output(last, p.stdout, compact="--json-indent" not in snippet)
+    commands = re.findall(r"\bstudy ([a-z-]+)", snippet)
+    if not commands:  # a library script (python examples/...): tests/test_examples.py checks its answers
+        return
+    obj = check_output(commands[-1], p.stdout, compact="--json-indent" not in snippet)
     assert not any("clockwise" in w for w in obj.get("warnings", [])), obj["warnings"]
 
 
