@@ -593,6 +593,14 @@ def calibrate(corners: np.ndarray, model: int, principal_point=None, image_size=
     References
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. III, eqs. (4)-(21).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, calibrate, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=4, seed=0)   # exact corners, 4 views
+    >>> bool(np.allclose(calibrate(v.corners, 4).array, [2499.9, 2364.1, 367.4, 285.2]))
+    True
     """
     model = check_model(model)
     c = check_corners(corners)

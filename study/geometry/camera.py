@@ -23,7 +23,15 @@ ArrayLike = np.ndarray | list | tuple
 
 @dataclass(frozen=True)
 class Intrinsics:
-    """Intrinsic parameters of model (1): magnifications ``kx, ky`` (px) and principal point ``u0, v0``."""
+    """Intrinsic parameters of model (1): magnifications ``kx, ky`` (px) and principal point ``u0, v0``.
+
+    Examples
+    --------
+    >>> from study import Intrinsics
+    >>> K = Intrinsics(kx=2499.9, ky=2364.1, u0=367.4, v0=285.2)   # the paper's camera C1 (Sec. VI-A)
+    >>> K.matrix.tolist()
+    [[2499.9, 0.0, 367.4], [0.0, 2364.1, 285.2], [0.0, 0.0, 1.0]]
+    """
 
     kx: float
     ky: float
@@ -184,6 +192,14 @@ class Camera:
     OpenCV-compatible 3x3 matrix ``[[kx, 0, u0], [0, ky, v0], [0, 0, 1]]`` (pixel centres at integers), ``R``
     (3, 3) the world axes written in the camera frame (columns), ``t`` (3,) the world origin in the camera
     frame, ``image_size`` ``(W, H)`` in pixels.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Camera, Intrinsics
+    >>> cam = Camera("C1", Intrinsics(2499.9, 2364.1, 367.4, 285.2), np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, 4000.0])
+    >>> cam.project([[0.0, 0.0, 0.0], [400.0, 0.0, 0.0]]).tolist()   # the world origin and a point 0.4 m along X
+    [[367.4, 285.2], [617.39, 285.2]]
     """
 
     name: str

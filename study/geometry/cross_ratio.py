@@ -111,6 +111,14 @@ def cross_ratio_distance(d_em_prev: ArrayLike, d_em: ArrayLike, r_prev: ArrayLik
     References
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. V-B, eqs. (43)-(44).
+
+    Examples
+    --------
+    >>> from study import cross_ratio_distance
+    >>> u = lambda x: 1000 * x / (x + 500)   # a 1-D perspective image of the tool's line; target at x = 100 mm
+    >>> r_prev, r, r_de = u(10) - u(0), u(20) - u(10), u(100) - u(20)   # tool at 0, 10, 20 mm
+    >>> round(float(cross_ratio_distance(10.0, 10.0, r_prev, r, r_de)), 6)
+    80.0
     """
     d, ok = cross_ratio_solve(d_em_prev, d_em, r_prev, r, r_de)
     if not np.all(ok):

@@ -175,6 +175,16 @@ def rotation_from_parallels(lines_x: ArrayLike, lines_y: ArrayLike, K: Intrinsic
     References
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. IV-A, eqs. (27)-(29).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, rotation_from_parallels, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=1, seed=2)
+    >>> P1, P2, P3, P4 = v.exact[0]                        # world +X runs P2->P1, P3->P4; +Y runs P4->P1, P3->P2
+    >>> R = rotation_from_parallels([[P2, P1], [P3, P4]], [[P4, P1], [P3, P2]], v.camera)
+    >>> bool(np.allclose(R, v.R[0]))
+    True
     """
     n = direction_from_parallels(lines_x, K, method, "lines_x")
     o = direction_from_parallels(lines_y, K, method, "lines_y")
@@ -201,6 +211,32 @@ def rotation_from_rectangle(corners: ArrayLike, K: Intrinsics | ArrayLike,
 
     P1..P4 = [a,b,0], [-a,b,0], [-a,-b,0], [a,-b,0]: world +X runs P2->P1 and P3->P4, +Y runs P4->P1 and
     P3->P2. For corners from ``project_world(rectangle_corners(a, b), R, t, K)`` this returns ``R``.
+
+    Parameters
+    ----------
+    corners : (..., 4, 2) array
+        The rectangle's image corners P1..P4 of Fig. 1 (pixels).
+    K : Intrinsics or (..., 4) array
+        The camera's ``[kx, ky, u0, v0]``.
+    method : {"svd", "paper"}
+        As :func:`rotation_from_parallels`.
+
+    Returns
+    -------
+    (..., 3, 3) array
+        ``R_cw``: the columns are the rectangle's axes n, o, a in the camera frame.
+
+    References
+    ----------
+    Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. IV-A, eqs. (27)-(29) with the rectangle of Fig. 1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, rotation_from_rectangle, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=3, seed=2)
+    >>> bool(np.allclose(rotation_from_rectangle(v.exact, v.camera), v.R))
+    True
     """
     lx, ly = rectangle_lines(corners)
     return rotation_from_parallels(lx, ly, K, method)
@@ -222,6 +258,15 @@ def relative_rotation(R_1w: ArrayLike, R_2w: ArrayLike) -> np.ndarray:
     References
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. IV-A.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, relative_rotation, rotation_from_rectangle, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=2, seed=2)   # one rectangle, two views
+    >>> R1w, R2w = rotation_from_rectangle(v.exact, v.camera)
+    >>> bool(np.allclose(relative_rotation(R1w, R2w), v.R[0] @ v.R[1].T))
+    True
     """
     A = check_rotation(_points(R_1w, "R_1w", (3, 3)), "R_1w")
     B = check_rotation(_points(R_2w, "R_2w", (3, 3)), "R_2w")
@@ -302,6 +347,16 @@ def line_direction(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | Arra
     References
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. IV-B, eqs. (30)-(35).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import Intrinsics, line_direction, relative_rotation, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=2, seed=1)   # two cameras, one rectangle
+    >>> side1, side2 = v.exact[0][[1, 0]], v.exact[1][[1, 0]]     # its side P2 -> P1 (world +X) in each image
+    >>> d = line_direction(side1, side2, v.camera, v.camera, relative_rotation(v.R[0], v.R[1]))
+    >>> bool(np.allclose(d, v.R[0][:, 0]))                        # world X in camera 1
+    True
     """
     if not (np.isfinite(min_plane_angle_deg) and 0 <= min_plane_angle_deg < 90):
         raise InputError(f"min_plane_angle_deg: expected a number in [0, 90), got {min_plane_angle_deg!r}")
@@ -349,6 +404,12 @@ def plane_normal(directions: ArrayLike) -> np.ndarray:
     References
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. IV-B2.
+
+    Examples
+    --------
+    >>> from study import plane_normal
+    >>> plane_normal([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]).tolist()
+    [0.0, 0.0, 1.0]
     """
     d = _points(directions, "directions", (3,))
     if d.ndim != 2 or d.shape[0] < 2:
@@ -414,6 +475,14 @@ def cuboid_rotation(d1: ArrayLike, d2: ArrayLike, d3: ArrayLike) -> np.ndarray:
     References
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. IV-B2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import cuboid_rotation
+    >>> R = cuboid_rotation([0.8, 0.0, 0.6], [0.0, 1.0, 0.0], [-0.6, 0.01, 0.8])   # measured, not quite orthogonal
+    >>> bool(np.allclose(R.T @ R, np.eye(3))), round(float(np.linalg.det(R)), 12)
+    (True, 1.0)
     """
     D = np.stack([_points(d, f"d{i + 1}", (3,)) for i, d in enumerate((d1, d2, d3))], axis=-1)
     nrm = np.linalg.norm(D, axis=-2)

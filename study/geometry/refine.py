@@ -1499,6 +1499,14 @@ def refine(corners: np.ndarray, initial: CalibrationResult | Intrinsics | np.nda
     Marquardt's method", IMM-REP-1999-05 (the damping update); Golub, Pereyra, "Separable nonlinear least
     squares", Inverse Problems 19, 2003 (variable projection); Devernay, Faugeras, "Straight lines have to be
     straight", MVA 13, 2001 (plumb-line distortion).
+
+    Examples
+    --------
+    >>> from study import Intrinsics, calibrate, refine, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=8, seed=1, noise_px=0.2)
+    >>> r = refine(v.corners, calibrate(v.corners, 4), 4)
+    >>> bool(abs(r.intrinsics.kx - 2499.9) < 3 * r.stderr["kx"]), bool(r.stderr["kx"] < 0.01 * 2499.9)
+    (True, True)
     """
     model = check_model(model)
     c = _check_corners(corners, 3)
@@ -1794,6 +1802,14 @@ def cramer_rao_bound(K: Intrinsics | np.ndarray, R: np.ndarray, t: np.ndarray, a
     ----------
     Kay, *Fundamentals of Statistical Signal Processing: Estimation Theory*, 1993, ch. 3 (the bound);
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, eqs. (1)-(3) (the measurement model).
+
+    Examples
+    --------
+    >>> from study import Intrinsics, cramer_rao_bound, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=12, seed=1)
+    >>> crb = cramer_rao_bound(v.camera, v.R, v.t, v.a, v.b, sigma_px=0.2)   # standard deviations (px)
+    >>> bool(0 < crb["kx"] < 0.01 * 2499.9), bool(0 < crb["u0"] < 20)
+    (True, True)
     """
     model = check_model(model)
     k4 = _as_k4(K, "K")

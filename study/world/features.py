@@ -663,6 +663,16 @@ def detect_rectangle(rgb: np.ndarray, color: Sequence[float] | None = None, *, m
     ----------
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, Sec. VI-A ("the Hough transform and least square method");
     :func:`detect_quad_edges` describes the pipeline.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from study import detect_rectangle
+    >>> from study.world.drawn import draw_quad          # an exactly drawn test image
+    >>> C = [[100.3, 80.7], [110.9, 300.2], [420.6, 330.4], [400.1, 60.8]]
+    >>> img = np.repeat(draw_quad((480, 400), C, inside=220, outside=60, seed=1)[..., None], 3, axis=2)
+    >>> bool(np.abs(detect_rectangle(img, marker=False) - C).max() < 0.1)
+    True
     """
     return detect_quad_edges(rgb, color, marker=marker, tol=tol, name=name)["corners"]
 
