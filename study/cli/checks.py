@@ -117,19 +117,6 @@ def output_dir(path: str | os.PathLike, flag: str = "--out", create: bool = True
 JSON_INDENT: int | None = None
 
 
-def json_indent(text: str) -> int:
-    """``--json-indent N``: 0..16 spaces."""
-    import argparse
-
-    try:
-        n = int(text)
-    except ValueError:
-        n = -1
-    if not 0 <= n <= 16:
-        raise argparse.ArgumentTypeError(f"expected a number of spaces 0..16, got {text!r}")
-    return n
-
-
 def emit(obj: Any, what: str) -> str:
     """JSON text of a command's result (one line, or indented by :data:`JSON_INDENT`); a non-finite number in it is
     degenerate input, not NaN on stdout."""

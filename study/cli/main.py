@@ -40,6 +40,17 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
+def _json_indent(text: str) -> int:
+    """``--json-indent N``: 0..16 spaces (:data:`study.cli.checks.JSON_INDENT`)."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if not 0 <= n <= 16:
+        raise argparse.ArgumentTypeError(f"expected a number of spaces 0..16, got {text!r}")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     from study import __version__
 
@@ -57,9 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue
         mod.add_arguments(name, p)
-        from study.cli.checks import json_indent
-
-        p.add_argument("--json-indent", type=json_indent, default=None, metavar="N",
+        p.add_argument("--json-indent", type=_json_indent, default=None, metavar="N",
                        help="indent the printed JSON by N spaces (default: one compact line)")
     return parser
 
