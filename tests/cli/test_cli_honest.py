@@ -199,9 +199,9 @@ def test_version_and_help_with_schema():
                 "detect-rectangle", "experiment"):
         h = study(cmd, "--help").stdout
         assert h.startswith(f"usage: study {cmd}") and "input:" in h and "output:" in h, cmd
+        assert f"$ study {cmd}" in h, cmd  # examples that run as printed: tests/cli/test_help_examples.py
         if cmd not in ("detect-rectangle", "experiment"):
-            ex = h.split("example:", 1)[1].split("output:")[0]
-            assert "{" in ex, cmd
+            assert "<<'EOF'\n{" in h, cmd
 
 
 def test_render_spec_reading(tmp_path):

@@ -22,7 +22,7 @@ def installed(tmp_path_factory) -> Path:
     """A regular (non-editable) install of the package into a fresh folder, as ``pip install .`` makes it."""
     target = tmp_path_factory.mktemp("site")
     build = tmp_path_factory.mktemp("src")
-    for item in ("pyproject.toml", "README.md", "study", "scenes"):
+    for item in ("pyproject.toml", "README.md", "LICENSE", "study", "scenes"):
         src = ROOT / item
         (shutil.copytree if src.is_dir() else shutil.copy2)(src, build / item)
     p = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
