@@ -6,18 +6,19 @@ Input (``-`` reads standard input)::
     {"image_size": [W, H],                       optional (model 1's default principal point, corner checks)
      "views": [{"corners": [[u1, v1], [u2, v2], [u3, v3], [u4, v4]]}, ...]}     corners P1..P4 of Fig. 1
 
-Minimal example (model 4 needs at least 4 views; 5 or more give error bars)::
-
-    {"views": [{"corners": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}, ...]}
+Model 4 needs at least 4 views; 5 or more give error bars. ``render-views``' ``truth.json`` and the output of
+``detect-rectangle IMAGE...`` are read as they are (their views' corners; the other keys they carry, the truth
+among them, are read past and not used), so ``study detect-rectangle views/*.png | study calibrate - --model 4``
+works; a view's ``image`` (or truth.json's ``file``) is echoed in the per-view output. Examples: ``--help``.
 
 Output: one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``, ``K`` (3x3), ``stderr`` and ``ci95`` (95 %
 intervals) per parameter (``null`` for a parameter held fixed: model 1's principal point), ``principal_point`` (how
 it was obtained) and ``principal_point_fixed`` (bool), ``noise_px`` with ``noise_source`` (given, or estimated from
 the residuals) and ``noise_dof``, ``views_used`` (closed form), ``rejected_views`` ``[{"index", "reason"}]`` (views
-used by no estimate: copies, views too small, views without a determined vanishing point, ...), ``views``: for each
-view with a pose, its ``index``, ``R`` and ``t`` (``x_c = R x_w + t``; t in units of the rectangle's half-side a,
-since no metric size is known) and ``rms_px`` (corner reprojection error), ``per_view_rms_px`` (the same list),
-``rectangle_aspect`` (b / a), ``method`` and ``warnings`` (a list of sentences, empty when none). With ``--refine``
+used by no estimate: copies, views too small, views without a determined vanishing point, ...; with ``image``
+when the input names the view's file), with ``--per-view`` ``views``: for each view with a pose, its ``index``
+(``image``), ``rms_px`` (corner reprojection error), ``R`` and ``t`` (``x_c = R x_w + t``; t in units of the
+rectangle's half-side a, since no metric size is known), ``rectangle_aspect`` (b / a), ``method`` and ``warnings`` (a list of sentences, empty when none). With ``--refine``
 the values are the maximum-likelihood ones, ``views_refined`` lists the views of the refinement (never a rejected
 view), ``closed_form`` holds the closed form with its own ``stderr`` / ``ci95``, and ``rms_reprojection_px``,
 ``initial_rms_reprojection_px``, ``rectangle_aspect_stderr``, ``distortion`` (OpenCV's order k1, k2, p1, p2, k3;
@@ -37,10 +38,23 @@ import sys
 
 EPILOG = """input: {"image_size": [W, H], "views": [{"corners": [[u1,v1],[u2,v2],[u3,v3],[u4,v4]]}, ...]}
   corners P1..P4 of Fig. 1: P1 = [a, b, 0], P2 = [-a, b, 0], P3 = [-a, -b, 0], P4 = [a, -b, 0] (counter-clockwise
-  on screen seen from the front); image_size is optional; "-" reads standard input.
-example: {"views": [{"corners": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}, ...]}
+  on screen seen from the front); image_size is optional; "-" reads standard input. render-views' truth.json and
+  detect-rectangle's output are read as they are: their views' corners (the truth they carry is not used).
+examples (six views of a 640x480 camera with kx = ky = 800, u0 = 320, v0 = 240; the views of render-views'
+  example, detected):
+$ study calibrate - --model 4 <<'EOF'
+{"image_size": [640, 480], "views": [
+ {"corners": [[431.1, 363.0], [500.6, 72.6], [313.9, 88.0], [215.6, 341.6]]},
+ {"corners": [[53.8, 300.0], [396.4, 328.5], [558.8, 165.5], [199.3, 52.4]]},
+ {"corners": [[419.5, 407.2], [305.8, 124.1], [137.7, 164.4], [257.6, 407.2]]},
+ {"corners": [[208.4, 377.2], [343.5, 179.8], [258.6, 32.2], [80.8, 219.4]]},
+ {"corners": [[446.3, 65.1], [95.1, 87.3], [98.9, 271.0], [391.6, 227.9]]},
+ {"corners": [[376.2, 27.3], [72.1, 185.9], [191.0, 317.1], [453.6, 192.3]]}]}
+EOF
+$ study detect-rectangle views/view_*.png | study calibrate - --model 4 --per-view --json-indent 2
 output: {"model", "kx", "ky", "u0", "v0", "K", "stderr", "ci95", "noise_px", "noise_source", "views_used",
-  "rejected_views", "views": [{"index", "R", "t", "rms_px"}], "rectangle_aspect", "warnings", ...} (README)"""
+  "rejected_views": [{"index", "image", "reason"}], "rectangle_aspect", "warnings", ...}; with --per-view
+  "views": [{"index", "image", "rms_px", "R", "t"}] (schema: study/schemas/output.schema.json)"""
 
 
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
@@ -56,6 +70,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="maximum-likelihood refinement of the closed form, with standard errors")
     parser.add_argument("--distortion", choices=("none", "k1", "k1k2"), default="none",
                         help="with --refine: radial lens distortion estimated jointly (OpenCV's k1, or k1 and k2)")
+    parser.add_argument("--per-view", action="store_true",
+                        help="add 'views': per view its index (and image), corner reprojection rms_px, pose R and t")
 
 
 def _parse_pp(text: str):
@@ -73,7 +89,17 @@ def _parse_pp(text: str):
     return vals
 
 
+#: Keys of a view that ``calibrate`` reads past: what ``render-views``' truth.json and ``detect-rectangle`` write
+#: beside the corners (the truth is not used: the answer rests on the corners alone).
+VIEW_KEYS = ("corners", "index", "image", "file", "R", "t", "in_image", "front_facing", "line_rms_px",
+             "visible_fraction")
+#: Top-level keys read past likewise (truth.json's camera and rectangle, detect-rectangle's rejected views).
+DOC_KEYS = ("image_size", "views", "camera", "rectangle", "corners_w", "marker", "convention", "rejected_views",
+            "warnings")
+
+
 def _read_views(path: str):
+    """(corners (n, 4, 2), image size or None, the image name of each view or None)."""
     import numpy as np
 
     from study.cli.checks import check_near_image, check_quad, known_keys
@@ -85,13 +111,19 @@ def _read_views(path: str):
     if not isinstance(doc, dict):
         raise InputError(f"{name}: expected a JSON object with 'views'")
     views = field(doc, "views", name)
-    known_keys(doc, ("image_size", "views"), name)
+    known_keys(doc, DOC_KEYS, name)
     if not isinstance(views, list) or not views:
         raise InputError(f"{name}: 'views' must be a non-empty list")
     corners = np.stack([as_points(field(v, "corners", f"{name}: views[{i}]"), f"{name}: views[{i}].corners", (4, 2))
                         for i, v in enumerate(views)])
     for i, v in enumerate(views):
-        known_keys(v, ("corners",), f"{name}: views[{i}]")
+        known_keys(v, VIEW_KEYS, f"{name}: views[{i}]")
+    images = []
+    for i, v in enumerate(views):
+        img = v.get("image", v.get("file"))
+        if img is not None and not isinstance(img, str):
+            raise InputError(f"{name}: views[{i}].image: expected a file name, got {img!r}")
+        images.append(img)
     for i, c in enumerate(corners):
         check_quad(c, f"{name}: views[{i}].corners")
     size = None
@@ -100,7 +132,7 @@ def _read_views(path: str):
         for i, c in enumerate(corners):
             check_near_image(c, (W, H), f"{name}: views[{i}].corners")
         size = [float(W), float(H)]
-    return corners, size
+    return corners, size, images
 
 
 def _named(fn, path: str):
@@ -137,7 +169,11 @@ def run(args: argparse.Namespace) -> int:
     from study.geometry.assessed import assess_calibration
     from study.io import shown
 
-    corners, size = _read_views(args.views)
+    corners, size, images = _read_views(args.views)
+
+    def view(i: int, **fields) -> dict:
+        return {"index": int(i), **({"image": images[i]} if images[i] is not None else {}), **fields}
+
     if args.noise_px is not None and not (math.isfinite(args.noise_px) and args.noise_px >= 0):
         raise InputError(f"--noise-px: expected a non-negative number of pixels, got {args.noise_px}")
     pp = None
@@ -166,9 +202,9 @@ def run(args: argparse.Namespace) -> int:
                  "noise_source": a.noise_source if a.noise_source != "estimated" else "estimated from the residuals",
                  "noise_dof": a.noise_dof if math.isfinite(a.noise_dof) else None,
                  "views_used": a.views_used,
-                 "rejected_views": [{"index": i, "reason": r} for i, r in a.rejected_views]}
+                 "rejected_views": [view(i, reason=r) for i, r in a.rejected_views]}
     if a.closed_form_excluded:
-        out["closed_form_excluded"] = [{"index": i, "reason": r} for i, r in a.closed_form_excluded]
+        out["closed_form_excluded"] = [view(i, reason=r) for i, r in a.closed_form_excluded]
     out["method"] = "closed form (Sec. III)"
     if a.refined is not None:
         ref = a.refined
@@ -180,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
         cse, cci = _intervals(cfu.values, cfu.stderr, cfu.ci95, cfu.fixed)
         out["closed_form"] = {"kx": float(cfu.values[0]), "ky": float(cfu.values[1]), "u0": float(cfu.values[2]),
                               "v0": float(cfu.values[3]), "stderr": cse, "ci95": cci}
-        out["refinement_rejected_views"] = [{"index": i, "reason": r} for i, r in a.refinement_rejected_views]
+        out["refinement_rejected_views"] = [view(i, reason=r) for i, r in a.refinement_rejected_views]
         out["distortion"] = [float(x) for x in (a.distortion if a.distortion is not None else np.zeros(5))]
         for k in ("k1", "k2"):
             if k in ref.stderr:
@@ -188,10 +224,10 @@ def run(args: argparse.Namespace) -> int:
     out["rectangle_aspect"] = float(a.aspect)
     if math.isfinite(a.aspect_stderr):
         out["rectangle_aspect_stderr"] = float(a.aspect_stderr)
-    out["t_units"] = "half-side a of the rectangle (no metric size is known)"
-    out["views"] = [{"index": int(i), "R": np.asarray(a.R[k]).tolist(), "t": np.asarray(a.t[k]).tolist(),
-                     "rms_px": float(a.per_view_rms_px[k])} for k, i in enumerate(a.pose_views)]
-    out["per_view_rms_px"] = [float(x) for x in a.per_view_rms_px]
+    if args.per_view:
+        out["t_units"] = "half-side a of the rectangle (no metric size is known)"
+        out["views"] = [view(i, rms_px=float(a.per_view_rms_px[k]), R=np.asarray(a.R[k]).tolist(),
+                             t=np.asarray(a.t[k]).tolist()) for k, i in enumerate(a.pose_views)]
     out["warnings"] = a.warnings
     sys.stdout.write(emit(out, shown(args.views)))
     return 0

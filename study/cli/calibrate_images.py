@@ -5,9 +5,11 @@ four edges (a white sheet, a board or box face; no pattern or size needed) or a 
 in every image, radial distortion from the straightness of those edges and lines (plumb-line; OpenCV's
 model), the closed form (12)-(21) after undistortion, a robust screen of the views and the maximum-likelihood
 refinement. Prints one JSON object: ``image_size``, ``kx, ky, u0, v0``, ``K`` (3x3), ``distortion``
-(OpenCV's k1, k2, p1, p2, k3 about K), ``views_used`` (image file names), ``rejected_views``
-(``[{"image", "reason"}]``), ``per_view_rms_px``, ``rms_reprojection_px``, ``stderr`` (null when the
-refinement did not run or failed: ``refinement`` says why), ``closed_form``, ``dropped_lines`` and ``warnings``
+(OpenCV's k1, k2, p1, p2, k3 about K), ``images`` (the file names, by index), ``views_used`` (indices),
+``rejected_views`` (``[{"index", "image", "reason"}]``), ``rms_reprojection_px``, ``stderr`` and ``ci95`` (as
+``calibrate``: null per parameter when held fixed, all null when the refinement did not run or failed: ``refinement``
+says why), ``noise_px``, ``closed_form``, ``dropped_lines``, with ``--per-view`` ``views`` (``[{"index", "image",
+"rms_px"}]``) and ``warnings``
 (sentences: no refinement, photographs not used, lines dropped, weakly determined parameters; empty when none).
 
 With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
@@ -60,11 +62,14 @@ def _point(text: str) -> tuple[float, float]:
 
 EPILOG = """input: photographs of one camera (PNG, JPEG, ...), each showing the target, as many distinct views as
   the model needs (model 4: four, model 3: three, model 1: one)
-example: study calibrate-images left*.jpg --target chessboard --pattern 9x6 --out cam/
-         study calibrate-images sheet_*.jpg --target rectangle --model 4
-output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "views_used",
-  "rejected_views" [{"image", "reason"}], "per_view_rms_px", "rms_reprojection_px", "stderr", "closed_form",
-  "dropped_lines", "warnings"}; with --out: DIR/camera.yml (cv2.FileStorage), overlays, residuals.png"""
+examples (OpenCV's sample photographs left01.jpg ... left09.jpg, from mvtb-data: a 9x6 chessboard held on a white
+  card; the card's edges as the rectangle, with the distortion of the first run's camera.yml):
+$ study calibrate-images left0*.jpg --target chessboard --pattern 9x6 --out cam
+$ study calibrate-images left0*.jpg --target rectangle --known-distortion cam/camera.yml --per-view
+output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "images", "views_used",
+  "rejected_views" [{"index", "image", "reason"}], "rms_reprojection_px", "stderr", "ci95", "noise_px",
+  "closed_form", "dropped_lines", "warnings"}; with --per-view "views" [{"index", "image", "rms_px"}]; with --out:
+  DIR/camera.yml (cv2.FileStorage; study.read_camera_yml), overlays, residuals.png"""
 
 
 def _warnings(cal, refine_requested: bool) -> list[str]:
@@ -86,6 +91,32 @@ def _warnings(cal, refine_requested: bool) -> list[str]:
     if cal.refined is not None:
         warns += [w for w in cal.refined.warnings if w not in warns]
     return warns
+
+
+def _uncertainty(cal, model: int) -> dict:
+    """``stderr`` and ``ci95`` per parameter (``null`` for a parameter held fixed, model 1's principal point, and
+    for all when the refinement did not run), ``noise_px`` / ``noise_source`` / ``noise_dof``: as ``calibrate``."""
+    import math
+
+    names = ("kx", "ky", "u0", "v0")
+    ref = cal.refined
+    fixed = {"u0", "v0"} if model == 1 else set()
+
+    def ok(k: str) -> bool:
+        return ref is not None and k not in fixed and k in ref.stderr and math.isfinite(float(ref.stderr[k]))
+
+    se = {k: float(ref.stderr[k]) if ok(k) else None for k in names}
+    ci = {k: [float(x) for x in ref.ci95[k]] if ok(k) and k in ref.ci95 else None for k in names}
+    for k in ("k1", "k2"):
+        if ref is not None and k in ref.stderr and math.isfinite(float(ref.stderr[k])):
+            se[k] = float(ref.stderr[k])
+    if ref is None:
+        noise = {"noise_px": None, "noise_source": "unknown (no refinement)", "noise_dof": None}
+    else:
+        noise = {"noise_px": float(ref.sigma_px) if math.isfinite(float(ref.sigma_px)) else None,
+                 "noise_source": "given" if ref.sigma_given else "estimated from the residuals",
+                 "noise_dof": float(ref.dof)}
+    return {"stderr": se, "ci95": ci, **noise}
 
 
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
@@ -111,45 +142,18 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="rectangle target: its colour (floats in [0, 1]) when it differs from the background in colour")
     parser.add_argument("--no-refine", action="store_true", help="report the closed form; no maximum-likelihood refinement")
     parser.add_argument("--out", metavar="DIR", default=None, help="write camera.yml, overlays and the residual plot here")
+    parser.add_argument("--per-view", action="store_true",
+                        help="add 'views': per used photograph its index, image and corner reprojection rms_px")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                         help="one progress line per image on stderr (default: when stderr is a terminal)")
 
 
 def _read_known(path: str):
-    """(K (4,), coefficients (5,)) from an OpenCV calibration file."""
-    import os
+    """(K (4,), coefficients (5,)) from an OpenCV calibration file (:func:`study.world.camera_file.read_camera_yml`)."""
+    from study.world.camera_file import read_camera_yml
 
-    import cv2
-    import numpy as np
-
-    from study.errors import InputError
-
-    if not os.path.isfile(path):
-        raise InputError(f"--known-distortion {path}: no such file")
-    bad = InputError(f"--known-distortion {path}: not an OpenCV calibration file (YAML, XML or JSON with "
-                     "camera_matrix and distortion_coefficients)")
-    try:  # OpenCV logs its parse errors on stderr itself: silence it, the one-line error says it
-        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
-    except AttributeError:
-        pass
-    try:
-        fs = cv2.FileStorage(path, cv2.FILE_STORAGE_READ)
-        if not fs.isOpened():
-            raise bad
-        K = fs.getNode("camera_matrix").mat()
-        d = fs.getNode("distortion_coefficients").mat()
-        fs.release()
-    except (cv2.error, SystemError):
-        raise bad from None
-    if K is None or np.shape(K) != (3, 3) or not np.all(np.isfinite(K)) or not (K[0, 0] > 0 and K[1, 1] > 0):
-        raise InputError(f"--known-distortion {path}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
-    if d is None or np.size(d) not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
-        raise InputError(f"--known-distortion {path}: 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 finite numbers")
-    d = np.ravel(d).astype(float)
-    if np.size(d) > 5 and np.any(d[5:] != 0):
-        raise InputError(f"--known-distortion {path}: only k1, k2, p1, p2, k3 are modelled (rational and prism terms must be 0)")
-    d = np.concatenate([d[:5], np.zeros(max(0, 5 - d.size))])
-    return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]], dtype=float), d
+    cam = read_camera_yml(path, f"--known-distortion {path}")
+    return cam.intrinsics.array, cam.distortion
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -163,25 +167,6 @@ def _check_options(args: argparse.Namespace) -> None:
         raise InputError(f"--principal-point: only model 1 takes a known principal point; model {args.model} estimates it")
     if args.known_distortion is not None and args.distortion is not None:
         raise InputError("--known-distortion and --distortion: give one of them")
-
-
-def _write_camera_yml(path, K, coeffs, size, rms) -> None:
-    import cv2
-    import numpy as np
-
-    from study.io import atomic_write
-
-    def _w(tmp: str) -> None:
-        fs = cv2.FileStorage(tmp, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
-        fs.write("image_width", int(size[0]))
-        fs.write("image_height", int(size[1]))
-        fs.write("camera_matrix", np.array([[K[0], 0.0, K[2]], [0.0, K[1], K[3]], [0.0, 0.0, 1.0]]))
-        fs.write("distortion_coefficients", np.asarray(coeffs, dtype=float).reshape(5, 1))
-        if rms is not None:
-            fs.write("avg_reprojection_error", float(rms))
-        fs.release()
-
-    atomic_write(path, _w)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -236,15 +221,19 @@ def run(args: argparse.Namespace) -> int:
         "method": ("maximum-likelihood refinement of the closed form (Sec. III), after undistortion"
                    if cal.refined is not None else "closed form (Sec. III), after undistortion"),
         "refinement": "converged" if cal.refined is not None else cal.refine_note,
-        "views_used": [cal.names[i] for i in cal.used],
-        "rejected_views": [{"image": cal.names[i], "reason": r} for i, r in cal.rejected],
-        "per_view_rms_px": {cal.names[i]: float(r) for i, r in sorted(cal.per_view_rms_px.items())},
+        "images": list(cal.names),
+        "views_used": [int(i) for i in cal.used],
+        "rejected_views": [{"index": int(i), "image": cal.names[i], "reason": r} for i, r in cal.rejected],
         "rms_reprojection_px": rms_all,
-        "stderr": cal.stderr,
+        **_uncertainty(cal, args.model),
         "closed_form": {"kx": float(cf.kx), "ky": float(cf.ky), "u0": float(cf.u0), "v0": float(cf.v0)},
-        "dropped_lines": [{"image": cal.names[i], "line": int(j), "reason": r} for i, j, r in cal.dropped_lines],
+        "dropped_lines": [{"index": int(i), "image": cal.names[i], "line": int(j), "reason": r}
+                          for i, j, r in cal.dropped_lines],
         "warnings": _warnings(cal, not args.no_refine),
     }
+    if args.per_view:
+        out["views"] = [{"index": int(i), "image": cal.names[i], "rms_px": float(r)}
+                        for i, r in sorted(cal.per_view_rms_px.items())]
     if cal.plumb is not None:
         out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,
                              "lines": cal.plumb.n_lines, "points": cal.plumb.n_points,
@@ -254,7 +243,9 @@ def run(args: argparse.Namespace) -> int:
         from study.output.real_figures import overlay, residual_figure
         from study.world.images import write_png
 
-        _write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
+        from study.world.camera_file import write_camera_yml
+
+        write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
         files = ["camera.yml"]
         for i, (img, f) in enumerate(zip(images, res.features)):
             stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"

@@ -112,12 +112,21 @@ def output_dir(path: str | os.PathLike, flag: str = "--out", create: bool = True
     return out
 
 
+#: Indentation of the JSON a command prints: None (the default) prints one compact line; ``--json-indent N`` (every
+#: command, set by :func:`study.cli.main.main`) N spaces per level, for people.
+JSON_INDENT: int | None = None
+
+
 def emit(obj: Any, what: str) -> str:
-    """JSON text of a command's result; a non-finite number in it is degenerate input, not NaN on stdout."""
+    """JSON text of a command's result (one line, or indented by :data:`JSON_INDENT`); a non-finite number in it is
+    degenerate input, not NaN on stdout."""
+    import json
+
     from study.errors import DegenerateGeometryError
-    from study.io import dumps
+    from study.io import _jsonable
 
     try:
-        return dumps(obj)
+        data = _jsonable(obj)
     except ValueError:
         raise DegenerateGeometryError(f"{what}: the result is not finite (degenerate input)") from None
+    return json.dumps(data, indent=JSON_INDENT, allow_nan=False) + "\n"

@@ -35,25 +35,50 @@ import argparse
 import sys
 
 CAMERA = '{"kx": 2499.9, "ky": 2364.1, "u0": 367.4, "v0": 285.2}'
+CAMERA2 = '{"kx": 2478.1, "ky": 2352.6, "u0": 374.1, "v0": 261.5}'
+#: The examples' two cameras: the paper's C1 and C2, camera 2 800 mm right of and 250 mm below camera 1, turned
+#: 16.3 deg toward it (R12 maps camera-2 vectors into camera 1).
+R12 = "[[0.96, 0, -0.28], [0, 1, 0], [0.28, 0, 0.96]]"
 EPILOGS = {
     "camera-pose": f"""input: {{"camera1": CAM, "corners1": [[u,v] x 4], "camera2": CAM, "corners2": [[u,v] x 4],
   "rectangle": {{"a": mm, "b": mm}}, "noise_px": S}}   (camera2/corners2, rectangle, noise_px optional)
-  CAM = {{"kx", "ky", "u0", "v0"}} (+ optional "stderr": {{"kx", "ky", "u0", "v0"}}); corners P1..P4 of Fig. 1
-example: {{"camera1": {CAMERA}, "corners1": [[420.2, 310.5], [301.7, 318.0], [296.3, 240.1], [414.8, 236.9]]}}
+  CAM = {{"kx", "ky", "u0", "v0"}} (+ optional "stderr": {{"kx", "ky", "u0", "v0"}}); corners P1..P4 of Fig. 1,
+  counter-clockwise on screen seen from the front
+example (a 600 x 400 mm rectangle 4.25 m in front of the paper's camera C1):
+$ study camera-pose - <<'EOF'
+{{"camera1": {CAMERA}, "rectangle": {{"a": 300, "b": 200}},
+ "corners1": [[591.8, 261.0], [332.9, 281.9], [245.2, 455.5], [507.3, 451.8]], "noise_px": 0.1}}
+EOF
 output: {{"R1w", "R1w_std_deg", "R1w_bound95_deg", "aspect1", "t1_mm", ..., "R12", "R12_std_deg", "warnings"}}""",
     "line-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "lines": [{{"points1": [[u,v],[u,v]],
-  "points2": [[u,v],[u,v]]}}, ...], "noise_px": S}}
-example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": [[1,0,0],[0,1,0],[0,0,1]],
-  "lines": [{{"points1": [[52, 247], [221, 194]], "points2": [[400, 242], [566, 186]]}}]}}
+  "points2": [[u,v],[u,v]]}}, ...], "noise_px": S}}   (R12 maps camera-2 vectors into camera 1)
+example (two edges of a box 3 m in front of camera 1, camera 2 0.8 m to its right):
+$ study line-pose - <<'EOF'
+{{"camera1": {CAMERA}, "camera2": {CAMERA2},
+ "R12": {R12}, "noise_px": 0.1,
+ "lines": [{{"points1": [[325.7, 285.2], [486.4, 285.2]], "points2": [[393.2, 72.9], [573.5, 78.0]]}},
+           {{"points1": [[325.7, 285.2], [325.7, 482.2]], "points2": [[393.2, 72.9], [393.2, 261.5]]}}]}}
+EOF
 output: {{"directions_c1": [[x,y,z] or null], "status": ["ok" or reason], "std_deg", "bound95_deg",
   "plane_angle_deg", "warnings"}}""",
     "plane-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "points1": [[u,v] x k], "points2": [[u,v] x k]}}
-example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": [[1,0,0],[0,1,0],[0,0,1]],
-  "points1": [[100, 100], [300, 120], [150, 300]], "points2": [[420, 110], [610, 150], [470, 320]]}}
+example (three corners of a box's face, the cameras of line-pose's example):
+$ study plane-pose - <<'EOF'
+{{"camera1": {CAMERA}, "camera2": {CAMERA2},
+ "R12": {R12}, "noise_px": 0.1,
+ "points1": [[325.7, 285.2], [486.4, 285.2], [325.7, 482.2]], "points2": [[393.2, 72.9], [573.5, 78.0], [393.2, 261.5]]}}
+EOF
 output: {{"normal_c1": [x,y,z], "std_deg", "bound95_deg", "warnings"}}""",
     "cuboid-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "edges": [{{"points1": [[u,v],[u,v]],
   "points2": [[u,v],[u,v]]}} x 3]}}  (edges along the cuboid's x, y, z axes, right-handed)
-example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": 3x3, "edges": [{{...}}, {{...}}, {{...}}]}}
+example (the box of line-pose's example, its three edges from one corner):
+$ study cuboid-pose - <<'EOF'
+{{"camera1": {CAMERA}, "camera2": {CAMERA2},
+ "R12": {R12}, "noise_px": 0.1,
+ "edges": [{{"points1": [[325.7, 285.2], [486.4, 285.2]], "points2": [[393.2, 72.9], [573.5, 78.0]]}},
+           {{"points1": [[325.7, 285.2], [325.7, 482.2]], "points2": [[393.2, 72.9], [393.2, 261.5]]}},
+           {{"points1": [[325.7, 285.2], [211.2, 285.2]], "points2": [[393.2, 72.9], [326.8, 86.0]]}}]}}
+EOF
 output: {{"R_c1": 3x3, "std_deg", "bound95_deg", "directions_c1", "warnings"}}""",
 }
 
@@ -267,14 +292,7 @@ def _line_pose(args: argparse.Namespace) -> dict:
 
 
 def _plane_pose(args: argparse.Namespace) -> dict:
-    import math
-
-    import numpy as np
-
-    from study.errors import InputError
-    from study.geometry.assessed import ANGLE_WARN_DEG
-    from study.geometry.pose import plane_normal_from_points
-    from study.geometry.uncertainty import angle_bound, numeric_cov
+    from study.geometry.assessed import assess_plane_pose
     from study.io import as_points, field
 
     doc, src = _read(args, ("camera1", "camera2", "R12", "points1", "points2", "noise_px"))
@@ -282,35 +300,16 @@ def _plane_pose(args: argparse.Namespace) -> dict:
     R12 = _R12(doc, src)
     p1 = as_points(field(doc, "points1", src), f"{src}: points1", (None, 2))
     p2 = as_points(field(doc, "points2", src), f"{src}: points2", (None, 2))
-    if len(p1) < 3 or p1.shape != p2.shape:
-        raise InputError(f"{src}: points1/points2: expected the same k >= 3 points in both images, got "
-                         f"{len(p1)} and {len(p2)}")
     sigma, how = _noise(args, doc, src)
-    ang = _min_angle(args)
-    k = len(p1)
-
-    def fun(x):
-        return plane_normal_from_points(x[:k], x[k:], K1, K2, R12, ang)
-
-    x = np.concatenate([p1, p2])
-    n = _named(lambda: fun(x), src)
-    cov = _named(lambda: numeric_cov(fun, x, sigma, "unit"), src)
-    std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
-    b95 = math.degrees(float(angle_bound(cov)))
-    warns = [f"the normal is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
-    return {"normal_c1": n, "std_deg": std, "bound95_deg": b95, "noise_px": sigma, "noise_source": how,
-            "warnings": warns}
+    ans = _named(lambda: assess_plane_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=_min_angle(args)),
+                 src)
+    return {"normal_c1": ans.normal, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg, "noise_px": sigma,
+            "noise_source": how, "warnings": ans.warnings}
 
 
 def _cuboid_pose(args: argparse.Namespace) -> dict:
-    import math
-
-    import numpy as np
-
     from study.errors import InputError
-    from study.geometry.assessed import ANGLE_WARN_DEG
-    from study.geometry.pose import cuboid_rotation, line_direction
-    from study.geometry.uncertainty import angle_bound, numeric_cov
+    from study.geometry.assessed import assess_cuboid_pose
     from study.io import field
 
     doc, src = _read(args, ("camera1", "camera2", "R12", "edges", "noise_px"))
@@ -320,24 +319,10 @@ def _cuboid_pose(args: argparse.Namespace) -> dict:
     if len(p1) != 3:
         raise InputError(f"{src}: edges: expected 3 edges (along the cuboid's x, y and z axes), got {len(p1)}")
     sigma, how = _noise(args, doc, src)
-    ang = _min_angle(args)
-
-    def dirs(x):
-        return line_direction(x[:3], x[3:], K1, K2, R12, ang)
-
-    def fun(x):
-        d = dirs(x)
-        return cuboid_rotation(d[0], d[1], d[2])
-
-    x = np.concatenate([p1, p2])
-    d = _named(lambda: dirs(x), f"{src}: edges")
-    R = _named(lambda: fun(x), f"{src}: edges")
-    cov = _named(lambda: numeric_cov(fun, x, sigma, "rotation"), f"{src}: edges")
-    std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
-    b95 = math.degrees(float(angle_bound(cov)))
-    warns = [f"the rotation is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
-    return {"R_c1": R, "std_deg": std, "bound95_deg": b95, "directions_c1": d, "noise_px": sigma,
-            "noise_source": how, "warnings": warns}
+    ans = _named(lambda: assess_cuboid_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=_min_angle(args)),
+                 f"{src}: edges")
+    return {"R_c1": ans.R, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg, "directions_c1": ans.directions,
+            "noise_px": sigma, "noise_source": how, "warnings": ans.warnings}
 
 
 def _named(fn, prefix: str):

@@ -66,6 +66,14 @@ def cramer_rao_bound(K: Intrinsics | np.ndarray, R: np.ndarray, t: np.ndarray, a
     ----------
     Kay, *Fundamentals of Statistical Signal Processing: Estimation Theory*, 1993, ch. 3 (the bound);
     Xu, Li, Shen, Tan, IEEE TSMC-B 36(5), 2006, eqs. (1)-(3) (the measurement model).
+
+    Examples
+    --------
+    >>> from study import Intrinsics, cramer_rao_bound, synthetic_views
+    >>> v = synthetic_views(Intrinsics(2499.9, 2364.1, 367.4, 285.2), n=12, seed=1)
+    >>> crb = cramer_rao_bound(v.camera, v.R, v.t, v.a, v.b, sigma_px=0.2)   # standard deviations (px)
+    >>> bool(0 < crb["kx"] < 0.01 * 2499.9), bool(0 < crb["u0"] < 20)
+    (True, True)
     """
     model = check_model(model)
     k4 = _as_k4(K, "K")
