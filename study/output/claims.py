@@ -59,16 +59,27 @@ SHOWN = "shown"
 VERDICTS = (REPRODUCED, DIFFERS, SETTING, BY_CONSTRUCTION, MISSING, NOT_REPRODUCIBLE)
 KINDS = ("measured", "setting", "by construction", "not reproducible", "beyond")
 COMPARES = ("within", "at_most", "at_least")
+#: where a tolerance comes from (``tolerance.basis``, required): the paper's printed digits (half a unit of the last
+#: digit), k standard deviations of a measured spread (the reason says which), a binomial standard error or
+#: one-sided binomial test for a fraction, a stated statistical test, an exact count computed by a check that could
+#: give another number, zero up to rounding for an exact computation, or our own threshold (the reason says where
+#: the number comes from)
+BASES = ("printed digits", "sd", "binomial", "test", "count", "exact", "threshold")
+#: the plausible defect of the power test (:func:`defect_values`): this fraction of the value, or ``DEFECT_SD``
+#: standard deviations where the claim names one (``tolerance.sd``), or one unit for a count
+DEFECT_REL = 0.10
+DEFECT_SD = 3.0
 _ID = re.compile(r"^[a-z][A-Za-z0-9_]*$")
 _SOURCE = re.compile(r"^[a-z0-9_]+:[A-Za-z0-9_.\-]+$")
 _EVIDENCE = re.compile(r"^results/(tables|figures|values)/[A-Za-z0-9_.\-]+(\?[A-Za-z0-9_]+=[^&=]+(&[A-Za-z0-9_]+=[^&=]+)*)?$")
 _KNOWN = {"id", "section", "location", "equation", "text", "paper", "unit", "source", "tolerance", "compare", "kind",
-          "why", "explanation", "baseline", "reading", "also", "context", "evidence", "reason", "range"}
+          "why", "explanation", "baseline", "reading", "also", "context", "evidence", "reason", "range", "power"}
 
 
 @dataclass(frozen=True)
 class Tolerance:
-    """Allowed deviation ``max(abs, rel * |reference|, k * value(sd))`` and the reason for it.
+    """Allowed deviation ``max(abs, rel * |reference|, k * value(sd))``, the reason for it and its ``basis``
+    (one of :data:`BASES`).
 
     ``abs`` and ``rel`` are numbers or tuples (one per element of a list value). ``sd`` optionally names a
     reproduced value (``AREA:VALUE_ID``) that is a standard deviation of the reproduced quantity (e.g. the
@@ -82,6 +93,7 @@ class Tolerance:
     reason: str = ""
     sd: str | tuple[str, ...] = ""
     k: float = 3.0
+    basis: str = "threshold"
 
     def part(self, which: str, i: int) -> float:
         v = getattr(self, which)
@@ -132,6 +144,7 @@ class Claim:
     evidence: tuple[str, ...] = ()
     reason: str = ""
     range: tuple[float, float] | None = None
+    power: str = ""
 
     @property
     def multi(self) -> bool:
@@ -206,7 +219,7 @@ def _number_or_list(x: Any, name: str) -> float | tuple[float, ...]:
 def _tolerance(v: Any, name: str) -> Tolerance:
     if not isinstance(v, dict):
         raise InputError(f"{name}.tolerance: expected a table {{abs = x | rel = x, reason = \"...\"}}")
-    unknown = sorted(set(v) - {"abs", "rel", "reason", "sd", "k"})
+    unknown = sorted(set(v) - {"abs", "rel", "reason", "sd", "k", "basis"})
     if unknown:
         raise InputError(f"{name}.tolerance: unknown key(s) {', '.join(unknown)}")
     vals = {k: _number_or_list(v.get(k, 0.0), f"{name}.tolerance.{k}") for k in ("abs", "rel")}
@@ -221,7 +234,18 @@ def _tolerance(v: Any, name: str) -> Tolerance:
     k = v.get("k", 3.0)
     if not _is_number(k) or not math.isfinite(k) or k <= 0:
         raise InputError(f"{name}.tolerance.k: expected a positive number, got {k!r}")
-    return Tolerance(vals["abs"], vals["rel"], reason.strip(), sd, float(k))
+    basis = v.get("basis")
+    if basis is None:
+        raise InputError(f"{name}.tolerance: give a 'basis' ({', '.join(BASES)})")
+    if basis not in BASES:
+        raise InputError(f"{name}.tolerance.basis: expected one of {', '.join(BASES)}, got {basis!r}")
+    words = reason.lower()
+    if basis == "sd" and not (sd or any(w in words for w in ("sd", "standard deviation", "spread", "standard error"))):
+        raise InputError(f"{name}.tolerance: basis 'sd' needs a named standard deviation ('sd') or a reason that says "
+                         "which spread")
+    if basis == "threshold" and len(reason.split()) < 3:
+        raise InputError(f"{name}.tolerance: basis 'threshold' needs a reason that says where the number comes from")
+    return Tolerance(vals["abs"], vals["rel"], reason.strip(), sd, float(k), basis)
 
 
 def _flatten(x: Any) -> list:
@@ -303,6 +327,9 @@ def parse_claim(d: Any, index: int) -> Claim:
         if not (isinstance(rng, list) and len(rng) == 2 and all(_is_number(x) for x in rng) and rng[0] < rng[1]):
             raise InputError(f"{name}.range: expected [low, high] with low < high, got {rng!r}")
         rng = (float(rng[0]), float(rng[1]))
+    power = _str(d, "power", name, required=False)
+    if power and (fixed or tol is None):
+        raise InputError(f"{name}.power: only a claim judged against a tolerance can survive the power test")
     evidence = _strs(d, "evidence", name, _EVIDENCE, "'results/tables/NAME.csv[?column=value&...]' or results/figures/NAME.png")
     if source and not fixed and not evidence:
         raise InputError(f"{name}: name the 'evidence' (tables or figures under results/) behind the value")
@@ -313,7 +340,7 @@ def parse_claim(d: Any, index: int) -> Claim:
                  explanation=_str(d, "explanation", name, required=False), baseline=baseline,
                  reading=_str(d, "reading", name, required=False), also=_strs(d, "also", name),
                  context=_strs(d, "context", name, _SOURCE, "'AREA:VALUE_ID'"), evidence=evidence,
-                 reason=_str(d, "reason", name, required=False), range=rng)
+                 reason=_str(d, "reason", name, required=False), range=rng, power=power)
 
 
 def parse_claims(doc: Any, name: str = "claims") -> list[Claim]:
@@ -591,3 +618,118 @@ def _unflatten(flat: list, like: Any) -> Any:
         return [build(v) for v in x] if isinstance(x, list) else next(it)
 
     return build(like)
+
+
+# ------------------------------------------------------------------------------------ margins and power
+@dataclass(frozen=True)
+class Margin:
+    """How far inside (positive) or outside (negative) its tolerance a judged element lies.
+
+    ``value = (allowed - excess) / scale`` where ``excess`` is the deviation the verdict asks about (``|x - ref|``,
+    ``x - ref`` for ``at_most``, ``ref - x`` for ``at_least``), ``allowed`` the tolerance and ``scale`` the tolerance
+    itself (``unit = "tol"``), or, for a bare bound (zero tolerance), ``|ref|`` (``unit = "ref"``) or 1 (``unit =
+    ""``, the claim's unit, when the reference is zero too). So ``+0.6 tol`` is 0.6 tolerances inside, ``-0.2 tol``
+    0.2 tolerances outside, ``+35 % of ref`` a one-sided bound met by 35 % of the reference.
+    """
+
+    value: float
+    unit: str
+    element: int
+
+    def text(self) -> str:
+        if self.unit == "tol":
+            return f"{self.value:+.2f} tol"
+        if self.unit == "ref":
+            return f"{100 * self.value:+.0f} % of ref"
+        return f"{self.value:+.3g}"
+
+
+def _excess(cmp: str, x: float, p: float) -> float:
+    return x - p if cmp == "at_most" else p - x if cmp == "at_least" else abs(x - p)
+
+
+def margins(claim: Claim, values: dict[str, Any]) -> list[Margin]:
+    """The :class:`Margin` of every numeric element of a judged claim (empty for fixed verdicts, absent values,
+    bools and strings)."""
+    if claim.fixed or not claim.source or claim.tolerance is None:
+        return []
+    eff, _, err = _effective(claim, values)
+    reproduced, _, absent = _reproduced(claim, values)
+    ref, absent_base = _reference(claim, values)
+    if err or absent or absent_base or _shape(reproduced) != _shape(ref):
+        return []
+    tol = eff.tolerance or Tolerance()
+    out = []
+    for i, (p, x) in enumerate(zip(_flatten(ref), _flatten(reproduced))):
+        if not (_is_number(p) and _is_number(x)) or not math.isfinite(x):
+            continue
+        allowed = tol.allowed(p, i)
+        ex = _excess(eff.compare_at(i), x, p)
+        if allowed > 0:
+            out.append(Margin((allowed - ex) / allowed, "tol", i))
+        elif p != 0:
+            out.append(Margin(-ex / abs(p), "ref", i))
+        else:
+            out.append(Margin(-ex, "", i))
+    return out
+
+
+def worst_margin(claim: Claim, values: dict[str, Any]) -> Margin | None:
+    """The element closest to (or furthest beyond) its tolerance's edge, or None when nothing numeric is judged."""
+    ms = margins(claim, values)
+    if not ms:
+        return None
+
+    def key(m: Margin) -> tuple[int, float]:
+        # outside first, then the smallest margin (tolerance units and fractions of the reference alike)
+        return (0 if m.value < 0 else 1, m.value)
+
+    return min(ms, key=key)
+
+
+def is_count(claim: Claim) -> bool:
+    return claim.tolerance is not None and claim.tolerance.basis == "count"
+
+
+def defect_values(claim: Claim, values: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    """A copy of ``values`` in which every numeric element of the claim's reproduced value is moved by a plausible
+    defect, towards failing: one unit for a count (``basis = "count"``), else the larger of :data:`DEFECT_REL` of
+    the value (or of the reference, when larger) and :data:`DEFECT_SD` of the claim's own standard deviations
+    (``tolerance.sd``). ``at_most`` moves up, ``at_least`` down, ``within`` away from the reference (up when equal),
+    kept inside the claim's ``range``. Bools and strings are left alone. Returns ``(description, values)``; the
+    power test (``tests/output/test_claims_power.py``) asserts the verdict then flips, or that the claim's
+    ``power`` says why it does not."""
+    if claim.fixed or not claim.source:
+        raise InputError(f"claim {claim.id!r}: a fixed verdict ({claim.kind}) has no value to move")
+    reproduced, _, absent = _reproduced(claim, values)
+    ref, absent_base = _reference(claim, values)
+    if absent or absent_base:
+        raise InputError(f"claim {claim.id!r}: no value for {absent or absent_base}")
+    tol = claim.tolerance or Tolerance()
+    sds = tol.sd if isinstance(tol.sd, tuple) else (tol.sd,) * len(_flatten(ref))
+    v2 = copy.deepcopy(values)
+    moved = []
+    for i, (p, x) in enumerate(zip(_flatten(ref), _flatten(reproduced))):
+        if not (_is_number(p) and _is_number(x)):
+            continue
+        if is_count(claim):
+            d = 1.0
+        else:
+            d = DEFECT_REL * max(abs(x), abs(p))
+            sd = _value_entry(values, sds[i]) if i < len(sds) and sds[i] else None
+            if sd is not None and _is_number(sd[0]) and math.isfinite(sd[0]):
+                d = max(d, DEFECT_SD * abs(float(sd[0])))
+        cmp = claim.compare_at(i)
+        sign = 1.0 if cmp == "at_most" else -1.0 if cmp == "at_least" else (1.0 if x >= p else -1.0)
+        new = x + sign * d
+        if claim.range is not None and not (claim.range[0] <= new <= claim.range[1]):
+            if cmp == "within":
+                new = x - sign * d  # away from the reference the other way
+            new = min(max(new, claim.range[0]), claim.range[1])
+        if isinstance(x, int) and is_count(claim):
+            new = int(round(new))
+        _set_element(claim, v2, i, new)
+        moved.append(f"element {i}: {fmt_number(x)} -> {fmt_number(new)}")
+    if not moved:
+        raise InputError(f"claim {claim.id!r}: no numeric element to move")
+    return "; ".join(moved), v2

@@ -25,7 +25,7 @@ PAPER = (Path("/work/shared/seed/000_e0461ae09f154913.txt"))
 
 def claim(**kw):
     base = {"id": "x", "section": "S", "location": "L", "text": "t", "paper": 1.0, "source": "a:x",
-            "tolerance": {"abs": 0.1, "reason": "r"}, "evidence": ["results/tables/t.csv"]}
+            "tolerance": {"abs": 0.1, "basis": "exact", "reason": "r"}, "evidence": ["results/tables/t.csv"]}
     base.update(kw)
     return parse_claim({k: v for k, v in base.items() if v is not None}, 0)
 
@@ -40,7 +40,7 @@ def test_reproduced_within_abs_and_rel_tolerance():
     assert judge(claim(), vals(0.91)).verdict == REPRODUCED
     j = judge(claim(), vals(1.11, "why it moved"))
     assert j.verdict == DIFFERS and j.note == "why it moved"
-    rel = claim(paper=2000.0, tolerance={"rel": 0.01, "reason": "r"})
+    rel = claim(paper=2000.0, tolerance={"rel": 0.01, "basis": "exact", "reason": "r"})
     assert judge(rel, vals(2019.0)).verdict == REPRODUCED
     assert judge(rel, vals(2021.0)).verdict == DIFFERS
 
@@ -67,7 +67,7 @@ def test_not_reproducible_is_kept_even_with_a_value():
 
 
 def test_settings_by_construction_and_beyond():
-    s = claim(kind="setting", paper=25.0, tolerance={"abs": 0, "reason": "setting"})
+    s = claim(kind="setting", paper=25.0, tolerance={"abs": 0, "basis": "exact", "reason": "setting"})
     assert judge(s, vals(25.0)).verdict == SETTING
     assert judge(s, vals(20.0)).verdict == DIFFERS  # a departure from the paper's setting is a difference
     b = claim(kind="by construction", why="arithmetic: 50 / (5 + 5)", tolerance=None)
@@ -82,7 +82,7 @@ def test_settings_by_construction_and_beyond():
 
 def test_multi_source_claims_judge_every_element():
     c = claim(source=["a:x", "a:y"], paper=[2.0, 1.0], compare="at_most",
-              tolerance={"abs": [0.0, 0.5], "reason": "r"}, context=["a:z"])
+              tolerance={"abs": [0.0, 0.5], "basis": "exact", "reason": "r"}, context=["a:z"])
     v = {"a:x": {"value": 1.5, "note": "n"}, "a:y": {"value": 1.4, "note": "n"}, "a:z": {"value": 3, "note": ""}}
     j = judge(c, v)
     assert j.verdict == REPRODUCED and j.reproduced == [1.5, 1.4] and "z = 3" in j.note
@@ -91,13 +91,13 @@ def test_multi_source_claims_judge_every_element():
     del v["a:y"]
     assert judge(c, v).verdict == MISSING
     per = claim(source=["a:x", "a:y"], paper=[1.0, 1.0], compare=["at_most", "at_least"],
-                tolerance={"abs": 0, "reason": "r"})
+                tolerance={"abs": 0, "basis": "exact", "reason": "r"})
     assert judge(per, {"a:x": {"value": 0.5}, "a:y": {"value": 1.5}}).verdict == REPRODUCED
     assert judge(per, {"a:x": {"value": 1.5}, "a:y": {"value": 1.5}}).verdict == DIFFERS
     with pytest.raises(InputError, match="2 paper values"):
         claim(source=["a:x", "a:y"], paper=1.0)
     with pytest.raises(InputError, match="one per element"):
-        claim(source=["a:x", "a:y"], paper=[1.0, 2.0], tolerance={"abs": [1, 2, 3], "reason": "r"})
+        claim(source=["a:x", "a:y"], paper=[1.0, 2.0], tolerance={"abs": [1, 2, 3], "basis": "exact", "reason": "r"})
 
 
 def test_placeholders_are_filled_from_the_values():
@@ -108,7 +108,7 @@ def test_placeholders_are_filled_from_the_values():
 
 
 def test_lists_bools_strings_and_bounds():
-    c = claim(paper=[0.3, 0.5, 0.5], tolerance={"abs": 0, "reason": "setting"})
+    c = claim(paper=[0.3, 0.5, 0.5], tolerance={"abs": 0, "basis": "exact", "reason": "setting"})
     assert judge(c, vals([0.3, 0.5, 0.5])).verdict == REPRODUCED
     assert judge(c, vals([0.3, 0.5, 0.6])).verdict == DIFFERS
     j = judge(c, vals([[0.3, 0, 0], [0, 0.5, 0], [0, 0, 0.5]]))
@@ -119,23 +119,23 @@ def test_lists_bools_strings_and_bounds():
     assert judge(b, vals(1)).verdict == DIFFERS  # 1 is not True here
     s = claim(paper="Similar", tolerance=None)
     assert judge(s, vals(" similar ")).verdict == REPRODUCED
-    bound = claim(paper=25.0, compare="at_most", tolerance={"abs": 0, "reason": "bound"})
+    bound = claim(paper=25.0, compare="at_most", tolerance={"abs": 0, "basis": "exact", "reason": "bound"})
     assert judge(bound, vals(3.0)).verdict == REPRODUCED
     assert judge(bound, vals(25.5)).verdict == DIFFERS
-    low = claim(paper=2.0, compare="at_least", tolerance={"abs": 0, "reason": "bound"})
+    low = claim(paper=2.0, compare="at_least", tolerance={"abs": 0, "basis": "exact", "reason": "bound"})
     assert judge(low, vals(2.0)).verdict == REPRODUCED and judge(low, vals(1.9)).verdict == DIFFERS
     assert judge(claim(), vals("1.0")).verdict == DIFFERS  # a string is not a number
 
 
 def test_comparative_claims_use_the_baseline_value():
-    c = claim(paper="more robust", baseline="a:y", compare="at_least", tolerance={"abs": 0, "reason": "r"})
+    c = claim(paper="more robust", baseline="a:y", compare="at_least", tolerance={"abs": 0, "basis": "exact", "reason": "r"})
     both = {"a:x": {"value": 0.9, "note": ""}, "a:y": {"value": 0.5, "note": ""}}
     j = judge(c, both)
     assert j.verdict == REPRODUCED and j.baseline_value == 0.5 and "0.9 ≥ 0.5" in j.note
     both["a:y"]["value"] = 0.95
     assert judge(c, both).verdict == DIFFERS
     assert judge(c, {"a:x": {"value": 0.9, "note": ""}}).verdict == MISSING
-    sim = claim(paper="similar", baseline="a:y", tolerance={"abs": 1.0, "reason": "r"})
+    sim = claim(paper="similar", baseline="a:y", tolerance={"abs": 1.0, "basis": "exact", "reason": "r"})
     assert judge(sim, {"a:x": {"value": 1.9, "note": ""}, "a:y": {"value": 1.2, "note": ""}}).verdict == REPRODUCED
     assert judge(sim, {"a:x": {"value": 2.3, "note": ""}, "a:y": {"value": 1.2, "note": ""}}).verdict == DIFFERS
     with pytest.raises(InputError, match="baseline"):
@@ -143,7 +143,7 @@ def test_comparative_claims_use_the_baseline_value():
 
 
 def test_tolerance_from_a_standard_deviation_value():
-    c = claim(paper=367.4, tolerance={"abs": 10, "sd": "a:sd", "k": 3, "reason": "3 sd of the views' bound"})
+    c = claim(paper=367.4, tolerance={"abs": 10, "sd": "a:sd", "k": 3, "basis": "exact", "reason": "3 sd of the views' bound"})
     vals_ = {"a:x": {"value": 385.0, "note": ""}, "a:sd": {"value": 6.0, "note": ""}}
     j = judge(c, vals_)  # |385 - 367.4| = 17.6 <= max(10, 18)
     assert j.verdict == REPRODUCED and "3 sd = 18" in j.note and j.claim.tolerance.abs == 10
@@ -152,10 +152,10 @@ def test_tolerance_from_a_standard_deviation_value():
     del vals_["a:sd"]
     j = judge(c, vals_)  # the fixed 10 alone: 17.6 > 10
     assert j.verdict == DIFFERS and "fixed tolerance alone" in j.note
-    only_sd = claim(paper=367.4, tolerance={"sd": "a:sd", "reason": "r"})
+    only_sd = claim(paper=367.4, tolerance={"sd": "a:sd", "basis": "exact", "reason": "r"})
     assert judge(only_sd, vals_).verdict == MISSING
     with pytest.raises(InputError, match="tolerance.sd"):
-        claim(tolerance={"abs": 1, "sd": "nocolon", "reason": "r"})
+        claim(tolerance={"abs": 1, "sd": "nocolon", "basis": "exact", "reason": "r"})
 
 
 @pytest.mark.parametrize("bad, msg", [
@@ -165,7 +165,7 @@ def test_tolerance_from_a_standard_deviation_value():
     ({"source": "nocolon"}, "AREA:VALUE_ID"),
     ({"tolerance": None}, "needs a 'tolerance'"),
     ({"tolerance": {"abs": 0.1}}, "reason"),
-    ({"tolerance": {"abs": -1, "reason": "r"}}, "non-negative"),
+    ({"tolerance": {"abs": -1, "basis": "exact", "reason": "r"}}, "non-negative"),
     ({"kind": "reproduced"}, "kind"),
     ({"kind": "not reproducible"}, "needs a 'why'"),
     ({"verdict": "reproduced"}, "unknown key"),
@@ -176,6 +176,12 @@ def test_tolerance_from_a_standard_deviation_value():
     ({"colour": "red"}, "unknown key"),
     ({"paper": {"a": 1}}, "paper"),
     ({"location": None}, "missing 'location'"),
+    ({"tolerance": {"abs": 0.1, "reason": "r"}}, "give a 'basis'"),
+    ({"tolerance": {"abs": 0.1, "reason": "r", "basis": "guess"}}, "basis: expected one of"),
+    ({"tolerance": {"abs": 0.1, "reason": "r", "basis": "sd"}}, "basis 'sd' needs"),
+    ({"tolerance": {"abs": 0.1, "reason": "ours", "basis": "threshold"}}, "where the number comes from"),
+    ({"kind": "by construction", "why": "w", "power": "p"}, "power: only a claim judged"),
+    ({"power": 3}, "power: expected a string"),
 ])
 def test_malformed_claims_are_named(bad, msg):
     with pytest.raises(InputError, match=re.escape(msg)):
@@ -269,14 +275,14 @@ def make_tree(root: Path) -> ReportInputs:
     shutil.copy(ROOT / "paper/figures.toml", root / "paper/figures.toml")
     (root / "paper/claims.toml").write_text(
         '[[claim]]\nid = "k"\nsection = "VI-A"\nlocation = "p"\ntext = "kx = 2499.9"\npaper = 2499.9\n'
-        'unit = "px"\nsource = "calibration:c1_kx"\ntolerance = { rel = 0.01, reason = "r" }\n'
+        'unit = "px"\nsource = "calibration:c1_kx"\ntolerance = { rel = 0.01, reason = "r", basis = "exact" }\n'
         'evidence = ["results/tables/t.csv?quantity=a1"]\n'
         '[[claim]]\nid = "m"\nsection = "VI-A"\nlocation = "p"\ntext = "five"\nreading = "our reading"\npaper = 5\n'
-        'source = "sensitivity:vib_gain"\ntolerance = { abs = 0, reason = "r" }\nevidence = ["results/tables/t.csv"]\n'
+        'source = "sensitivity:vib_gain"\ntolerance = { abs = 0, reason = "r", basis = "exact" }\nevidence = ["results/tables/t.csv"]\n'
         '[[claim]]\nid = "h"\nsection = "VII"\nlocation = "p"\ntext = "UP6"\npaper = "UP6"\n'
         'kind = "not reproducible"\nwhy = "hardware"\n'
         '[[claim]]\nid = "b"\nsection = "Beyond the paper"\nlocation = "p"\ntext = "ours"\npaper = 1.0\n'
-        'kind = "beyond"\nsource = "calibration:extra"\ntolerance = { abs = 0, reason = "r" }\ncompare = "at_least"\n'
+        'kind = "beyond"\nsource = "calibration:extra"\ntolerance = { abs = 0, reason = "r", basis = "exact" }\ncompare = "at_least"\n'
         'evidence = ["results/values/calibration.json"]\n', encoding="utf-8")
     (root / "requirements.lock").write_text("# Python 3.11\nnumpy==2.4.6 \\\n    --hash=sha256:00\n", encoding="utf-8")
     write_values("calibration", {"c1_kx": {"value": 2501.2, "note": "closed form | 20 views"}, "extra": 3},
