@@ -33,7 +33,7 @@ from study.world.sampling import CalibrationSequence
 from study.geometry.so3 import cross
 
 #: the random streams of this module (second element of ``default_rng([spec seed, stream])``)
-STREAMS = {"minimal_views": 199, "metric_free": 198, "metric_free_sizes": 197}
+STREAMS = {"minimal_views": 199, "metric_free": 198, "metric_free_sizes": 197, "min_equations": 196}
 #: relative singular-value threshold of the numerical rank (column-equilibrated systems)
 RANK_TOL = 1e-9
 #: a recovered intrinsic counts as exact below this relative error (noise-free data, rounding only)
@@ -62,13 +62,16 @@ def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x / cn
 
 
-def stacked_model4(ph: np.ndarray, pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(17) for consecutive view pairs (i, i+1): rows ``[u_i1+u_i2-u_j1-u_j2, v_i1+v_i2-v_j1-v_j2,
-    -(v_i1 v_i2 - v_j1 v_j2)]`` for the unknowns ``[u0, h3, h2]``, right-hand side ``u_i1 u_i2 - u_j1 u_j2``."""
+def stacked_model4(ph: np.ndarray, pv: np.ndarray, pairs: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(17) for view pairs (i, j), consecutive (i, i+1) unless ``pairs (m, 2)`` are given: rows
+    ``[u_i1+u_i2-u_j1-u_j2, v_i1+v_i2-v_j1-v_j2, -(v_i1 v_i2 - v_j1 v_j2)]`` for the unknowns ``[u0, h3, h2]``,
+    right-hand side ``u_i1 u_i2 - u_j1 u_j2``."""
     su, sv = ph[:, 0] + pv[:, 0], ph[:, 1] + pv[:, 1]
     puu, pvv = ph[:, 0] * pv[:, 0], ph[:, 1] * pv[:, 1]
-    A = np.stack([su[:-1] - su[1:], sv[:-1] - sv[1:], -(pvv[:-1] - pvv[1:])], -1)
-    return A, puu[:-1] - puu[1:]
+    n = len(ph)
+    i, j = (np.arange(n - 1), np.arange(1, n)) if pairs is None else (pairs[:, 0], pairs[:, 1])
+    A = np.stack([su[i] - su[j], sv[i] - sv[j], -(pvv[i] - pvv[j])], -1)
+    return A, puu[i] - puu[j]
 
 
 def stacked_model3(ph: np.ndarray, pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -91,10 +94,11 @@ def solve_views(corners: np.ndarray, model: int, principal_point: tuple[float, f
     if model == 1:
         u0, v0 = principal_point
         k2 = -((ph[:, 0] - u0) * (pv[:, 0] - u0) + (ph[:, 1] - v0) * (pv[:, 1] - v0))
-        if n == 0:
-            return 0, 1, None
+        r = _rank(np.ones((n, 1)))  # one equation (19) per view for the one unknown k^2
+        if r < 1 or not np.all(k2 > 0):
+            return r, 1, None
         k = float(np.sqrt(np.mean(k2)))
-        return 1, 1, np.array([k, k, u0, v0])
+        return r, 1, np.array([k, k, u0, v0])
     if model == 3:
         A, b = stacked_model3(ph, pv)
         r = _rank(A)
@@ -153,13 +157,60 @@ def minimal_views(seq: CalibrationSequence, seqsq: CalibrationSequence, trials: 
         if prev:
             note += f"; {found - 1} view(s): rank {prev[0]['ranks']}, {prev[0]['exact_trials']} of {trials} exact"
         vals[f"min_views_model{model}"] = {"value": found if found else -1, "note": note}
-        if model == 4 and at:
-            A, _ = stacked_model4(*_vps(s.project(*[x[:found] for x in poses[0]])))
-            vals["min_equations_eq17"] = {"value": int(A.shape[0]) if _rank(A) == 3 else -1,
-                                          "note": f"the (17) equations of the minimal {found} views (consecutive pairs) "
-                                          f"have rank {_rank(A)} = the unknowns u0, h2, h3; one fewer equation has rank "
-                                          f"{_rank(A[:-1])}"}
-    return pd.DataFrame(rows), vals
+        one = [r for r in rows if r["model"] == model and r["n_views"] == 1][0]
+        if model != 1:
+            continue
+        vals["model1_one_view_max_rel_error"] = {
+            "value": float(one["worst_rel_error"]) if one["full_rank_trials"] == trials else None,
+            "note": f"largest relative error of the intrinsics from ONE noise-free view, model {model}, over {trials} "
+                    f"seeded poses ({one['full_rank_trials']} of {trials} at full rank; seed {one['seed']})"}
+    eq_rows, eq_vals = min_equations_eq17(seq, poses=trials)
+    vals.update(eq_vals)
+    return pd.DataFrame(rows + eq_rows), vals
+
+
+def min_equations_eq17(seq: CalibrationSequence, poses: int = 50, max_equations: int = 6) -> tuple[list[dict], dict]:
+    """The smallest number m of (17) equations that resolves its three unknowns u0, h2, h3 (Sec. III): for m = 1,
+    2, ... equations, each from its own pair of noise-free views (views 2q and 2q+1, so no equation is a sum of
+    others and the count does not follow from the view count: m equations use 2m views), the numerical rank of the
+    stack and, at rank 3, whether ``[u0, h3, h2]`` equals the truth ``[u0, v0 (kx/ky)^2, (kx/ky)^2]``. Table rows
+    with ``model = "eq17"``."""
+    K = seq.camera
+    h2 = (K.kx / K.ky) ** 2
+    truth = np.array([K.u0, K.v0 * h2, h2])
+    rng = np.random.default_rng([seq.seed, STREAMS["min_equations"]])
+    disjoint = np.array([(2 * q, 2 * q + 1) for q in range(max_equations)])
+    sets = []
+    for _ in range(poses):
+        R, t = seq.sample(2 * max_equations, rng)
+        sets.append((_vps(seq.project(R, t)), disjoint))
+    rows, found = [], None
+    for m in range(1, max_equations + 1):
+        full = exact = 0
+        worst, ranks = 0.0, set()
+        for (ph, pv), order in sets:
+            A, b = stacked_model4(ph, pv, order[:m])
+            r = _rank(A)
+            ranks.add(r)
+            if r == 3:
+                full += 1
+                err = float(np.max(np.abs(_lstsq(A, b) / truth - 1)))
+                worst = max(worst, err)
+                exact += err < EXACT_REL
+        rows.append({"model": "eq17", "camera": seq.name, "n_views": 2 * m, "equations": m, "unknowns": 3,
+                     "trials": poses, "ranks": "/".join(str(x) for x in sorted(ranks)), "full_rank_trials": full,
+                     "exact_trials": exact, "worst_rel_error": worst if full else np.nan,
+                     "seed": f"{seq.seed}/{STREAMS['min_equations']}"})
+        if found is None and exact == poses:
+            found = m
+    at = [r for r in rows if r["equations"] == found]
+    prev = [r for r in rows if r["equations"] == (found or 0) - 1]
+    note = (f"(17) equations each from its own pair of noise-free views (m equations from 2m views, no equation a "
+            f"combination of others), {poses} seeded sets (default_rng([{seq.seed}, {STREAMS['min_equations']}])): " +
+            (f"{found} equations give rank {at[0]['ranks']} and u0, h3, h2 to {at[0]['worst_rel_error']:.1e}"
+             if at else f"no count up to {max_equations} resolves u0, h2, h3 in every set") +
+            (f"; {found - 1}: rank {prev[0]['ranks']}" if prev else ""))
+    return rows, {"min_equations_eq17": {"value": found if found else -1, "note": note}}
 
 
 def perpendicular_groups(seq: CalibrationSequence) -> dict:
@@ -274,11 +325,14 @@ def box_one_view(K: Intrinsics, render: bool = True) -> tuple[pd.DataFrame, dict
     rows = [{"source": "analytic", "faces": len(uv), "rank": r, "unknowns": p,
              **dict(zip(("k_rel_err", "u0_err_px", "v0_err_px"),
                         (est[0] / K.kx - 1, est[2] - K.u0, est[3] - K.v0) if est is not None else (np.nan,) * 3))}]
-    vals = {"box_one_view_min_views": {
-        "value": 1 if (est is not None and np.max(np.abs(est / K.array - 1)) < EXACT_REL and len(uv) == 3) else -1,
+    vals = {"box_one_view_max_rel_error": {
+        "value": float(np.max(np.abs(est / K.array - 1))) if est is not None else None,
         "note": f"one view of a {BOX_SIZE_MM[0]:g} x {BOX_SIZE_MM[1]:g} x {BOX_SIZE_MM[2]:g} mm box (three orthogonal "
-        f"groups): its {len(uv)} visible faces give (21) of rank {r} for u0, v0 and (19) for k; noise-free relative "
-        f"error {np.max(np.abs(est / K.array - 1)) if est is not None else float('nan'):.1e}"}}
+        f"groups): its {len(uv)} visible faces give (21) of rank {r} of {p} unknowns (u0, v0) and (19) for k; the "
+        f"largest relative error of k, u0, v0, noise free"}}
+    if len(uv) == 3:
+        r2, _, _ = solve_views(uv[:2], 3)
+        vals["box_one_view_max_rel_error"]["note"] += f" (two of the faces: rank {r2})"
     if render:
         with Renderer((768, 576)) as rd:
             fr = rd.render([box], K, R, t)

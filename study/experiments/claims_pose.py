@@ -101,25 +101,32 @@ def plane_and_cuboid_chain(rig: Rig) -> dict:
     with unmatched points (camera 2 sees other points of every line), against the truth, noise free."""
     K1, K2, R12, Rc1 = rig.cameras[0].intrinsics, rig.cameras[1].intrinsics, rig.R_12, rig.cameras[0].R
     Rp = rot(np.array([1.0, 0.0, 0.0]), np.radians(35.0)) @ rot(np.array([0.0, 1.0, 0.0]), np.radians(-25.0))
-    P = np.array([[0, 0, 0], [150, 0, 0], [20, 110, 0]], float) @ Rp.T + rig.target
+    P = np.array([[0, 0, 0], [150, 0, 0], [20, 110, 0], [90, 140, 0]], float) @ Rp.T + rig.target
+    n_true = Rc1 @ Rp[:, 2]
     vals = {}
-    ranks, err = {}, np.nan
-    for k in (2, 3):
+    ranks, errs, found = {}, {}, None
+    for k in (2, 3, 4):  # k plane points, the lines through each pair of them
         pairs = list(itertools.combinations(range(k), 2))
         A = np.stack([P[i] for i, _ in pairs])
         B = np.stack([P[j] for _, j in pairs])
         p1, p2 = _unmatched(rig, A, B)
         D = line_direction(p1, p2, K1, K2, R12)
         ranks[k] = _rank(D)
-        if ranks[k] == 2:
-            n = cross(D[0], D[1])
-            n_true = Rc1 @ Rp[:, 2]
-            err = float(min(angle_between_deg(n, n_true), angle_between_deg(-n, n_true)))
+        if ranks[k] >= 2:
+            n = np.linalg.svd(D)[2][-1]  # the direction orthogonal to every measured one: the plane's normal
+            errs[k] = float(min(angle_between_deg(n, n_true), angle_between_deg(-n, n_true)))
+            if found is None and errs[k] < EXACT_DEG:
+                found = k
     vals["plane_chain_min_points"] = {
-        "value": 3 if (ranks[2] < 2 and ranks[3] == 2 and err < EXACT_DEG) else -1,
-        "note": f"three plane points, the lines through each pair measured from unmatched points (camera 2 at other "
-        f"fractions of each segment): two points give {ranks[2]} direction (rank {ranks[2]}), three give rank "
-        f"{ranks[3]} and the normal to {err:.1e} deg"}
+        "value": found or -1,
+        "note": f"plane points, the lines through each pair measured from unmatched points (camera 2 at other "
+        f"fractions of each segment): 2 points give rank {ranks[2]}, 3 give rank {ranks[3]} (normal to "
+        f"{errs.get(3, float('nan')):.1e} deg), 4 give rank {ranks[4]}; the smallest number with the exact normal"}
+    vals["plane_chain_normal_error_deg"] = {
+        "value": errs.get(3),
+        "note": f"the plane's normal from three points (the direction orthogonal to the three measured directions "
+        f"P0P1, P0P2, P1P2, rank {ranks[3]}), each from unmatched points in C1 and C2, noise free: error against the "
+        f"true normal"}
     vals["plane_chain_independent_vectors"] = {
         "value": ranks[3], "note": "numerical rank of the three directions P0P1, P0P2, P1P2 measured from unmatched points"}
     # a 160 x 100 x 120 mm box at the rig's target, turned so that no edge is parallel to an image axis

@@ -637,6 +637,8 @@ class Margin:
     element: int
 
     def text(self) -> str:
+        if self.value == 0:
+            return "0"  # on the reference (counts and settings) or on a bare bound
         if self.unit == "tol":
             return f"{self.value:+.2f} tol"
         if self.unit == "ref":

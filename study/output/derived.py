@@ -145,6 +145,33 @@ def trajectory_values(tables: Path, specs: dict[int, Path]) -> dict:
     return vals
 
 
+#: (69)'s "r << r_de" read as an order of magnitude (as claim beyond_eq69_range)
+EQ69_WINDOW = 0.1
+#: the geometries "at the paper's point" r/r_de = 0.1 (VI-B's r = 5, r_de = 50 px): within this factor of it
+EQ69_PAPER_BAND = 1.25
+
+
+def _log_fit(d: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares ``log(err / sigma) = a + b log r_de + c log r`` (r the mean of r_prev and r) and the
+    coefficients' standard errors from the residual variance."""
+    A = np.stack([np.ones(len(d)), np.log(d.r_de_px), np.log(0.5 * (d.r_px + d.r_prev_px))], -1)
+    y = np.log(d.mc_rms_rel / d.sigma_px).to_numpy(float)
+    coef = np.linalg.lstsq(A, y, rcond=None)[0]
+    res = y - A @ coef
+    dof = max(len(d) - 3, 1)
+    cov = float(res @ res) / dof * np.linalg.pinv(A.T @ A)
+    return coef, np.sqrt(np.clip(np.diag(cov), 0.0, None))
+
+
+def sign_test_p(gain: int, loss: int) -> float:
+    """One-sided exact sign test (McNemar's test for paired binary outcomes): the probability of at least ``gain``
+    successes in ``gain + loss`` fair coin tosses; 1 when there is no discordant pair."""
+    n = gain + loss
+    if n == 0:
+        return 1.0
+    return float(sum(math.comb(n, k) for k in range(gain, n + 1)) / 2 ** n)
+
+
 def sweep_values(tables: Path) -> dict:
     """Facts of the sweep tables: the slope of the line-pose error against the feature noise, the effect of more
     lines per group on 1R2, the dependence of the cross-ratio error on r_de and r, where (69) stops matching the
@@ -179,13 +206,30 @@ def sweep_values(tables: Path) -> dict:
         df = pd.read_csv(p)
         _check(df, str(p), ("failed", "pred67_rms_rel", "mc_rms_rel", "sigma_px", "r_px", "r_prev_px", "r_de_px", "mc_over_pred69"))
         d = df[(df.failed == 0) & (df.pred67_rms_rel < 0.05) & (df.mc_rms_rel > 0)]
-        A = np.stack([np.ones(len(d)), np.log(d.r_de_px), np.log(0.5 * (d.r_px + d.r_prev_px))], -1)
-        coef = np.linalg.lstsq(A, np.log(d.mc_rms_rel / d.sigma_px), rcond=None)[0]
-        vals["cr_error_exponents"] = {
-            "value": [round(float(coef[1]), 4), round(float(-coef[2]), 4)],
-            "note": f"least-squares exponents of the Monte-Carlo relative distance error per px of noise, err ~ r_de^b r^c, "
-                    f"over the {len(d)} geometries where (67) predicts < 5 % ({p.as_posix()}): [b, -c] = "
-                    f"[{coef[1]:.2f}, {-coef[2]:.2f}]; (69) gives [1, 2]: reducing r_de or increasing r reduces the error"}
+        q = (d.r_px / d.r_de_px).to_numpy(float)
+        for key, sel, where in (("cr_error_exponents", q < EQ69_WINDOW, f"r < {EQ69_WINDOW:g} r_de, (69)'s r << r_de"),
+                                ("cr_error_exponents_all", np.ones(len(d), bool), "every r/r_de")):
+            coef, se = _log_fit(d[sel])
+            vals[key] = {
+                "value": [round(float(coef[1]), 4), round(float(-coef[2]), 4)],
+                "note": f"least-squares exponents of the Monte-Carlo relative distance error per px of noise, err ~ "
+                        f"r_de^b r^c, over the {int(sel.sum())} geometries with {where} where (67) predicts < 5 % "
+                        f"({p.as_posix()}): [b, -c] = [{coef[1]:.2f} +- {se[1]:.2f}, {-coef[2]:.2f} +- {se[2]:.2f}] "
+                        f"(fit standard errors); (69) gives [1, 2]"}
+            if key == "cr_error_exponents":
+                for name, i in (("b", 1), ("c", 2)):
+                    vals[f"cr_error_exponent_{name}_se"] = {
+                        "value": round(float(se[i]), 6),
+                        "note": f"standard error of the exponent {name} of cr_error_exponents (least squares on the logs, "
+                                f"residual variance, {int(sel.sum())} geometries)"}
+        at = d[(q >= 0.1 / EQ69_PAPER_BAND) & (q <= 0.1 * EQ69_PAPER_BAND)]
+        if len(at):
+            qs = at.mc_over_pred69.quantile([0.25, 0.75]).to_numpy(float)
+            vals["cr_eq69_ratio_at_paper_point"] = {
+                "value": round(float(np.median(at.mc_over_pred69)), 4),
+                "note": f"median Monte-Carlo / (69) RMS over the {len(at)} geometries with r/r_de within a factor "
+                        f"{EQ69_PAPER_BAND:g} of 0.1 (the paper's r = 5, r_de = 50 px) where (67) predicts < 5 % "
+                        f"({p.as_posix()}); quartiles {qs[0]:.2f}, {qs[1]:.2f}"}
         d = df[(df.failed == 0) & (df.pred67_rms_rel < 0.05)].copy()
         d["q"] = d.r_px / d.r_de_px
         edges = [0.0, 0.05, 0.1, 0.2, 0.3, 0.5, np.inf]
@@ -199,6 +243,25 @@ def sweep_values(tables: Path) -> dict:
             "value": float(breaks[0][0]) if breaks else float("nan"),
             "note": "smallest r/r_de (bin lower edge) at which the median Monte-Carlo / (69) ratio leaves [0.8, 1.2]; by "
                     "bin: " + ", ".join(f"[{lo:g}, {hi:g}): {r:.2f} (n={k})" for lo, hi, r, k in med) + f" ({p.as_posix()})"}
+    p = t / "claims_control.csv"
+    if p.exists():
+        df = pd.read_csv(p)
+        _check(df, str(p), ("cell", "experiment", "method", "seed", "step_past_target"))
+        for exp in (1, 2):
+            def past(cell: str) -> pd.Series:
+                c = df[(df.cell == cell) & (df.experiment == exp) & (df.method == "pose_based")]
+                return c.drop_duplicates("seed").set_index("seed").step_past_target.astype(str).str.lower() == "true"
+            both = pd.concat([past("no_step_limit").rename("free"), past("nominal").rename("limited")], axis=1,
+                             join="inner")
+            if not len(both):
+                continue
+            gain = int((both.free & ~both.limited).sum())
+            loss = int((~both.free & both.limited).sum())
+            vals[f"exp{exp}_step_limit_sign_test_p"] = {
+                "value": round(sign_test_p(gain, loss), 4),
+                "note": f"Experiment {exp}, {len(both)} seeds run with and without the 25 mm step limit ({p.as_posix()}): "
+                        f"{gain} runs command a step past the target only without the limit, {loss} only with it; "
+                        f"one-sided exact sign (McNemar) test that removing the limit makes such steps more frequent"}
     p = t / "robustness.csv"
     if p.exists():
         df = pd.read_csv(p)

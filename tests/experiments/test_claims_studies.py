@@ -30,13 +30,28 @@ def test_guard_free_solution_needs_exactly_the_papers_view_counts():
     df, vals = cc.minimal_views(SEQ, SQ, trials=3, max_views=5)
     assert [vals[f"min_views_model{m}"]["value"] for m in (1, 3, 4)] == [1, 3, 4]
     assert vals["min_equations_eq17"]["value"] == 3
+    assert vals["model1_one_view_max_rel_error"]["value"] < 1e-9
+
+
+def test_three_equations_17_from_disjoint_view_pairs_resolve_u0_h2_h3():
+    """(17) is a difference of one expression between two views: equations from a cycle of pairs are dependent
+    (rank 2 from (0,1), (1,2), (0,2)), from disjoint pairs independent; three of them give the truth."""
+    ph, pv = cc._vps(SEQ.project(*SEQ.sample(6, np.random.default_rng(5))))
+    cycle, _ = cc.stacked_model4(ph, pv, np.array([(0, 1), (1, 2), (0, 2)]))
+    assert cc._rank(cycle) == 2
+    A, b = cc.stacked_model4(ph, pv, np.array([(0, 1), (2, 3), (4, 5)]))
+    h2 = (C1.kx / C1.ky) ** 2
+    assert cc._rank(A) == 3 and cc._lstsq(A, b) == pytest.approx([C1.u0, C1.v0 * h2, h2], rel=1e-9)
+    rows, vals = cc.min_equations_eq17(SEQ, poses=3)
+    assert vals["min_equations_eq17"]["value"] == 3 and [r["full_rank_trials"] for r in rows[:3]] == [0, 0, 3]
 
 
 def test_one_view_of_a_box_calibrates_model_3_and_unknown_sizes_change_nothing():
     uv, _, _, _ = cc.box_faces_truth(SQ.camera)
     assert uv.shape == (3, 4, 2)
     df, vals = cc.box_one_view(SQ.camera, render=False)
-    assert vals["box_one_view_min_views"]["value"] == 1 and abs(df.k_rel_err.iloc[0]) < 1e-9
+    assert vals["box_one_view_max_rel_error"]["value"] < 1e-9 and abs(df.k_rel_err.iloc[0]) < 1e-9
+    assert "two of the faces: rank 1" in vals["box_one_view_max_rel_error"]["note"]
     assert cc.metric_free(SEQ, trials=3)["metric_free_max_rel_error"]["value"] < 1e-9
     assert cc.perpendicular_groups(SEQ)["perpendicular_group_vp_third"]["value"] < 1e-12
 
@@ -49,6 +64,7 @@ def test_lines_per_group_and_the_unmatched_plane_and_cuboid_chain():
     assert vals["min_lines_per_group"]["value"] == 2 and df.full_rank.iloc[0] == 0
     v = cp.plane_and_cuboid_chain(rig)
     assert v["plane_chain_min_points"]["value"] == 3 and v["plane_chain_independent_vectors"]["value"] == 2
+    assert v["plane_chain_normal_error_deg"]["value"] < 1e-6
     assert v["cuboid_chain_error_deg"]["value"] < 1e-6
 
 

@@ -456,7 +456,7 @@ def test_readme_states_the_verdict_counts_the_generator_produces():
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
     want = (f"judges {len(paper)} statements of the paper, each once and each by a computation that could have come "
             f"out otherwise: {n[REPRODUCED]} reproduced, {n[DIFFERS]} differ, {n[SETTING]} are settings the "
-            f"reproduction uses, {n[BY_CONSTRUCTION]} holds by construction, {n[NOT_REPRODUCIBLE]} are not "
+            f"reproduction uses, {n[BY_CONSTRUCTION]} hold{'s' if n[BY_CONSTRUCTION] == 1 else ''} by construction, {n[NOT_REPRODUCIBLE]} are not "
             f"reproducible in simulation")
     assert want in readme, f"README.md should say: {want}"
     assert f"{len(js) - len(paper)} additions of ours" in readme
@@ -486,3 +486,23 @@ def test_sweep_facts_against_hand_made_tables(tmp_path):
     assert v["R12_more_lines_ratio"]["value"] == pytest.approx(0.75)
     assert v["cr_error_exponents"]["value"] == pytest.approx([1.0, 2.0], abs=1e-3)
     assert np.isnan(v["eq69_break_r_over_rde"]["value"])  # the ratio is 1 everywhere: (69) never breaks
+    assert v["cr_error_exponent_b_se"]["value"] == pytest.approx(0.0, abs=1e-6)  # an exact law: no residual
+    assert v["cr_error_exponents_all"]["value"] == pytest.approx([1.0, 2.0], abs=1e-3)
+
+
+def test_step_limit_sign_test_from_a_hand_made_control_table(tmp_path):
+    """The one-sided exact sign test against binomial sums done by hand: 6 seeds past the target only without the
+    limit and 2 only with it: P(X >= 6 | 8, 1/2) = (28 + 8 + 1) / 256."""
+    import pandas as pd
+
+    from study.output.derived import sign_test_p, sweep_values
+
+    assert sign_test_p(6, 2) == pytest.approx(37 / 256) and sign_test_p(0, 0) == 1.0 and sign_test_p(1, 0) == 0.5
+    free = [True] * 7 + [False] * 3 + [False] * 22
+    lim = [False] * 6 + [True] + [True, True] + [False] * 23
+    rows = [{"cell": c, "experiment": 2, "method": "pose_based", "seed": s, "step_past_target": p}
+            for c, flags in (("no_step_limit", free), ("nominal", lim)) for s, p in enumerate(flags)]
+    pd.DataFrame(rows).to_csv(tmp_path / "claims_control.csv", index=False)
+    v = sweep_values(tmp_path)
+    assert v["exp2_step_limit_sign_test_p"]["value"] == pytest.approx(37 / 256, abs=1e-4)
+    assert "exp1_step_limit_sign_test_p" not in v
