@@ -69,6 +69,11 @@ BASES = ("printed digits", "sd", "binomial", "test", "count", "exact", "threshol
 #: standard deviations where the claim names one (``tolerance.sd``), or one unit for a count
 DEFECT_REL = 0.10
 DEFECT_SD = 3.0
+#: why a verdict may survive that defect (``power = "CATEGORY: why"``): a one-sided bound met with a margin larger
+#: than the defect, an exact (noise-free) check whose value is rounding (10 % of rounding is rounding; a defect of
+#: the method shows as a finite error), a value printed to fewer digits than the defect, a comparison whose
+#: tolerance is the spread the runs can resolve
+POWER_CATEGORIES = ("one-sided, with a margin", "exact check", "printed digits", "within the spread")
 _ID = re.compile(r"^[a-z][A-Za-z0-9_]*$")
 _SOURCE = re.compile(r"^[a-z0-9_]+:[A-Za-z0-9_.\-]+$")
 _EVIDENCE = re.compile(r"^results/(tables|figures|values)/[A-Za-z0-9_.\-]+(\?[A-Za-z0-9_]+=[^&=]+(&[A-Za-z0-9_]+=[^&=]+)*)?$")
@@ -330,6 +335,9 @@ def parse_claim(d: Any, index: int) -> Claim:
     power = _str(d, "power", name, required=False)
     if power and (fixed or tol is None):
         raise InputError(f"{name}.power: only a claim judged against a tolerance can survive the power test")
+    if power and (power.split(":", 1)[0] not in POWER_CATEGORIES or not power.split(":", 1)[1:] or
+                  not power.split(":", 1)[1].strip()):
+        raise InputError(f"{name}.power: expected 'CATEGORY: why' with CATEGORY one of {', '.join(POWER_CATEGORIES)}")
     evidence = _strs(d, "evidence", name, _EVIDENCE, "'results/tables/NAME.csv[?column=value&...]' or results/figures/NAME.png")
     if source and not fixed and not evidence:
         raise InputError(f"{name}: name the 'evidence' (tables or figures under results/) behind the value")
@@ -696,7 +704,7 @@ def is_count(claim: Claim) -> bool:
 def defect_values(claim: Claim, values: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """A copy of ``values`` in which every numeric element of the claim's reproduced value is moved by a plausible
     defect, towards failing: one unit for a count (``basis = "count"``), else the larger of :data:`DEFECT_REL` of
-    the value (or of the reference, when larger) and :data:`DEFECT_SD` of the claim's own standard deviations
+    the value and :data:`DEFECT_SD` of the claim's own standard deviations
     (``tolerance.sd``). ``at_most`` moves up, ``at_least`` down, ``within`` away from the reference (up when equal),
     kept inside the claim's ``range``. Bools and strings are left alone. Returns ``(description, values)``; the
     power test (``tests/output/test_claims_power.py``) asserts the verdict then flips, or that the claim's
@@ -717,7 +725,7 @@ def defect_values(claim: Claim, values: dict[str, Any]) -> tuple[str, dict[str, 
         if is_count(claim):
             d = 1.0
         else:
-            d = DEFECT_REL * max(abs(x), abs(p))
+            d = DEFECT_REL * abs(x)
             sd = _value_entry(values, sds[i]) if i < len(sds) and sds[i] else None
             if sd is not None and _is_number(sd[0]) and math.isfinite(sd[0]):
                 d = max(d, DEFECT_SD * abs(float(sd[0])))
