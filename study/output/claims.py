@@ -107,7 +107,8 @@ class Tolerance:
     def allowed(self, reference: float, i: int = 0) -> float:
         return max(self.part("abs", i), self.part("rel", i) * abs(reference))
 
-    def describe(self) -> str:
+    def describe(self, short: bool = False) -> str:
+        """The tolerance in words; ``short`` leaves out the names of the standard deviations."""
         parts = []
         if isinstance(self.abs, tuple):
             if any(self.abs):
@@ -121,7 +122,7 @@ class Tolerance:
             parts.append(f"±{self.rel * 100:g} %")
         if self.sd:
             names = ", ".join(self.sd) if isinstance(self.sd, tuple) else self.sd
-            parts.append(f"±{self.k:g} sd ({names})")
+            parts.append(f"±{self.k:g} sd" if short else f"±{self.k:g} sd ({names})")
         return " or ".join(parts) if parts else "exact"
 
 

@@ -31,10 +31,15 @@ from typing import Any
 from study.errors import InputError
 from study.io import read_toml, write_text
 from study.output.claims import (BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
-                                 VERDICTS, Judgement, fill, judge_all, load_claims, one_line_reason)
+                                 VERDICTS, Judgement, fill, judge_all, load_claims, margins, one_line_reason,
+                                 worst_margin)
 from study.output.values import read_values
 
 MAX_TABLE_COLS = 14
+#: the paper's words in a claims table are cut to this many characters (the full quote is in the claim's details)
+SHORT_QUOTE = 160
+#: no cell of a claims table is longer (tests/output/test_report.py checks the real report)
+MAX_CELL = 600
 #: a table referred to without a row filter is shown whole up to this many rows (else only linked)
 MAX_WHOLE_ROWS = 24
 BEYOND_WORDS = {REPRODUCED: "holds", DIFFERS: "does not hold", SHOWN: "shown", MISSING: "missing"}
@@ -337,32 +342,108 @@ def _quote(c) -> str:
     return q
 
 
-def claim_rows(js: list[Judgement], inp: ReportInputs, beyond: bool = False) -> list[str]:
-    head = ("| id | location | the paper says | " + ("threshold" if beyond else "paper") +
-            " | reproduced | tolerance | verdict | evidence | note |")
-    out = [head, "|---|---|---|---|---|---|---|---|---|"]
+def _short(text: str, n: int = SHORT_QUOTE) -> str:
+    """``text`` cut at a word boundary to at most ``n`` characters (an ellipsis marks the cut)."""
+    t = _para(text)
+    if len(t) <= n:
+        return t
+    cut = t[: n - 1].rsplit(" ", 1)[0].rstrip(" ,;:.")
+    return cut + "…"
+
+
+def _tolerance_cell(j: Judgement) -> str:
+    """The tolerance in a few words: bound, amount and basis (the reason is in the claim's details)."""
+    c = j.claim
+    if c.kind in ("by construction", "not reproducible"):
+        return "—"
+    if c.tolerance is None:
+        return "exact" if c.source and c.kind != "beyond" else "—"
+    ref = "baseline" if c.baseline else "paper"
+    cmp = c.compare if isinstance(c.compare, str) else "per element: " + ", ".join(c.compare)
+    bound = {"at_most": f"≤ {ref}", "at_least": f"≥ {ref}"}.get(cmp, cmp if cmp.startswith("per") else (ref if c.baseline else ""))
+    amount = c.tolerance.describe(short=True)
+    if bound:
+        amount = bound if amount == "exact" else f"{bound} {amount}"
+    return f"{amount} ({c.tolerance.basis})"
+
+
+def _margin_cell(j: Judgement, values: dict[str, Any]) -> str:
+    m = worst_margin(j.claim, values) if j.verdict in (REPRODUCED, DIFFERS, SETTING) else None
+    if m is None:
+        return "—"
+    n = len(margins(j.claim, values))
+    return m.text() + (f" (el. {m.element})" if n > 1 else "")
+
+
+def claim_rows(js: list[Judgement], inp: ReportInputs, beyond: bool = False,
+               values: dict[str, Any] | None = None) -> list[str]:
+    """The short table of a section's claims: id (anchor), the paper's words (cut), the paper's value (or our
+    threshold), the reproduced value, the tolerance and its basis, the margin, the verdict. Everything long is in
+    :func:`claim_details`."""
+    values = values or {}
+    head = ("| id | the paper says | " + ("threshold" if beyond else "paper") +
+            " | reproduced | tolerance (basis) | margin | verdict |")
+    out = [head, "|---|---|---|---|---|---|---|"]
     for j in js:
         c = j.claim
         unit = f" {c.unit}" if c.unit else ""
         paper = fmt_value(c.paper) + unit
         rep = (fmt_value(j.reproduced) + unit) if j.reproduced is not None else "—"
-        src = " " + ", ".join(f"`{s}`" for s in c.source) if c.source else ""
-        out.append("| " + " | ".join(md_cell(x) for x in (
-            f'<a id="{_anchor("claim", c.id)}"></a>`{c.id}`', _location(j), _quote(c), paper, rep + src,
-            _tolerance_text(j), _verdict_text(j), _evidence_links(j, inp), j.note)) + " |")
+        cells = (f'<a id="{_anchor("claim", c.id)}"></a>[`{c.id}`](#{_anchor("details", c.id)})',
+                 _short(c.text), paper, rep, _tolerance_cell(j), _margin_cell(j, values), _verdict_text(j))
+        out.append("| " + " | ".join(md_cell(x) for x in cells) + " |")
     return out
 
 
-def claims_markdown(judgements: list[Judgement], inp: ReportInputs = ReportInputs()) -> str:
-    """The claims tables, one per paper section, in the claims file's (the paper's) order."""
+def claim_details(js: list[Judgement], inp: ReportInputs, values: dict[str, Any] | None = None) -> list[str]:
+    """One collapsed block per claim: where the paper says it, the full quote, our reading, the sources, the
+    tolerance with its reason and basis, every element's margin, why it survives a plausible defect (``power``),
+    the evidence and the verdict's note."""
+    values = values or {}
+    out = []
+    for j in js:
+        c = j.claim
+        items = [f"**Where:** {_location(j)}", f"**The paper:** “{_para(c.text)}”"]
+        if c.also:
+            items.append("**Also:** " + "; ".join(_para(a) for a in c.also))
+        if c.reading:
+            items.append(f"**Read as:** {_para(c.reading)}")
+        if c.source:
+            items.append("**Reproduced by:** " + ", ".join(f"`{s}`" for s in c.source)
+                         + (" against the baseline " + ", ".join(f"`{s}`" for s in c.baseline) if c.baseline else ""))
+        if c.tolerance is not None and not c.fixed:
+            items.append(f"**Tolerance:** {_tolerance_text(j)} (basis: {c.tolerance.basis})")
+        ms = margins(c, values) if j.verdict in (REPRODUCED, DIFFERS, SETTING) else []
+        if len(ms) > 1:
+            items.append("**Margins:** " + ", ".join(f"element {m.element}: {m.text()}" for m in ms))
+        if c.power:
+            items.append(f"**Survives a 10 % defect:** {_para(c.power)}")
+        if c.why:
+            items.append(f"**Why:** {_para(fill(c.why, values))}")
+        items.append(f"**Evidence:** {_evidence_links(j, inp)}")
+        if j.note:
+            items.append(f"**Note:** {_para(j.note)}")
+        out.append(f'<details id="{_anchor("details", c.id)}"><summary><code>{c.id}</code> — '
+                   f"{html.escape(BEYOND_WORDS.get(j.verdict, j.verdict) if c.kind == 'beyond' else j.verdict)}: "
+                   f"{html.escape(_short(c.location, 120))}</summary>\n")
+        out.append("\n".join(f"- {x}" for x in items) + "\n")
+        out.append("</details>\n")
+    return out
+
+
+def claims_markdown(judgements: list[Judgement], inp: ReportInputs = ReportInputs(),
+                    values: dict[str, Any] | None = None) -> str:
+    """The claims tables, one per paper section, in the claims file's (the paper's) order, each followed by its
+    claims' details."""
     sections: dict[str, list[Judgement]] = {}
     for j in judgements:
         sections.setdefault(j.claim.section, []).append(j)
     out = []
     for sec, js in sections.items():
         out.append(f"### {sec}\n")
-        out += claim_rows(js, inp)
+        out += claim_rows(js, inp, values=values)
         out.append("")
+        out += claim_details(js, inp, values)
     return "\n".join(out)
 
 
@@ -536,8 +617,17 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
                  "otherwise, within / outside the stated tolerance of the paper's; **setting**: a parameter or rule "
                  "the paper sets and the reproduction uses (a departure is a *differs*); **by construction**: true by "
                  "definition or arithmetic; **missing**: no reproduced value; **not reproducible in simulation**: "
-                 "about the authors' hardware or judgement. Every *reproduced* value is moved just outside its "
-                 "tolerance by `tests/output/test_claims_flip.py`, which asserts the verdict flips.\n")
+                 "about the authors' hardware or judgement. Every tolerance names its basis: the paper's printed "
+                 "digits, k standard deviations of a measured spread (sd), a binomial error or test for a fraction, "
+                 "a stated statistical test, an exact count, zero up to rounding (exact), or our own threshold (its "
+                 "reason says where the number comes from). The *margin* column says how far inside (+) or outside "
+                 "(−) its tolerance a value lies, in tolerances (tol), or for a bare bound as a fraction of the "
+                 "reference; for a list, the element closest to failing. Every *reproduced* value is moved just "
+                 "outside its tolerance by `tests/output/test_claims_flip.py`, which asserts the verdict flips, and "
+                 "by a plausible defect (10 % of the value, 3 of its standard deviations, or one count) by "
+                 "`tests/output/test_claims_power.py`, which asserts it flips unless the claim's details say why "
+                 "not. Each claim's id links to its details: the full quote, our reading, the tolerance's reason, "
+                 "the evidence and the note.\n")
     parts.append("| verdict | statements |\n|---|---|")
     parts.append("\n".join(f"| {v} | {counts.get(v, 0)} |" for v in VERDICTS))
     parts.append(f"| **total** | **{len(paper_js)}** |\n")
@@ -568,13 +658,14 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
     parts.append("## Verdicts per section\n")
     parts.append(section_summary_markdown(paper_js))
     parts.append("## Claims\n")
-    parts.append(claims_markdown(paper_js, inp))
+    parts.append(claims_markdown(paper_js, inp, values))
     parts.append("## Beyond the paper\n")
     parts.append("Our own additions: refined estimates, bounds, rendered end-to-end chains and robustness sweeps, each "
                  "judged against a threshold of ours (the *threshold* column) and not counted with the paper's "
                  "statements.\n")
-    parts += claim_rows(beyond_js, inp, beyond=True) if beyond_js else ["_(none)_"]
+    parts += claim_rows(beyond_js, inp, beyond=True, values=values) if beyond_js else ["_(none)_"]
     parts.append("")
+    parts += claim_details(beyond_js, inp, values)
     parts.append("## Figures of the paper\n")
     parts.append("Each of the paper's figures beside ours. The paper's figures themselves are not reproduced "
                  "here (the OCR'd text has none); the quotes are the paper's caption and its description.\n")
@@ -607,7 +698,39 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
         parts.append("")
     else:
         parts.append("_(none)_\n")
-    return "\n".join(parts).rstrip() + "\n"
+    body = "\n".join(parts).rstrip() + "\n"
+    head, sep, rest = body.partition("\n## ")
+    return head + "\n" + toc_markdown(body) + sep + rest if sep else body
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces to hyphens."""
+    h = re.sub(r"<[^>]+>", "", heading).strip().lower()
+    h = re.sub(r"[^\w\- ]", "", h)
+    return h.replace(" ", "-")
+
+
+def toc_markdown(text: str) -> str:
+    """A table of contents of ``text``: every ``##`` heading, and the ``###`` headings of the verdicts and of the
+    claims (the paper's sections), linked by GitHub's heading anchors (repeated headings numbered as GitHub does)."""
+    seen: Counter = Counter()
+    out, h2, fence = [], "", False
+    for line in text.splitlines():
+        if line.startswith("```"):
+            fence = not fence
+        if fence or not line.startswith(("## ", "### ")):
+            continue
+        level = 2 if line.startswith("## ") else 3
+        title = line[level + 1:].strip()
+        slug = _slug(title)
+        anchor = slug if not seen[slug] else f"{slug}-{seen[slug]}"
+        seen[slug] += 1
+        if level == 2:
+            h2 = title
+            out.append(f"- [{title}](#{anchor})")
+        elif h2 in ("Verdicts", "Claims"):
+            out.append(f"  - [{title}](#{anchor})")
+    return "**Contents**\n\n" + "\n".join(out) + "\n"
 
 
 def write_report(inp: ReportInputs = ReportInputs()) -> Path:

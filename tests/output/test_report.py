@@ -303,10 +303,17 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     assert build_report(inp2) == text
     assert str(tmp_path) not in text
     row = next(line for line in text.splitlines() if "`k`" in line and line.startswith("| <a id"))
-    assert "2501.2 px" in row and "| reproduced |" in row and "closed form \\| 20 views" in row
-    assert "[t.csv](../results/tables/t.csv)" in row and "quantity=a1" in row
+    assert "2501.2 px" in row and "| reproduced |" in row and "| ±1 % (exact) |" in row
+    assert "| +0.95 tol |" in row  # (25.0 - 1.3) / 25.0 tolerances inside
+    details = text[text.index('<details id="details-k">'):]
+    details = details[:details.index("</details>")]
+    assert "closed form | 20 views" in details and "(basis: exact)" in details
+    assert "[t.csv](../results/tables/t.csv)" in details and "quantity=a1" in details
     row = next(line for line in text.splitlines() if "`m`" in line and line.startswith("| <a id"))
-    assert "**missing**" in row and "*read as: our reading*" in row
+    assert "**missing**" in row and "](#details-m)" in row
+    assert "**Read as:** our reading" in text[text.index('<details id="details-m">'):]
+    toc = text[text.index("**Contents**"):text.index("## Verdicts")]
+    assert "- [Claims](#claims)" in toc and "  - [VI-A](#vi-a)" in toc and "  - [VII](#vii)" in toc
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
     assert "| **total** | **3** |" in text  # the beyond row is not counted with the paper's statements
     assert "Beyond the paper (not counted above): 1 additions of ours; 1 meet our threshold" in text
@@ -506,3 +513,40 @@ def test_step_limit_sign_test_from_a_hand_made_control_table(tmp_path):
     v = sweep_values(tmp_path)
     assert v["exp2_step_limit_sign_test_p"]["value"] == pytest.approx(37 / 256, abs=1e-4)
     assert "exp1_step_limit_sign_test_p" not in v
+
+
+def test_margins_in_tolerance_units_signed_inside_positive():
+    from study.output.claims import margins, worst_margin
+
+    v = {"a:x": {"value": 1.06}, "a:y": {"value": [0.5, 3.0]}, "a:sd": {"value": 0.02}}
+    m = margins(claim(), v)  # paper 1.0 +- 0.1: 0.06 off = 0.4 tolerances inside
+    assert [(round(x.value, 9), x.unit) for x in m] == [(0.4, "tol")] and m[0].text() == "+0.40 tol"
+    out = margins(claim(), {"a:x": {"value": 1.15}})[0]
+    assert out.value == pytest.approx(-0.5) and out.text() == "-0.50 tol"  # half a tolerance outside
+    bound = claim(paper=2.0, compare="at_least", tolerance={"abs": 0, "basis": "threshold", "reason": "a bare bound here"})
+    assert margins(bound, {"a:x": {"value": 3.0}})[0].text() == "+50 % of ref"  # a bare bound: fraction of the reference
+    assert margins(bound, {"a:x": {"value": 2.0}})[0].text() == "0"
+    sd = claim(paper=1.0, tolerance={"abs": 0.01, "sd": "a:sd", "k": 3, "basis": "sd", "reason": "3 sd of the runs"})
+    assert margins(sd, v)[0].value == pytest.approx((0.06 - 0.06) / 0.06)  # 3 sd = 0.06 > 0.01, right on the edge
+    lst = claim(source="a:y", paper=[0.4, 3.0], tolerance={"abs": [0.2, 1.0], "basis": "exact", "reason": "r"})
+    worst = worst_margin(lst, v)
+    assert worst.element == 0 and worst.value == pytest.approx(0.5)  # 0.1 of 0.2 beats 0 of 1.0
+    assert margins(claim(paper=True, tolerance=None), {"a:x": {"value": True}}) == []
+    assert margins(claim(kind="by construction", why="w"), v) == []
+
+
+def test_the_real_report_has_contents_short_cells_and_every_claims_details():
+    from study.output.report import MAX_CELL, build_report
+
+    text = build_report(ReportInputs(root=ROOT))
+    assert "**Contents**" in text and "- [Claims](#claims)" in text and "- [Beyond the paper](#beyond-the-paper)" in text
+    rows = [line for line in text.splitlines() if line.startswith('| <a id="claim-')]
+    ids = [c.id for c in load_claims(ROOT / "paper/claims.toml")]
+    assert len(rows) == len(ids)
+    for line in rows:
+        cells = re.split(r"(?<!\\)\|", line.strip().strip("|"))
+        assert len(cells) == 7, line[:80]
+        assert max(len(c.strip()) for c in cells) <= MAX_CELL, line[:80]
+    for cid in ids:
+        anchor = "details-" + re.sub(r"[^a-z0-9]+", "-", cid.lower()).strip("-")
+        assert f'<details id="{anchor}">' in text and f"](#{anchor})" in text, cid
