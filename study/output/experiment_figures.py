@@ -68,6 +68,7 @@ def trajectory_panels(fig, dfs: list[tuple[pd.DataFrame, str, str]], target: np.
             ax.tick_params(labelbottom=False)
     axes[-1].set_xlabel("control step")
     axes[0].legend(fontsize=6, loc="best")
+    integer_steps(*axes)
     axp = fig.add_subplot(gs[:, 1])
     for df, label, color in dfs:
         P = df[["x_mm", "y_mm", "z_mm"]].to_numpy(float)
@@ -81,7 +82,16 @@ def trajectory_panels(fig, dfs: list[tuple[pd.DataFrame, str, str]], target: np.
     axp.set_xlabel("control step")
     axp.set_ylabel("distance from the straight line start -> object centre (mm)")
     axp.set_title("departure from a straight approach", fontsize=7)
+    integer_steps(axp)
     fig.suptitle(title, fontsize=8)
+
+
+def integer_steps(*axes) -> None:
+    """Control steps are whole numbers: integer ticks on the x axes."""
+    from matplotlib.ticker import MaxNLocator
+
+    for ax in axes:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def unwrap_deg(x: pd.Series | np.ndarray) -> np.ndarray:
@@ -122,6 +132,7 @@ def fig7_figures(df: pd.DataFrame, spec) -> dict:
     axes[0].legend(fontsize=7)
     axes[-1].set_xlabel("control step")
     axes[0].set_title("Fig. 7(b) Euler angles of the end effector in W_r (R = Rz Ry Rx)", fontsize=8)
+    integer_steps(*axes)
     figs["fig7b_euler"] = fig
     # (c) estimated direction components
     fig, ax = plt.subplots(figsize=(5.2, 3.4))
@@ -132,6 +143,7 @@ def fig7_figures(df: pd.DataFrame, spec) -> dict:
     ax.set_ylabel("component of (1R_r)^-1 1P'_oe")
     ax.legend(fontsize=7, ncol=3)
     ax.set_title("Fig. 7(c) direction from the end effector to the object, in W_r", fontsize=8)
+    integer_steps(ax)
     figs["fig7c_direction"] = fig
     # (d) distances
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(5.2, 5.0), sharex=True)
@@ -146,6 +158,7 @@ def fig7_figures(df: pd.DataFrame, spec) -> dict:
     ax2.set_xlabel("control step")
     ax2.legend(fontsize=7)
     ax1.set_title("Fig. 7(d) distances in Cartesian and image space", fontsize=8)
+    integer_steps(ax1, ax2)
     figs["fig7d_distances"] = fig
     return figs
 
@@ -171,13 +184,16 @@ def fig8_figures(df: pd.DataFrame, spec) -> dict:
     axes[0].legend(fontsize=7)
     axes[-1].set_xlabel("control step")
     axes[0].set_title("Fig. 8(b) tool direction (true) in the robot frame", fontsize=8)
+    integer_steps(*axes)
     figs["fig8b_tool_directions"] = fig
     fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(5.2, 6.6), sharex=True)
     for m, c in methods:
         d = df[df.method == m]
         lab = "cross ratio (43), filtered" if m == "pose_based" else "stereo triangulation"
-        ax1.plot(d.step, d.est_distance_mm, "o-", ms=3, color=c, label=f"{METHOD_LABEL[m]}: {lab}")
-        ax1.plot(d.step, d.true_distance_mm, ":", color=c, label=f"{METHOD_LABEL[m]}: true")
+        # the true distance as a wide pale band under the estimate: visible where the two coincide
+        ax1.plot(d.step, d.true_distance_mm, "-", lw=6, alpha=0.3, color=c, solid_capstyle="round",
+                 label=f"{METHOD_LABEL[m]}: true", zorder=1)
+        ax1.plot(d.step, d.est_distance_mm, "o-", ms=3, lw=1, color=c, label=f"{METHOD_LABEL[m]}: {lab}", zorder=3)
         for cam, ls in (("c1", "-"), ("c2", "--")):
             ax2.plot(d.step, d[f"image_distance_{cam}_px"], ls, marker=".", ms=3, color=c,
                      label=f"{METHOD_LABEL[m]}, camera {cam.upper()}")
@@ -191,6 +207,7 @@ def fig8_figures(df: pd.DataFrame, spec) -> dict:
     ax3.set_xlabel("control step")
     ax3.legend(fontsize=6)
     ax1.set_title("Fig. 8(c) tool-object distances in Cartesian and image space", fontsize=8)
+    integer_steps(ax1, ax2, ax3)
     fig.tight_layout()
     figs["fig8c_distances"] = fig
     return figs

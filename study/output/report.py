@@ -459,6 +459,12 @@ def section_summary_markdown(judgements: list[Judgement]) -> str:
 
 
 # ------------------------------------------------------------------------------------------------ figures
+def panel_name(number: int, stem: str) -> str:
+    """The paper's name of one of our figure files: ``fig7a_trajectory`` -> "Fig. 7(a)", ``fig6_scenes`` -> "Fig. 6"."""
+    m = re.match(rf"^fig{number}([a-z])(?![a-z])", stem)
+    return f"Fig. {number}({m.group(1)})" if m else f"Fig. {number}"
+
+
 def figures_markdown(inp: ReportInputs, figures: list[PaperFigure]) -> tuple[str, set[str]]:
     """One section per paper figure: ours (image links) beside the paper's caption and description."""
     fig_dir = inp.path(inp.figures)
@@ -475,7 +481,8 @@ def figures_markdown(inp: ReportInputs, figures: list[PaperFigure]) -> tuple[str
         if stems:
             imgs = "<br>".join(
                 f'<img src="{_rel(Path(inp.figures) / (s + ".png"), inp)}" width="440" alt="{s}"><br>'
-                f'<sub><code>{inp.figures}/{s}.png</code> (<a href="{_rel(Path(inp.figures) / (s + ".pdf"), inp)}">pdf</a>)</sub>'
+                f'<sub><b>{panel_name(f.number, s)}</b> <code>{inp.figures}/{s}.png</code> '
+                f'(<a href="{_rel(Path(inp.figures) / (s + ".pdf"), inp)}">pdf</a>)</sub>'
                 for s in stems)
         else:
             imgs = f"<b>missing</b>: no <code>{inp.figures}/fig{f.number}*.png</code> was produced"
