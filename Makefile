@@ -113,4 +113,5 @@ references: setup
 	@for s in scripts/reference_*.py; do echo "reference: $$s"; $(PY) $$s || exit 1; done
 
 clean-results:
-	rm -rf results/tables results/figures results/bench results/cache
+	find results/tables -mindepth 1 ! -name robustness_10k.csv -delete 2>/dev/null || true
+	rm -rf results/figures results/bench results/cache

@@ -32,6 +32,18 @@ results/figures/fig8a_trajectories.png results/figures/fig8b_tool_directions.png
 results/figures/fig9_end_scenes.png: $(call py,scripts/fig9_end_scenes.py) results/tables/exp2_trajectory.csv
 	@nice $(PY) scripts/fig9_end_scenes.py
 
+# The README's 10,000-seed check of the robustness sweep (claim beyond_similar_success: Experiment 2 at 0.2 px,
+# both methods): 20,000 analytic runs, about 5 min of wall time on 2 dask workers (about 510 s of CPU). Not part
+# of `make reproduce` (too long for every run): `make robustness-10k` writes the committed table, which
+# `make clean-results` and `make runtime` keep; study/output/derived.py reads it into the robust10k_* values.
+ROBUSTNESS_10K := results/tables/robustness_10k.csv
+$(ROBUSTNESS_10K): $(call py,scripts/robustness.py)
+	@echo "study: robustness, 10,000 seeds of Experiment 2 at 0.2 px (about 5 min on 2 workers)"
+	@nice $(PY) scripts/robustness.py --experiment 2 --axis noise --level 0.2 --seeds 10000 --workers 2 --out $@
+
+.PHONY: robustness-10k
+robustness-10k: $(ROBUSTNESS_10K)
+
 results/figures/robustness.png: $(call py,scripts/fig_robustness.py) results/tables/robustness.csv
 	@$(PY) scripts/fig_robustness.py
 

@@ -30,7 +30,7 @@ results/values/derived.json: $(call py,scripts/report_derived.py) \
 		results/tables/exp1_trajectory.csv results/tables/exp2_trajectory.csv scenes/experiment1.toml scenes/experiment2.toml \
 		results/tables/pose_line_direction_noise.csv results/tables/pose_relative_rotation.csv \
 		results/tables/sensitivity_linearization_cross_ratio.csv results/tables/robustness.csv \
-		results/tables/claims_control.csv
+		results/tables/claims_control.csv $(wildcard results/tables/robustness_10k.csv)
 	@echo "report: derived values"
 	@$(PY) scripts/report_derived.py
 RESULTS += results/values/derived.json
@@ -49,11 +49,13 @@ report: paper/REPORT.md
 
 # The report's environment section reads the machine and the run time of a full reproduce from
 # results/runtime.json, which only this target writes (so `make reproduce` and `make report` stay byte-identical
-# reruns): it removes the cached tables, figures and render cache (not the benchmarks), times `make reproduce`
+# reruns): it removes the cached tables (but the 10,000-seed table of `make robustness-10k`), figures and render
+# cache (not the benchmarks), times `make reproduce`
 # from there (the same parallel run a user gets; set-up excluded, it is done first), records the time and the
 # machine (mk/record_runtime.py) and rebuilds the report. About 2-4 min on the 2-core machine.
 runtime: setup
-	@rm -rf results/tables results/figures results/cache; \
+	@find results/tables -mindepth 1 ! -name robustness_10k.csv -delete 2>/dev/null; \
+	rm -rf results/figures results/cache; \
 	start=$$(date +%s); \
 	$(MAKE) --no-print-directory reproduce && \
 	$(PY) mk/record_runtime.py --seconds $$(( $$(date +%s) - start )) --out results/runtime.json && \

@@ -243,6 +243,18 @@ def sweep_values(tables: Path) -> dict:
             "value": float(breaks[0][0]) if breaks else float("nan"),
             "note": "smallest r/r_de (bin lower edge) at which the median Monte-Carlo / (69) ratio leaves [0.8, 1.2]; by "
                     "bin: " + ", ".join(f"[{lo:g}, {hi:g}): {r:.2f} (n={k})" for lo, hi, r, k in med) + f" ({p.as_posix()})"}
+    p = t / "robustness_10k.csv"
+    if p.exists():
+        df = pd.read_csv(p)
+        _check(df, str(p), ("experiment", "axis", "level", "method", "seeds", "accept_frac"))
+        for r in df.itertuples():
+            n, f = int(r.seeds), float(r.accept_frac)
+            lev = f"{r.level:g}".replace(".", "p")
+            vals[f"robust10k_exp{int(r.experiment)}_{r.axis}_{lev}_{r.method}_accept_frac"] = {
+                "value": round(f, 4),
+                "note": f"Experiment {int(r.experiment)}, {r.method}, {r.axis} at {r.level:g}: {n} seeded analytic runs, "
+                        f"fraction within 2 mm and 1 deg (binomial standard error {math.sqrt(f * (1 - f) / n):.4f}; "
+                        f"{p.as_posix()}, written by `make robustness-10k`)"}
     p = t / "claims_control.csv"
     if p.exists():
         df = pd.read_csv(p)
