@@ -30,6 +30,11 @@ Verdict rules (:func:`judge`), never silently "reproduced":
 - anything else -> ``"differs"``, with the note taken from the claim's ``explanation`` or, failing that, from the
   value's own note.
 
+Every tolerance names its ``basis`` (:data:`BASES`). :func:`margins` says how far inside (+) or outside (-) its
+tolerance each element lies (the report's margin column). The power test (``tests/output/test_claims_power.py``)
+moves every numeric reproduced value by a plausible defect (:func:`defect_values`) and asserts the verdict flips,
+unless the claim's ``power`` says why not (:data:`POWER_CATEGORIES`).
+
 Every claim judged ``reproduced`` (or ``setting``) must be able to fail: :func:`flipped_values` moves each element
 of its reproduced value just outside the tolerance (a bool is negated); ``tests/output/test_claims_flip.py``
 asserts the verdict then turns to ``differs``. When the value just outside lies outside the physically possible
