@@ -550,3 +550,26 @@ def test_the_real_report_has_contents_short_cells_and_every_claims_details():
     for cid in ids:
         anchor = "details-" + re.sub(r"[^a-z0-9]+", "-", cid.lower()).strip("-")
         assert f'<details id="{anchor}">' in text and f"](#{anchor})" in text, cid
+
+
+def test_readme_10000_seed_figures_are_the_committed_tables():
+    """The README's 10,000-seed acceptance rates are those of results/tables/robustness_10k.csv (`make
+    robustness-10k`), in both places it states them."""
+    import pandas as pd
+
+    path = ROOT / "results/tables/robustness_10k.csv"
+    if not path.exists():
+        pytest.skip("results/tables/robustness_10k.csv is not committed yet: run `make robustness-10k` (~5 min)")
+    df = pd.read_csv(path)
+    assert set(df.seeds) == {10000} and sorted(df.method) == ["pose_based", "position_based"]
+    assert (df.experiment == 2).all() and (df.axis == "noise").all() and (df.level == 0.2).all()
+
+    def short(x: float) -> str:
+        return f"{x:.4f}".rstrip("0").rstrip(".")
+
+    pose = short(float(df[df.method == "pose_based"].accept_frac.iloc[0]))
+    pos = short(float(df[df.method == "position_based"].accept_frac.iloc[0]))
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert f"10,000 seeds per cell confirm it: {pose} against {pos}" in readme
+    assert f"reaches the target in {pose} of the runs, the position-based one in {pos}" in readme
+    assert "results/tables/robustness_10k.csv" in readme and "make robustness-10k" in readme
