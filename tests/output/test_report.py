@@ -25,7 +25,7 @@ PAPER = (Path("/work/shared/seed/000_e0461ae09f154913.txt"))
 
 def claim(**kw):
     base = {"id": "x", "section": "S", "location": "L", "text": "t", "paper": 1.0, "source": "a:x",
-            "tolerance": {"abs": 0.1, "reason": "r"}, "evidence": ["results/tables/t.csv"]}
+            "tolerance": {"abs": 0.1, "basis": "exact", "reason": "r"}, "evidence": ["results/tables/t.csv"]}
     base.update(kw)
     return parse_claim({k: v for k, v in base.items() if v is not None}, 0)
 
@@ -40,7 +40,7 @@ def test_reproduced_within_abs_and_rel_tolerance():
     assert judge(claim(), vals(0.91)).verdict == REPRODUCED
     j = judge(claim(), vals(1.11, "why it moved"))
     assert j.verdict == DIFFERS and j.note == "why it moved"
-    rel = claim(paper=2000.0, tolerance={"rel": 0.01, "reason": "r"})
+    rel = claim(paper=2000.0, tolerance={"rel": 0.01, "basis": "exact", "reason": "r"})
     assert judge(rel, vals(2019.0)).verdict == REPRODUCED
     assert judge(rel, vals(2021.0)).verdict == DIFFERS
 
@@ -67,7 +67,7 @@ def test_not_reproducible_is_kept_even_with_a_value():
 
 
 def test_settings_by_construction_and_beyond():
-    s = claim(kind="setting", paper=25.0, tolerance={"abs": 0, "reason": "setting"})
+    s = claim(kind="setting", paper=25.0, tolerance={"abs": 0, "basis": "exact", "reason": "setting"})
     assert judge(s, vals(25.0)).verdict == SETTING
     assert judge(s, vals(20.0)).verdict == DIFFERS  # a departure from the paper's setting is a difference
     b = claim(kind="by construction", why="arithmetic: 50 / (5 + 5)", tolerance=None)
@@ -82,7 +82,7 @@ def test_settings_by_construction_and_beyond():
 
 def test_multi_source_claims_judge_every_element():
     c = claim(source=["a:x", "a:y"], paper=[2.0, 1.0], compare="at_most",
-              tolerance={"abs": [0.0, 0.5], "reason": "r"}, context=["a:z"])
+              tolerance={"abs": [0.0, 0.5], "basis": "exact", "reason": "r"}, context=["a:z"])
     v = {"a:x": {"value": 1.5, "note": "n"}, "a:y": {"value": 1.4, "note": "n"}, "a:z": {"value": 3, "note": ""}}
     j = judge(c, v)
     assert j.verdict == REPRODUCED and j.reproduced == [1.5, 1.4] and "z = 3" in j.note
@@ -91,13 +91,13 @@ def test_multi_source_claims_judge_every_element():
     del v["a:y"]
     assert judge(c, v).verdict == MISSING
     per = claim(source=["a:x", "a:y"], paper=[1.0, 1.0], compare=["at_most", "at_least"],
-                tolerance={"abs": 0, "reason": "r"})
+                tolerance={"abs": 0, "basis": "exact", "reason": "r"})
     assert judge(per, {"a:x": {"value": 0.5}, "a:y": {"value": 1.5}}).verdict == REPRODUCED
     assert judge(per, {"a:x": {"value": 1.5}, "a:y": {"value": 1.5}}).verdict == DIFFERS
     with pytest.raises(InputError, match="2 paper values"):
         claim(source=["a:x", "a:y"], paper=1.0)
     with pytest.raises(InputError, match="one per element"):
-        claim(source=["a:x", "a:y"], paper=[1.0, 2.0], tolerance={"abs": [1, 2, 3], "reason": "r"})
+        claim(source=["a:x", "a:y"], paper=[1.0, 2.0], tolerance={"abs": [1, 2, 3], "basis": "exact", "reason": "r"})
 
 
 def test_placeholders_are_filled_from_the_values():
@@ -108,7 +108,7 @@ def test_placeholders_are_filled_from_the_values():
 
 
 def test_lists_bools_strings_and_bounds():
-    c = claim(paper=[0.3, 0.5, 0.5], tolerance={"abs": 0, "reason": "setting"})
+    c = claim(paper=[0.3, 0.5, 0.5], tolerance={"abs": 0, "basis": "exact", "reason": "setting"})
     assert judge(c, vals([0.3, 0.5, 0.5])).verdict == REPRODUCED
     assert judge(c, vals([0.3, 0.5, 0.6])).verdict == DIFFERS
     j = judge(c, vals([[0.3, 0, 0], [0, 0.5, 0], [0, 0, 0.5]]))
@@ -119,23 +119,23 @@ def test_lists_bools_strings_and_bounds():
     assert judge(b, vals(1)).verdict == DIFFERS  # 1 is not True here
     s = claim(paper="Similar", tolerance=None)
     assert judge(s, vals(" similar ")).verdict == REPRODUCED
-    bound = claim(paper=25.0, compare="at_most", tolerance={"abs": 0, "reason": "bound"})
+    bound = claim(paper=25.0, compare="at_most", tolerance={"abs": 0, "basis": "exact", "reason": "bound"})
     assert judge(bound, vals(3.0)).verdict == REPRODUCED
     assert judge(bound, vals(25.5)).verdict == DIFFERS
-    low = claim(paper=2.0, compare="at_least", tolerance={"abs": 0, "reason": "bound"})
+    low = claim(paper=2.0, compare="at_least", tolerance={"abs": 0, "basis": "exact", "reason": "bound"})
     assert judge(low, vals(2.0)).verdict == REPRODUCED and judge(low, vals(1.9)).verdict == DIFFERS
     assert judge(claim(), vals("1.0")).verdict == DIFFERS  # a string is not a number
 
 
 def test_comparative_claims_use_the_baseline_value():
-    c = claim(paper="more robust", baseline="a:y", compare="at_least", tolerance={"abs": 0, "reason": "r"})
+    c = claim(paper="more robust", baseline="a:y", compare="at_least", tolerance={"abs": 0, "basis": "exact", "reason": "r"})
     both = {"a:x": {"value": 0.9, "note": ""}, "a:y": {"value": 0.5, "note": ""}}
     j = judge(c, both)
     assert j.verdict == REPRODUCED and j.baseline_value == 0.5 and "0.9 ≥ 0.5" in j.note
     both["a:y"]["value"] = 0.95
     assert judge(c, both).verdict == DIFFERS
     assert judge(c, {"a:x": {"value": 0.9, "note": ""}}).verdict == MISSING
-    sim = claim(paper="similar", baseline="a:y", tolerance={"abs": 1.0, "reason": "r"})
+    sim = claim(paper="similar", baseline="a:y", tolerance={"abs": 1.0, "basis": "exact", "reason": "r"})
     assert judge(sim, {"a:x": {"value": 1.9, "note": ""}, "a:y": {"value": 1.2, "note": ""}}).verdict == REPRODUCED
     assert judge(sim, {"a:x": {"value": 2.3, "note": ""}, "a:y": {"value": 1.2, "note": ""}}).verdict == DIFFERS
     with pytest.raises(InputError, match="baseline"):
@@ -143,7 +143,7 @@ def test_comparative_claims_use_the_baseline_value():
 
 
 def test_tolerance_from_a_standard_deviation_value():
-    c = claim(paper=367.4, tolerance={"abs": 10, "sd": "a:sd", "k": 3, "reason": "3 sd of the views' bound"})
+    c = claim(paper=367.4, tolerance={"abs": 10, "sd": "a:sd", "k": 3, "basis": "exact", "reason": "3 sd of the views' bound"})
     vals_ = {"a:x": {"value": 385.0, "note": ""}, "a:sd": {"value": 6.0, "note": ""}}
     j = judge(c, vals_)  # |385 - 367.4| = 17.6 <= max(10, 18)
     assert j.verdict == REPRODUCED and "3 sd = 18" in j.note and j.claim.tolerance.abs == 10
@@ -152,10 +152,10 @@ def test_tolerance_from_a_standard_deviation_value():
     del vals_["a:sd"]
     j = judge(c, vals_)  # the fixed 10 alone: 17.6 > 10
     assert j.verdict == DIFFERS and "fixed tolerance alone" in j.note
-    only_sd = claim(paper=367.4, tolerance={"sd": "a:sd", "reason": "r"})
+    only_sd = claim(paper=367.4, tolerance={"sd": "a:sd", "basis": "exact", "reason": "r"})
     assert judge(only_sd, vals_).verdict == MISSING
     with pytest.raises(InputError, match="tolerance.sd"):
-        claim(tolerance={"abs": 1, "sd": "nocolon", "reason": "r"})
+        claim(tolerance={"abs": 1, "sd": "nocolon", "basis": "exact", "reason": "r"})
 
 
 @pytest.mark.parametrize("bad, msg", [
@@ -165,7 +165,7 @@ def test_tolerance_from_a_standard_deviation_value():
     ({"source": "nocolon"}, "AREA:VALUE_ID"),
     ({"tolerance": None}, "needs a 'tolerance'"),
     ({"tolerance": {"abs": 0.1}}, "reason"),
-    ({"tolerance": {"abs": -1, "reason": "r"}}, "non-negative"),
+    ({"tolerance": {"abs": -1, "basis": "exact", "reason": "r"}}, "non-negative"),
     ({"kind": "reproduced"}, "kind"),
     ({"kind": "not reproducible"}, "needs a 'why'"),
     ({"verdict": "reproduced"}, "unknown key"),
@@ -176,6 +176,12 @@ def test_tolerance_from_a_standard_deviation_value():
     ({"colour": "red"}, "unknown key"),
     ({"paper": {"a": 1}}, "paper"),
     ({"location": None}, "missing 'location'"),
+    ({"tolerance": {"abs": 0.1, "reason": "r"}}, "give a 'basis'"),
+    ({"tolerance": {"abs": 0.1, "reason": "r", "basis": "guess"}}, "basis: expected one of"),
+    ({"tolerance": {"abs": 0.1, "reason": "r", "basis": "sd"}}, "basis 'sd' needs"),
+    ({"tolerance": {"abs": 0.1, "reason": "ours", "basis": "threshold"}}, "where the number comes from"),
+    ({"kind": "by construction", "why": "w", "power": "p"}, "power: only a claim judged"),
+    ({"power": 3}, "power: expected a string"),
 ])
 def test_malformed_claims_are_named(bad, msg):
     with pytest.raises(InputError, match=re.escape(msg)):
@@ -280,14 +286,14 @@ def make_tree(root: Path) -> ReportInputs:
     shutil.copy(ROOT / "paper/figures.toml", root / "paper/figures.toml")
     (root / "paper/claims.toml").write_text(
         '[[claim]]\nid = "k"\nsection = "VI-A"\nlocation = "p"\ntext = "kx = 2499.9"\npaper = 2499.9\n'
-        'unit = "px"\nsource = "calibration:c1_kx"\ntolerance = { rel = 0.01, reason = "r" }\n'
+        'unit = "px"\nsource = "calibration:c1_kx"\ntolerance = { rel = 0.01, reason = "r", basis = "exact" }\n'
         'evidence = ["results/tables/t.csv?quantity=a1"]\n'
         '[[claim]]\nid = "m"\nsection = "VI-A"\nlocation = "p"\ntext = "five"\nreading = "our reading"\npaper = 5\n'
-        'source = "sensitivity:vib_gain"\ntolerance = { abs = 0, reason = "r" }\nevidence = ["results/tables/t.csv"]\n'
+        'source = "sensitivity:vib_gain"\ntolerance = { abs = 0, reason = "r", basis = "exact" }\nevidence = ["results/tables/t.csv"]\n'
         '[[claim]]\nid = "h"\nsection = "VII"\nlocation = "p"\ntext = "UP6"\npaper = "UP6"\n'
         'kind = "not reproducible"\nwhy = "hardware"\n'
         '[[claim]]\nid = "b"\nsection = "Beyond the paper"\nlocation = "p"\ntext = "ours"\npaper = 1.0\n'
-        'kind = "beyond"\nsource = "calibration:extra"\ntolerance = { abs = 0, reason = "r" }\ncompare = "at_least"\n'
+        'kind = "beyond"\nsource = "calibration:extra"\ntolerance = { abs = 0, reason = "r", basis = "exact" }\ncompare = "at_least"\n'
         'evidence = ["results/values/calibration.json"]\n', encoding="utf-8")
     (root / "requirements.lock").write_text("# Python 3.11\nnumpy==2.4.6 \\\n    --hash=sha256:00\n", encoding="utf-8")
     write_values("calibration", {"c1_kx": {"value": 2501.2, "note": "closed form | 20 views"}, "extra": 3},
@@ -308,10 +314,17 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     assert build_report(inp2) == text
     assert str(tmp_path) not in text
     row = next(line for line in text.splitlines() if "`k`" in line and line.startswith("| <a id"))
-    assert "2501.2 px" in row and "| reproduced |" in row and "closed form \\| 20 views" in row
-    assert "[t.csv](../results/tables/t.csv)" in row and "quantity=a1" in row
+    assert "2501.2 px" in row and "| reproduced |" in row and "| ±1 % (exact) |" in row
+    assert "| +0.95 tol |" in row  # (25.0 - 1.3) / 25.0 tolerances inside
+    details = text[text.index('<details id="details-k">'):]
+    details = details[:details.index("</details>")]
+    assert "closed form | 20 views" in details and "(basis: exact)" in details
+    assert "[t.csv](../results/tables/t.csv)" in details and "quantity=a1" in details
     row = next(line for line in text.splitlines() if "`m`" in line and line.startswith("| <a id"))
-    assert "**missing**" in row and "*read as: our reading*" in row
+    assert "**missing**" in row and "](#details-m)" in row
+    assert "**Read as:** our reading" in text[text.index('<details id="details-m">'):]
+    toc = text[text.index("**Contents**"):text.index("## Verdicts")]
+    assert "- [Claims](#claims)" in toc and "  - [VI-A](#vi-a)" in toc and "  - [VII](#vii)" in toc
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
     assert "| **total** | **3** |" in text  # the beyond row is not counted with the paper's statements
     assert "Beyond the paper (not counted above): 1 additions of ours; 1 meet our threshold" in text
@@ -461,8 +474,7 @@ def test_readme_states_the_verdict_counts_the_generator_produces():
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
     want = (f"judges {len(paper)} statements of the paper, each once and each by a computation that could have come "
             f"out otherwise: {n[REPRODUCED]} reproduced, {n[DIFFERS]} differ, {n[SETTING]} are settings the "
-            f"reproduction uses, {n[BY_CONSTRUCTION]} {'holds' if n[BY_CONSTRUCTION] == 1 else 'hold'} by construction, "
-            f"{n[NOT_REPRODUCIBLE]} are not "
+            f"reproduction uses, {n[BY_CONSTRUCTION]} hold{'s' if n[BY_CONSTRUCTION] == 1 else ''} by construction, {n[NOT_REPRODUCIBLE]} are not "
             f"reproducible in simulation")
     assert want in readme, f"README.md should say: {want}"
     assert f"{len(js) - len(paper)} additions of ours" in readme
@@ -492,6 +504,86 @@ def test_sweep_facts_against_hand_made_tables(tmp_path):
     assert v["R12_more_lines_ratio"]["value"] == pytest.approx(0.75)
     assert v["cr_error_exponents"]["value"] == pytest.approx([1.0, 2.0], abs=1e-3)
     assert np.isnan(v["eq69_break_r_over_rde"]["value"])  # the ratio is 1 everywhere: (69) never breaks
+    assert v["cr_error_exponent_b_se"]["value"] == pytest.approx(0.0, abs=1e-6)  # an exact law: no residual
+    assert v["cr_error_exponents_all"]["value"] == pytest.approx([1.0, 2.0], abs=1e-3)
+
+
+def test_step_limit_sign_test_from_a_hand_made_control_table(tmp_path):
+    """The one-sided exact sign test against binomial sums done by hand: 6 seeds past the target only without the
+    limit and 2 only with it: P(X >= 6 | 8, 1/2) = (28 + 8 + 1) / 256."""
+    import pandas as pd
+
+    from study.output.derived import sign_test_p, sweep_values
+
+    assert sign_test_p(6, 2) == pytest.approx(37 / 256) and sign_test_p(0, 0) == 1.0 and sign_test_p(1, 0) == 0.5
+    free = [True] * 7 + [False] * 3 + [False] * 22
+    lim = [False] * 6 + [True] + [True, True] + [False] * 23
+    rows = [{"cell": c, "experiment": 2, "method": "pose_based", "seed": s, "step_past_target": p}
+            for c, flags in (("no_step_limit", free), ("nominal", lim)) for s, p in enumerate(flags)]
+    pd.DataFrame(rows).to_csv(tmp_path / "claims_control.csv", index=False)
+    v = sweep_values(tmp_path)
+    assert v["exp2_step_limit_sign_test_p"]["value"] == pytest.approx(37 / 256, abs=1e-4)
+    assert "exp1_step_limit_sign_test_p" not in v
+
+
+def test_margins_in_tolerance_units_signed_inside_positive():
+    from study.output.claims import margins, worst_margin
+
+    v = {"a:x": {"value": 1.06}, "a:y": {"value": [0.5, 3.0]}, "a:sd": {"value": 0.02}}
+    m = margins(claim(), v)  # paper 1.0 +- 0.1: 0.06 off = 0.4 tolerances inside
+    assert [(round(x.value, 9), x.unit) for x in m] == [(0.4, "tol")] and m[0].text() == "+0.40 tol"
+    out = margins(claim(), {"a:x": {"value": 1.15}})[0]
+    assert out.value == pytest.approx(-0.5) and out.text() == "-0.50 tol"  # half a tolerance outside
+    bound = claim(paper=2.0, compare="at_least", tolerance={"abs": 0, "basis": "threshold", "reason": "a bare bound here"})
+    assert margins(bound, {"a:x": {"value": 3.0}})[0].text() == "+50 % of ref"  # a bare bound: fraction of the reference
+    assert margins(bound, {"a:x": {"value": 2.0}})[0].text() == "0"
+    sd = claim(paper=1.0, tolerance={"abs": 0.01, "sd": "a:sd", "k": 3, "basis": "sd", "reason": "3 sd of the runs"})
+    assert margins(sd, v)[0].value == pytest.approx((0.06 - 0.06) / 0.06)  # 3 sd = 0.06 > 0.01, right on the edge
+    lst = claim(source="a:y", paper=[0.4, 3.0], tolerance={"abs": [0.2, 1.0], "basis": "exact", "reason": "r"})
+    worst = worst_margin(lst, v)
+    assert worst.element == 0 and worst.value == pytest.approx(0.5)  # 0.1 of 0.2 beats 0 of 1.0
+    assert margins(claim(paper=True, tolerance=None), {"a:x": {"value": True}}) == []
+    assert margins(claim(kind="by construction", why="w"), v) == []
+
+
+def test_the_real_report_has_contents_short_cells_and_every_claims_details():
+    from study.output.report import MAX_CELL, build_report
+
+    text = build_report(ReportInputs(root=ROOT))
+    assert "**Contents**" in text and "- [Claims](#claims)" in text and "- [Beyond the paper](#beyond-the-paper)" in text
+    rows = [line for line in text.splitlines() if line.startswith('| <a id="claim-')]
+    ids = [c.id for c in load_claims(ROOT / "paper/claims.toml")]
+    assert len(rows) == len(ids)
+    for line in rows:
+        cells = re.split(r"(?<!\\)\|", line.strip().strip("|"))
+        assert len(cells) == 7, line[:80]
+        assert max(len(c.strip()) for c in cells) <= MAX_CELL, line[:80]
+    for cid in ids:
+        anchor = "details-" + re.sub(r"[^a-z0-9]+", "-", cid.lower()).strip("-")
+        assert f'<details id="{anchor}">' in text and f"](#{anchor})" in text, cid
+
+
+def test_readme_10000_seed_figures_are_the_committed_tables():
+    """The README's 10,000-seed acceptance rates are those of results/tables/robustness_10k.csv (`make
+    robustness-10k`), in both places it states them."""
+    import pandas as pd
+
+    path = ROOT / "results/tables/robustness_10k.csv"
+    if not path.exists():
+        pytest.skip("results/tables/robustness_10k.csv is not committed yet: run `make robustness-10k` (~5 min)")
+    df = pd.read_csv(path)
+    assert set(df.seeds) == {10000} and sorted(df.method) == ["pose_based", "position_based"]
+    assert (df.experiment == 2).all() and (df.axis == "noise").all() and (df.level == 0.2).all()
+
+    def short(x: float) -> str:
+        return f"{x:.4f}".rstrip("0").rstrip(".")
+
+    pose = short(float(df[df.method == "pose_based"].accept_frac.iloc[0]))
+    pos = short(float(df[df.method == "position_based"].accept_frac.iloc[0]))
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert f"10,000 seeds per cell confirm it: {pose} against {pos}" in readme
+    assert f"reaches the target in {pose} of the runs, the position-based one in {pos}" in readme
+    assert "results/tables/robustness_10k.csv" in readme and "make robustness-10k" in readme
 
 
 def test_stochastic_claims_are_judged_on_seeded_distributions_not_on_one_rendered_run():
