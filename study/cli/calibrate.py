@@ -127,6 +127,21 @@ def _intervals(values, stderr, ci, fixed) -> tuple[dict, dict]:
     return se, c95
 
 
+def _noise_source(a) -> str:
+    """``noise_source`` in words: given, estimated from the residuals (and floored), assumed or unknown."""
+    from study.geometry.assessed import NOISE_FLOOR_PX
+
+    if a.noise_source == "estimated":
+        if a.noise_floored:
+            return (f"estimated from the residuals ({a.noise_raw_px:.2g} px), floored at {NOISE_FLOOR_PX:g} px (the "
+                    "error bars use the floor)")
+        return "estimated from the residuals"
+    if a.noise_source == "assumed":
+        return (f"assumed ({a.noise_px:g} px): the views leave no residuals to estimate it (a minimal set); give "
+                "--noise-px")
+    return a.noise_source
+
+
 def run(args: argparse.Namespace) -> int:
     import math
 
@@ -163,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
                  "K": [[kx, 0.0, u0], [0.0, ky, v0], [0.0, 0.0, 1.0]], "stderr": se, "ci95": ci,
                  "principal_point": pp_note, "principal_point_fixed": bool(args.model == 1),
                  "noise_px": a.noise_px if math.isfinite(a.noise_px) else None,
-                 "noise_source": a.noise_source if a.noise_source != "estimated" else "estimated from the residuals",
+                 "noise_source": _noise_source(a),
                  "noise_dof": a.noise_dof if math.isfinite(a.noise_dof) else None,
                  "views_used": a.views_used,
                  "rejected_views": [{"index": i, "reason": r} for i, r in a.rejected_views]}

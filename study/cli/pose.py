@@ -23,7 +23,8 @@ when at least one line is answered.
 
 plane-pose reads ``{"camera1", "camera2", "R12", "points1": [[u, v] x k], "points2": [[u, v] x k]}`` (k >= 3 points
 of a plane, the same points in the same order in both images) and prints ``normal_c1`` (sign of (P0->P1) x
-(P0->P2)) with ``std_deg``, ``bound95_deg``.
+(P0->P2)) with ``std_deg``, ``bound95_deg``, ``points_used`` and ``points_dropped`` (a point whose segment from
+point 0 is degenerate is left out with a warning; the answer comes from the rest).
 
 cuboid-pose reads ``{"camera1", "camera2", "R12", "edges": [{"points1", "points2"} x 3]}`` (edges along the
 cuboid's x, y and z axes, right-handed, each as in line-pose) and prints ``R_c1`` (columns: the cuboid's axes in
@@ -50,7 +51,7 @@ output: {{"directions_c1": [[x,y,z] or null], "status": ["ok" or reason], "std_d
     "plane-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "points1": [[u,v] x k], "points2": [[u,v] x k]}}
 example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": [[1,0,0],[0,1,0],[0,0,1]],
   "points1": [[100, 100], [300, 120], [150, 300]], "points2": [[420, 110], [610, 150], [470, 320]]}}
-output: {{"normal_c1": [x,y,z], "std_deg", "bound95_deg", "warnings"}}""",
+output: {{"normal_c1": [x,y,z], "std_deg", "bound95_deg", "points_used", "points_dropped", "warnings"}}""",
     "cuboid-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "edges": [{{"points1": [[u,v],[u,v]],
   "points2": [[u,v],[u,v]]}} x 3]}}  (edges along the cuboid's x, y, z axes, right-handed)
 example: {{"camera1": {CAMERA}, "camera2": {CAMERA}, "R12": 3x3, "edges": [{{...}}, {{...}}, {{...}}]}}
@@ -267,14 +268,8 @@ def _line_pose(args: argparse.Namespace) -> dict:
 
 
 def _plane_pose(args: argparse.Namespace) -> dict:
-    import math
-
-    import numpy as np
-
     from study.errors import InputError
-    from study.geometry.assessed import ANGLE_WARN_DEG
-    from study.geometry.pose import plane_normal_from_points
-    from study.geometry.uncertainty import angle_bound, numeric_cov
+    from study.geometry.assessed import assess_plane_pose
     from study.io import as_points, field
 
     doc, src = _read(args, ("camera1", "camera2", "R12", "points1", "points2", "noise_px"))
@@ -287,19 +282,10 @@ def _plane_pose(args: argparse.Namespace) -> dict:
                          f"{len(p1)} and {len(p2)}")
     sigma, how = _noise(args, doc, src)
     ang = _min_angle(args)
-    k = len(p1)
-
-    def fun(x):
-        return plane_normal_from_points(x[:k], x[k:], K1, K2, R12, ang)
-
-    x = np.concatenate([p1, p2])
-    n = _named(lambda: fun(x), src)
-    cov = _named(lambda: numeric_cov(fun, x, sigma, "unit"), src)
-    std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
-    b95 = math.degrees(float(angle_bound(cov)))
-    warns = [f"the normal is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
-    return {"normal_c1": n, "std_deg": std, "bound95_deg": b95, "noise_px": sigma, "noise_source": how,
-            "warnings": warns}
+    ans = _named(lambda: assess_plane_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=ang), src)
+    return {"normal_c1": ans.normal, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg,
+            "points_used": [0] + ans.used, "points_dropped": [{"index": i, "reason": r} for i, r in ans.dropped],
+            "noise_px": sigma, "noise_source": how, "warnings": ans.warnings}
 
 
 def _cuboid_pose(args: argparse.Namespace) -> dict:

@@ -39,7 +39,7 @@ from study.geometry.pose import MIN_PLANE_ANGLE_DEG, interpretation_plane_angle_
 from study.geometry.refine import refine as ml_refine
 from study.geometry.uncertainty import (rectangle_aspect, NAMES, IntrinsicsUncertainty, angle_bound, closed_form_uncertainty,
                                         distinct_pose_groups, line_direction_uncertainty, normal_quantile, relative_rotation_cov,
-                                        rotation_uncertainty, t_quantile, translation_from_rectangle)
+                                        plane_normal_uncertainty, rotation_uncertainty, t_quantile, translation_from_rectangle)
 
 #: Warn when the 95 % interval of kx or ky is wider than +- this fraction of the value.
 REL_WARN = 0.10
@@ -62,10 +62,17 @@ ROTATION_REFUSE_DEG = 30.0
 NOISE_FLOOR_PX = 0.01
 #: Default corner / point noise of the pose commands when none is given (px per coordinate).
 DEFAULT_POSE_NOISE_PX = 0.5
+#: Corner noise assumed for the error bars of a minimal calibration set (no redundancy to estimate it) when none is
+#: given (px per coordinate), as the pose commands assume DEFAULT_POSE_NOISE_PX.
+DEFAULT_MINIMAL_NOISE_PX = 0.5
 #: An estimated noise more than this factor above a given one (with at least NOISE_CHECK_DOF degrees of freedom)
 #: means the given noise is too small or the model does not fit.
 NOISE_RATIO_WARN = 2.0
 NOISE_CHECK_DOF = 3.0
+#: The distinct-pose check of the calibration stops counting at this many pairwise distinct poses
+#: (:func:`study.geometry.uncertainty.distinct_pose_groups`): more than the models need, and enough that views
+#: repeating a few poses are still found, while the count (and the work) does not depend on the number of views.
+ENOUGH_POSES = 16
 
 
 def _fmt_pct(x: float) -> str:
@@ -121,7 +128,8 @@ class AssessedCalibration:
     """The answer of :func:`assess_calibration`.
 
     ``values``, ``stderr`` (NaN: fixed or unknown), ``ci95`` (4, 2) of ``[kx, ky, u0, v0]`` (the refined ones when
-    refined), ``fixed`` (4,) bool; ``noise_px`` / ``noise_source`` ("given", "estimated", "unknown") / ``noise_dof``;
+    refined), ``fixed`` (4,) bool; ``noise_px`` / ``noise_source`` ("given", "estimated", "assumed": a minimal set's
+    DEFAULT_MINIMAL_NOISE_PX) / ``noise_dof``;
     ``closed_form`` (the :class:`CalibrationResult`, indices of the input) and ``closed_form_uncertainty``;
     ``refined`` (the refinement's result or None) with ``refined_stderr``, ``refined_ci95``; ``views_used`` (closed
     form), ``views_refined`` (None without refinement), ``rejected_views`` ``[(index, reason)]`` (used by no
@@ -157,6 +165,9 @@ class AssessedCalibration:
     aspect: float = math.nan
     aspect_stderr: float = math.nan
     principal_point_given: bool = False
+    #: the noise estimated from the residuals before the floor NOISE_FLOOR_PX, and whether the floor was applied
+    noise_raw_px: float = math.nan
+    noise_floored: bool = False
 
 
 def _screen(c, noise_px, n):
@@ -193,11 +204,12 @@ def _floored(unc: IntrinsicsUncertainty, c, res, level) -> IntrinsicsUncertainty
     f = NOISE_FLOOR_PX / unc.sigma_px if unc.sigma_px > 0 else math.inf
     if not math.isfinite(f):
         out = closed_form_uncertainty(c, res, noise_px=NOISE_FLOOR_PX, level=level)
-        out.sigma_source, out.dof = "estimated", unc.dof
+        out.sigma_source, out.dof, out.floored_from_px = "estimated", unc.dof, unc.sigma_px
         out.quantile = unc.quantile
         hw = out.quantile * out.stderr
         out.ci95 = np.stack([out.values - hw, out.values + hw], -1)
         return out
+    unc.floored_from_px = unc.sigma_px
     unc.cov = unc.cov * f * f
     unc.stderr = unc.stderr * f
     unc.design_bias = None if unc.design_bias is None else unc.design_bias * f * f
@@ -309,16 +321,27 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
             scr = scr2
             res, res_in, cand = _closed_form(c, model, principal_point, image_size, scr, n)
             unc = _floored(closed_form_uncertainty(c[cand], res, noise_px=None, level=level), c[cand], res, level)
+    if unc.sigma_source == "unknown":
+        # a minimal set (as many views as unknowns): no residual to estimate the noise from. As line-pose without a
+        # noise: error bars from an assumed noise, so that a weak minimal set is refused or warned like any other
+        assumed = DEFAULT_MINIMAL_NOISE_PX
+        scr2 = _screen(c, assumed, n)
+        if not np.array_equal(scr2.closed_form_ok, scr.closed_form_ok):
+            scr = scr2
+            res, res_in, cand = _closed_form(c, model, principal_point, image_size, scr, n)
+        unc = closed_form_uncertainty(c[cand], res, noise_px=assumed, level=level)
+        if unc.sigma_source == "given":
+            unc.sigma_source = "assumed"
     sigma, source, dof = unc.sigma_px, unc.sigma_source, unc.dof
     if source != "unknown" and sigma > 0:
-        groups = distinct_pose_groups(c[res_in.views_used], unc.values, sigma)
+        groups = distinct_pose_groups(c[res_in.views_used], unc.values, sigma, enough=ENOUGH_POSES)
         k = int(groups.max()) + 1
         if k < MIN_VIEWS[model]:
             members = [[res_in.views_used[i] for i in np.flatnonzero(groups == g)] for g in range(k)]
             raise DegenerateGeometryError(
                 f"corners: the {len(groups)} usable views show only {k} distinct poses (views whose rotations "
                 f"agree within the noise of {sigma:.3g} px: {members}); model {model} needs {MIN_VIEWS[model]}")
-        if k < len(groups) and (k <= MIN_VIEWS[model] + 1 or 2 * k < len(groups)):
+        if k < ENOUGH_POSES and k < len(groups) and (k <= MIN_VIEWS[model] + 1 or 2 * k < len(groups)):
             warnings.append(f"{len(groups)} views show {k} distinct poses (some agree within the noise): only the "
                             "differences between the poses determine the intrinsics")
     if source == "given":
@@ -340,6 +363,9 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
     if source == "unknown":
         warnings.append(f"no error bars: {len(used_idx)} views leave no redundancy to estimate the corner noise for "
                         f"model {model} (give the noise, --noise-px)")
+    elif source == "assumed":
+        warnings.append(f"the corner noise is assumed to be {sigma:g} px: {len(used_idx)} views leave no redundancy to "
+                        f"estimate it for model {model} (give the noise, --noise-px); the error bars scale with it")
     elif source == "estimated" and dof < 3:
         warnings.append(f"the corner noise ({sigma:.3g} px) is estimated from only {dof:.1f} residual degrees of "
                         "freedom: wide error bars")
@@ -360,7 +386,9 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
     out = AssessedCalibration(model=model, values=values, stderr=unc.stderr, ci95=unc.ci95, fixed=unc.fixed,
                               noise_px=sigma, noise_source=source, noise_dof=dof, closed_form=res_in,
                               closed_form_uncertainty=unc, views_used=used_idx, rejected_views=[],
-                              warnings=warnings, principal_point_given=principal_point is not None)
+                              warnings=warnings, principal_point_given=principal_point is not None,
+                              noise_raw_px=unc.floored_from_px if math.isfinite(unc.floored_from_px) else unc.sigma_px,
+                              noise_floored=math.isfinite(unc.floored_from_px))
     if refine:
         _refine_into(out, c, scr, rejected, noise_px, image_size, causes, level, distortion)
     else:
@@ -392,6 +420,17 @@ def _refine_into(out: AssessedCalibration, c, scr, rejected, noise_px, image_siz
     s_hat = ref.rms_reprojection_px * math.sqrt(4 * m / dof) if dof > 0 else math.nan
     src = "given" if noise_px is not None else "estimated"
     sigma = s_hat
+    out.noise_raw_px, out.noise_floored = float(s_hat), False
+    if noise_px is None and math.isfinite(s_hat) and s_hat < NOISE_FLOOR_PX:
+        # the same floor as the closed form's (NOISE_FLOOR_PX): exact views give residuals of 1e-14 px
+        if s_hat > 0:
+            se = se * NOISE_FLOOR_PX / s_hat
+        else:  # no residual at all: the error bars at the floor, from the information at the fitted point
+            ref0 = ml_refine(c[idx], Intrinsics(float(cf.kx), float(cf.ky), float(cf.u0), float(cf.v0)), model=model,
+                             distortion=distortion, sigma_px=NOISE_FLOOR_PX)
+            se = np.where(fixed, np.nan, np.array([ref0.stderr[k] for k in NAMES], dtype=float))
+        sigma = NOISE_FLOOR_PX
+        out.noise_floored = True
     if noise_px is not None and s_hat > 0:
         sigma = noise_px
         if dof >= NOISE_CHECK_DOF and s_hat > NOISE_RATIO_WARN * noise_px:
@@ -641,3 +680,77 @@ def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.n
                             + (f": the interpretation planes are {ang[i]:.2f} deg apart" if ang[i] < 10 else ""))
     return AssessedLines(directions=D, status=status, std_deg=std, bound95_deg=b95, plane_angle_deg=ang,
                          warnings=warns, noise_px=float(noise_px))
+
+
+# ------------------------------------------------------------------------------------------ plane pose
+#: Refuse a plane normal whose 95 % error bound exceeds this (deg): the plane is not determined.
+PLANE_REFUSE_DEG = 30.0
+
+
+@dataclass
+class AssessedPlane:
+    """The answer of :func:`assess_plane_pose`: the unit ``normal`` (camera 1), its covariance ``cov`` (3, 3),
+    ``std_deg``, ``bound95_deg``, the points whose segment P0->Pi was used (``used``) and left out (``dropped``,
+    ``[(index, reason)]``), ``noise_px`` and ``warnings``."""
+
+    normal: np.ndarray
+    cov: np.ndarray
+    std_deg: float
+    bound95_deg: float
+    used: list[int]
+    dropped: list[tuple[int, str]]
+    noise_px: float
+    warnings: list[str]
+
+
+def assess_plane_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.ndarray,
+                      noise_px: float = DEFAULT_POSE_NOISE_PX, min_plane_angle_deg: float | None = None,
+                      level: float = 0.95) -> AssessedPlane:
+    """The normal of a plane through k >= 3 points seen by both cameras (Sec. IV-B2), with its uncertainty.
+
+    The estimator is :func:`study.geometry.pose.plane_normal_from_points` (the weighted least squares of the
+    segments P0->Pi). A segment whose two points coincide in an image, whose interpretation planes are within
+    ``min_plane_angle_deg``, or whose coordinates exceed :data:`MAX_COORD_PX`, is left out with a warning naming the
+    point; the answer comes from the rest (at least two segments). The uncertainty is the first-order propagation of
+    the point noise through the estimator itself (:func:`study.geometry.uncertainty.plane_normal_uncertainty`: every
+    image coordinate, so the shared point P0 and each segment's direction uncertainty are in it), its 95 % bound the quantile of the angle; a
+    bound above :data:`PLANE_REFUSE_DEG` is refused, one above :data:`ANGLE_WARN_DEG` warned.
+    """
+    p1 = np.asarray(points1, dtype=float)
+    p2 = np.asarray(points2, dtype=float)
+    if p1.ndim != 2 or p1.shape[1:] != (2,) or p1.shape != p2.shape or len(p1) < 3:
+        raise InputError(f"points1/points2: expected the same k >= 3 points in both images, got shapes "
+                         f"{list(p1.shape)} and {list(p2.shape)}")
+    if not (math.isfinite(noise_px) and noise_px >= 0):
+        raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
+    ang_min = MIN_PLANE_ANGLE_DEG if min_plane_angle_deg is None else float(min_plane_angle_deg)
+    k = len(p1)
+    if np.any(np.abs(p1[0]) > MAX_COORD_PX) or np.any(np.abs(p2[0]) > MAX_COORD_PX):
+        raise DegenerateGeometryError(f"points[0]: a coordinate lies beyond {MAX_COORD_PX:g} px: no plane can be computed")
+    used: list[int] = []
+    dropped: list[tuple[int, str]] = []
+    for i in range(1, k):
+        if np.any(np.abs(p1[i]) > MAX_COORD_PX) or np.any(np.abs(p2[i]) > MAX_COORD_PX):
+            dropped.append((i, f"a coordinate lies beyond {MAX_COORD_PX:g} px"))
+            continue
+        try:
+            line_direction(p1[[0, i]], p2[[0, i]], K1, K2, R12, ang_min)
+        except StudyError as exc:
+            dropped.append((i, str(exc)))
+            continue
+        used.append(i)
+    warnings = [f"point {i} left out (its segment from point 0: {r})" for i, r in dropped]
+    if len(used) < 2:
+        raise DegenerateGeometryError(
+            f"points: only {len(used)} of the {k - 1} segments from point 0 are usable, a plane needs 2"
+            + (f" (point {dropped[0][0]}: {dropped[0][1]})" if dropped else ""))
+    n, cov, std, b95 = plane_normal_uncertainty(p1, p2, K1, K2, R12, float(noise_px), use=used, level=level)
+    if not math.isfinite(b95):
+        raise DegenerateGeometryError("points: the normal's uncertainty is not finite (degenerate input)")
+    if b95 > PLANE_REFUSE_DEG:
+        raise DegenerateGeometryError(f"points: the plane is not determined: its normal's 95 % error bound is "
+                                      f"{b95:.0f} deg at {noise_px:g} px of point noise")
+    if b95 > ANGLE_WARN_DEG:
+        warnings.append(f"the normal is determined only to +- {b95:.1f} deg (95 %)")
+    return AssessedPlane(normal=n, cov=cov, std_deg=std, bound95_deg=b95, used=used, dropped=dropped,
+                         noise_px=float(noise_px), warnings=warnings)

@@ -273,10 +273,29 @@ def find_duplicates(corners: np.ndarray, duplicate_px: float = DUPLICATE_PX) -> 
     c = np.asarray(corners, dtype=float)
     flat = c.reshape(c.shape[:-2] + (8,))
     n = flat.shape[-2]
-    d = np.max(np.abs(flat[..., :, None, :] - flat[..., None, :, :]), -1)  # (..., n, n)
-    close = (d <= duplicate_px) & np.tril(np.ones((n, n), dtype=bool), -1)  # j < i
-    first = np.argmax(close, -1)
-    return np.where(np.any(close, -1), first, -1)
+    if n <= 256:  # small: all pairs at once
+        d = np.max(np.abs(flat[..., :, None, :] - flat[..., None, :, :]), -1)  # (..., n, n)
+        close = (d <= duplicate_px) & np.tril(np.ones((n, n), dtype=bool), -1)  # j < i
+        first = np.argmax(close, -1)
+        return np.where(np.any(close, -1), first, -1)
+    # many views: memory linear in n; a copy's first coordinate is within duplicate_px, so sort by it and compare
+    # each view with the views of that window only
+    rows = flat.reshape(-1, n, 8)
+    out = np.full(rows.shape[:-1], -1)
+    for b, f in enumerate(rows):
+        order = np.argsort(f[:, 0], kind="stable")
+        key = f[order, 0]
+        lo = np.searchsorted(key, key - duplicate_px, "left")
+        hi = np.searchsorted(key, key + duplicate_px, "right")
+        for p in np.flatnonzero(hi - lo > 1):
+            cand = order[lo[p]:hi[p]]
+            i = order[p]
+            cand = cand[cand < i]
+            if len(cand):
+                hit = cand[np.max(np.abs(f[cand] - f[i]), -1) <= duplicate_px]
+                if len(hit):
+                    out[b, i] = int(hit.min())
+    return out.reshape(flat.shape[:-1])
 
 
 def screen_views(corners: np.ndarray, fp_eps: float = FP_EPS, *, noise_px: float | None = None,

@@ -11,13 +11,14 @@ line and the reason) instead of returning NaN.
 """
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
 
 from study.errors import DegenerateGeometryError, InputError
 from study.geometry.camera import ArrayLike, Intrinsics, as_k, back_project
-from study.geometry.so3 import check_rotation, cross, project as project_to_so3
+from study.geometry.so3 import check_rotation, cross, project as project_to_so3, skew
 
 #: Below this ratio of singular values a group of image lines does not determine a direction.
 RANK_TOL = 1e-9
@@ -28,7 +29,7 @@ __all__ = [
     "MIN_PLANE_ANGLE_DEG", "rays", "direction_from_parallels",
     "rotation_from_parallels", "rotation_from_rectangle", "rectangle_lines", "relative_rotation",
     "interpretation_plane_normals", "interpretation_plane_angle_deg", "line_direction", "plane_normal",
-    "plane_normal_from_points", "cuboid_rotation",
+    "plane_normal_from_points", "plane_fit", "cuboid_rotation",
 ]
 
 
@@ -371,23 +372,135 @@ def plane_normal(directions: ArrayLike) -> np.ndarray:
     return n
 
 
+def _segment_rows(p1: np.ndarray, p2: np.ndarray, K1, K2, R_12: np.ndarray) -> np.ndarray:
+    """``x = c1 x c2`` (..., 3) of segments ``p1``, ``p2`` (..., 2, 2): the unnormalized direction of (30)-(35)."""
+    c1, c2 = interpretation_plane_normals(p1, p2, K1, K2, R_12)
+    return cross(c1, c2)
+
+
+def _segment_row_covariances(p1: np.ndarray, p2: np.ndarray, K1, K2, R_12: np.ndarray,
+                             noise_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """Covariance (m, 3, 3) and first-order derivative ``A`` (m, 8, 3) (pixels ``u11 v11 u12 v12 u21 v21 u22 v22``) of ``x = c1 x c2`` of segments (m, 2, 2) for i.i.d. pixel noise ``noise_px``, to second
+    order: ``noise_px^2 A A^T`` (A = dx / d pixels, by central differences: x is a polynomial of degree 2 in each
+    camera's pixels, so the differences are exact for the first order) plus the ``noise_px^4`` variance of the
+    products of first-order terms (``dc1 x dc2`` and the two ``dP x dP`` of each camera; zero mean, uncorrelated
+    with the first order). The second-order part keeps the weight of a segment whose interpretation planes nearly
+    coincide (``|x|`` of the order of its noise) honest."""
+    m = len(p1)
+    h = 1.0
+    base = np.concatenate([p1, p2], -2).reshape(m, 8)
+    eye = np.eye(8)
+    x8 = np.concatenate([base[:, None] + h * eye, base[:, None] - h * eye], 1)  # (m, 16, 8)
+    X = _segment_rows(x8[..., :4].reshape(m, 16, 2, 2), x8[..., 4:].reshape(m, 16, 2, 2), K1, K2, R_12)
+    A = (X[:, :8] - X[:, 8:]) / (2 * h)  # (m, 8, 3)
+    cov = noise_px ** 2 * np.einsum("mki,mkj->mij", A, A)
+    k1, k2 = as_k(K1), as_k(K2)
+    S1 = noise_px ** 2 * np.diag([1.0 / k1[0] ** 2, 1.0 / k1[1] ** 2, 0.0])  # covariance of a camera-1 ray's noise
+    R = np.asarray(R_12, dtype=float)
+    S2 = noise_px ** 2 * R @ np.diag([1.0 / k2[0] ** 2, 1.0 / k2[1] ** 2, 0.0]) @ R.T  # camera 2, in camera 1
+
+    def cross_moment(Sa: np.ndarray, Sb: np.ndarray) -> np.ndarray:
+        """``E[(a x b)(a x b)^T]`` for independent zero-mean a, b of covariances Sa, Sb (..., 3, 3)."""
+        E = np.eye(3)
+        out = 0.0
+        for i in range(3):
+            for j in range(3):
+                out = out + Sb[..., i, j][..., None, None] * (skew(E[i]) @ Sa @ skew(E[j]).T)
+        return out
+
+    c1, c2 = interpretation_plane_normals(p1, p2, K1, K2, R_12)
+    P1 = rays(p1, K1)
+    P2 = np.einsum("ij,...j->...i", R, rays(p2, K2))
+    Sc1 = _cross_cov(P1[:, 0], P1[:, 1], S1)
+    Sc2 = _cross_cov(P2[:, 0], P2[:, 1], S2)
+    second = cross_moment(Sc1, Sc2)
+    second = second + np.einsum("mij,jk,mlk->mil", skew(c2), cross_moment(S1, S1), skew(c2))
+    second = second + np.einsum("mij,jk,mlk->mil", skew(c1), cross_moment(S2, S2), skew(c1))
+    return cov + second, A
+
+
+def _cross_cov(Pa: np.ndarray, Pb: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """First-order covariance (m, 3, 3) of ``c = Pa x Pb`` when each ray carries independent noise ``S``:
+    ``dc = dPa x Pb + Pa x dPb`` = ``-[Pb]x dPa + [Pa]x dPb``."""
+    sb, sa = skew(Pb), skew(Pa)
+    return np.einsum("mij,jk,mlk->mil", sb, S, sb) + np.einsum("mij,jk,mlk->mil", sa, S, sa)
+
+
 def plane_normal_from_points(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | ArrayLike,
                              K2: Intrinsics | ArrayLike, R_12: ArrayLike,
-                             min_plane_angle_deg: float = MIN_PLANE_ANGLE_DEG) -> np.ndarray:
+                             min_plane_angle_deg: float = MIN_PLANE_ANGLE_DEG, noise_px: float = 0.5,
+                             use: ArrayLike | None = None) -> np.ndarray:
     """Normal (camera 1) of a plane through k >= 3 image points seen by both cameras, Sec. IV-B2.
 
-    ``points1``/``points2`` (k, 2) are the same k points in each image. The vectors P0->Pi (i >= 1) are
-    measured with :func:`line_direction` (the two image points of each segment in each camera), and the
-    normal is :func:`plane_normal` of them: ``n`` has the sign of ``(P0->P1) x (P0->P2)``.
+    Parameters
+    ----------
+    points1, points2 : (k, 2) arrays
+        The same k points in each image (pixels).
+    K1, K2, R_12
+        As :func:`line_direction`.
+    min_plane_angle_deg : float
+        A segment whose interpretation planes are within this angle is refused, as in :func:`line_direction`.
+    noise_px : float
+        The point noise (px) behind the weights (only the ratio of the first to the second order depends on it).
+    use : sequence of int, optional
+        The points i >= 1 whose segment P0->Pi is used (default: all); the others are left out (e.g. a degenerate
+        segment, :func:`study.geometry.assessed.assess_plane_pose`).
+
+    Returns
+    -------
+    (3,) array
+        The unit normal, with the sign of ``(P0->Pa) x (P0->Pb)`` of the first two used segments a < b.
+
+    Notes
+    -----
+    The segments P0->Pi lie in the plane; each one's direction is ``x_i = c1 x c2`` up to scale ((30)-(35),
+    :func:`line_direction`), so the normal satisfies ``n . x_i = 0``. Normalizing each ``x_i`` first (the unit
+    directions of :func:`plane_normal`) divides by ``|x_i|``, which is itself uncertain when a segment's two
+    interpretation planes nearly coincide (a short baseline): a few wild directions then turn the plane (45 deg off
+    with a first-order bound of 3 deg). Here the rows ``x_i`` are kept unnormalized and weighted by the variance of
+    ``n . x_i`` (first and second order, :func:`_segment_row_covariances`): the weighted total least squares
+    ``min_n sum (n . x_i)^2 / (n^T S_i n)``, ``|n| = 1``, by a few reweighted eigen-solutions. A segment whose
+    direction the noise does not determine then carries little weight instead of turning the answer.
     """
+    return plane_fit(points1, points2, K1, K2, R_12, min_plane_angle_deg, noise_px, use)[0]
+
+
+def plane_fit(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | ArrayLike, K2: Intrinsics | ArrayLike,
+              R_12: ArrayLike, min_plane_angle_deg: float = MIN_PLANE_ANGLE_DEG, noise_px: float = 0.5,
+              use: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`plane_normal_from_points` with its internals: ``(n, idx, w, x, A)``: the normal, the used points i,
+    the final weights (m,), the rows ``x_i = c1 x c2`` (m, 3) and their derivatives ``A`` (m, 8, 3) with respect to
+    ``(u0, v0, ui, vi)`` in camera 1 then camera 2 (for the first-order uncertainty)."""
     p1 = _points(points1, "points1", (2,))
     p2 = _points(points2, "points2", (2,))
     if p1.ndim != 2 or p1.shape[0] < 3 or p1.shape != p2.shape:
         raise InputError(f"points1/points2: expected two arrays of shape [k >= 3, 2], got {list(p1.shape)}, "
                          f"{list(p2.shape)}")
-    seg1 = np.stack([np.broadcast_to(p1[0], p1[1:].shape), p1[1:]], axis=-2)
-    seg2 = np.stack([np.broadcast_to(p2[0], p2[1:].shape), p2[1:]], axis=-2)
-    return plane_normal(line_direction(seg1, seg2, K1, K2, R_12, min_plane_angle_deg))
+    idx = np.arange(1, len(p1)) if use is None else np.asarray(use, dtype=int)
+    if idx.ndim != 1 or len(idx) < 2 or np.any(idx < 1) or np.any(idx >= len(p1)) or len(set(idx.tolist())) != len(idx):
+        raise InputError("use: expected at least two distinct point indices in 1 .. k-1")
+    seg1 = np.stack([np.broadcast_to(p1[0], (len(idx), 2)), p1[idx]], axis=-2)
+    seg2 = np.stack([np.broadcast_to(p2[0], (len(idx), 2)), p2[idx]], axis=-2)
+    d = line_direction(seg1, seg2, K1, K2, R_12, min_plane_angle_deg)  # raises for a degenerate segment
+    x = _segment_rows(seg1, seg2, K1, K2, R_12)
+    S, A = _segment_row_covariances(seg1, seg2, K1, K2, R_12, max(float(noise_px), 1e-6))
+    if np.linalg.matrix_rank(d, tol=math.sin(math.radians(0.1))) < 2:
+        raise DegenerateGeometryError("points: all segments P0->Pi are (nearly) parallel (< 0.1 deg); no plane defined")
+    w = 1.0 / np.einsum("mii->m", S)
+    n = None
+    for _ in range(8):
+        M = np.einsum("m,mi,mj->ij", w, x, x)
+        n_new = np.linalg.eigh(M)[1][:, 0]
+        if n is not None and abs(float(n_new @ n)) > 1 - 1e-15:
+            n = n_new
+            break
+        n = n_new
+        w = 1.0 / np.maximum(np.einsum("i,mij,j->m", n, S, n), 1e-300)
+    ref = cross(d[0], d[1])
+    if np.linalg.norm(ref) <= 1e-9:  # the first two segments parallel: the first non-parallel pair
+        j = int(np.argmax(np.linalg.norm(cross(d[0], d), axis=-1)))
+        ref = cross(d[0], d[j])
+    return (-n if n @ ref < 0 else n), idx, w, x, A
 
 
 def cuboid_rotation(d1: ArrayLike, d2: ArrayLike, d3: ArrayLike) -> np.ndarray:

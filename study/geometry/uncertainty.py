@@ -59,7 +59,7 @@ from study.errors import DegenerateGeometryError, InputError
 from study.geometry import sensitivity
 from study.geometry.calibration import CalibrationResult, check_corners, screen_views
 from study.geometry.camera import Intrinsics, as_k, back_project, rectangle_corners
-from study.geometry.pose import rays, rotation_from_rectangle
+from study.geometry.pose import plane_fit, rays, rotation_from_rectangle
 from study.geometry.so3 import cross, skew
 
 NAMES = ("kx", "ky", "u0", "v0")
@@ -291,6 +291,8 @@ class IntrinsicsUncertainty:
     jacobian: np.ndarray = field(repr=False, default=None)  # (4, n, 8): d[kx, ky, u0, v0] / d corners (views used)
     design_noise_ratio: float = 0.0
     design_bias: np.ndarray | None = None
+    #: an estimated sigma raised to a floor (:data:`study.geometry.assessed.NOISE_FLOOR_PX`) was this (NaN: not floored)
+    floored_from_px: float = math.nan
 
     def as_dict(self) -> dict[str, dict[str, float | None]]:
         """``{"stderr": {kx..v0}, "ci95": {kx: [lo, hi], ...}}`` with None for fixed or unknown values."""
@@ -397,7 +399,7 @@ def closed_form_uncertainty(corners: np.ndarray, result: CalibrationResult, nois
         resid = k2v - k2
         p_unknown = 1
         W_diag = np.sum(g * g, -1)  # |G_i|^2
-        Pm = np.full((n, n), 1.0 / n)
+        Pm = np.full((n, 1), 1.0 / math.sqrt(n))  # orthonormal basis of the design (a column of ones)
         recomputed = np.array([math.sqrt(k2), math.sqrt(k2), d[0], d[1]])
         eiv1 = 0.0
         bias1 = np.zeros(4)
@@ -438,7 +440,7 @@ def closed_form_uncertainty(corners: np.ndarray, result: CalibrationResult, nois
         gq = db - np.einsum("npk,p->nk", da, y)
         g = np.einsum("nk,nkj->nj", gq, Jq)
         W_diag = np.sum(g * g, -1)
-        Pm = a @ Ninv @ a.T
+        Pm = np.linalg.qr(a)[0]  # orthonormal basis of the design's columns (projection a N^-1 a^T = Q Q^T)
         p_unknown = a.shape[1]
         # errors in the design matrix: the noise of the rows a_i (per unit sigma^2) against their spread
         dac = np.einsum("npk,nkj->npj", da, Jq)  # (n, p, 8)
@@ -459,10 +461,14 @@ def closed_form_uncertainty(corners: np.ndarray, result: CalibrationResult, nois
     if noise_px is not None:
         sigma, source, dof = float(noise_px), "given", math.inf
     elif red >= 1:
-        IP = np.eye(n) - Pm
-        W = IP @ np.diag(W_diag) @ IP
-        trW = float(np.trace(W))
-        trW2 = float(np.sum(W * W))
+        # W = (I - P) D (I - P), D = diag(W_diag), P = Q Q^T (Q an orthonormal basis of the design's columns):
+        # tr W = sum d_i (1 - h_i) and tr W^2 = sum d_i^2 - 2 sum d_i^2 h_i + |Q^T D Q|_F^2 (h_i = |Q_i|^2), in
+        # memory linear in the views (the n x n matrices would take 0.8 GB each at 10,000 views)
+        Q = Pm
+        hlev = np.sum(Q * Q, -1)
+        QDQ = Q.T @ (W_diag[:, None] * Q)
+        trW = float(np.sum(W_diag * (1.0 - hlev)))
+        trW2 = float(np.sum(W_diag ** 2) - 2.0 * np.sum(W_diag ** 2 * hlev) + np.sum(QDQ * QDQ))
         if not trW > 0:
             raise DegenerateGeometryError("corners: the residuals carry no information on the noise")
         sigma = math.sqrt(float(resid @ resid) / trW)
@@ -689,35 +695,23 @@ def line_direction_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Int
     return DirectionUncertainty(cov=cov, std_deg=std, bound95_deg=bound, jacobian=J)
 
 
-def _components(n: int, close: np.ndarray) -> np.ndarray:
-    """Labels 0, 1, ... of the connected components of the symmetric relation ``close`` (n, n)."""
-    label = -np.ones(n, dtype=int)
-    k = 0
-    for i in range(n):
-        if label[i] >= 0:
-            continue
-        stack = [i]
-        label[i] = k
-        while stack:
-            j = stack.pop()
-            for m in np.flatnonzero(close[j] & (label < 0)):
-                label[m] = k
-                stack.append(int(m))
-        k += 1
-    return label
-
-
 def distinct_pose_groups(corners: np.ndarray, K: Intrinsics | np.ndarray, noise_px: float,
-                         chi2_max: float = 400.0) -> np.ndarray:
+                         chi2_max: float = 400.0, enough: int | None = None) -> np.ndarray:
     """Group views (n, 4, 2) whose rectangle rotations agree within their noise: labels (n,) (0, 1, ...).
 
     Each view's rotation ``R_cw`` (27)-(29) at intrinsics ``K`` and its first-order covariance at ``noise_px``
-    (:func:`rotation_uncertainty`, batched); two views are the same pose when the Mahalanobis distance of their
-    relative rotation vector under the summed covariances is below ``chi2_max`` (default 400: poses closer than
-    about 20 of their combined standard deviations); the groups are the connected components of that relation.
-    The default is set by the coverage study (:mod:`study.experiments.coverage`): views jittered by 0.05 deg about
-    2-3 poses pass a 99 % chi-square test (11.3) at 0.05 px of noise and still give closed forms 5-40 standard
-    errors off, while no well-posed scene of the study has two views that close. Views of one group
+    (:func:`rotation_uncertainty`, batched); a view is the same pose as a group's first view (its leader) when the
+    Mahalanobis distance of their relative rotation vector under the summed covariances is below ``chi2_max``
+    (default 400: poses closer than about 20 of their combined standard deviations). The groups are made greedily in
+    the views' order: the first view not yet in a group leads a new group, which takes every later view close to
+    it. So the leaders are pairwise distinct poses, and the count does not grow or shrink with the number of views
+    between them (a transitive closure of "close" would chain many distinct views into a few groups). With
+    ``enough``, the grouping stops at that many groups (the views not yet grouped get the label -1): the callers only
+    need to know whether there are enough distinct poses, and the work and memory are then O(n * enough).
+
+    The default ``chi2_max`` is set by the coverage study (:mod:`study.experiments.coverage`): views jittered by
+    0.05 deg about 2-3 poses pass a 99 % chi-square test (11.3) at 0.05 px of noise and still give closed forms
+    5-40 standard errors off, while no well-posed scene of the study has two views that close. Views of one group
     carry the information of a single pose (plus averaging of the noise): the closed forms need as many groups as
     unknowns, and views that differ only by a jitter within the noise make them confidently wrong (the estimate is
     strongly biased while its local error bar looks small).
@@ -728,16 +722,30 @@ def distinct_pose_groups(corners: np.ndarray, K: Intrinsics | np.ndarray, noise_
     R0 = rotation_from_rectangle(c, k)
     h = FD_STEP_PX
     eye8 = np.eye(8).reshape(8, 4, 2)
-    cp = np.concatenate([c[:, None] + h * eye8, c[:, None] - h * eye8], 1)  # (n, 16, 4, 2)
-    Rp = rotation_from_rectangle(cp.reshape(-1, 4, 2), k).reshape(n, 16, 3, 3)
-    d = _rotvec_small(np.einsum("nmij,nkj->nmik", Rp, R0))
-    J = np.swapaxes(d[:, :8] - d[:, 8:], 1, 2) / (2 * h)  # (n, 3, 8)
+    J = np.zeros((n, 3, 8))
+    for s in range(0, n, 4096):  # chunks: the (n, 16, 4, 2) perturbed views of 10,000 views are 10 MB each
+        cs = c[s:s + 4096]
+        cp = np.concatenate([cs[:, None] + h * eye8, cs[:, None] - h * eye8], 1)  # (m, 16, 4, 2)
+        Rp = rotation_from_rectangle(cp.reshape(-1, 4, 2), k).reshape(len(cs), 16, 3, 3)
+        d = _rotvec_small(np.einsum("nmij,nkj->nmik", Rp, R0[s:s + 4096]))
+        J[s:s + 4096] = np.swapaxes(d[:, :8] - d[:, 8:], 1, 2) / (2 * h)
     cov = noise_px ** 2 * np.einsum("nij,nkj->nik", J, J) + 1e-18 * np.eye(3)
-    dR = np.einsum("nij,mkj->nmik", R0, R0)  # R_i R_j^T
-    w = np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1) / 2
-    S = cov[:, None] + cov[None, :]
-    m2 = np.einsum("nmi,nmi->nm", w, np.linalg.solve(S, w[..., None])[..., 0])
-    return _components(n, m2 < chi2_max)
+    label = -np.ones(n, dtype=int)
+    g = 0
+    for i in range(n):
+        if label[i] >= 0:
+            continue
+        if enough is not None and g >= enough:
+            break
+        rest = np.flatnonzero(label < 0)  # i and the later views not yet grouped
+        dR = np.einsum("ij,mkj->mik", R0[i], R0[rest])  # R_i R_j^T
+        w = np.stack([dR[:, 2, 1] - dR[:, 1, 2], dR[:, 0, 2] - dR[:, 2, 0], dR[:, 1, 0] - dR[:, 0, 1]], -1) / 2
+        S = cov[i] + cov[rest]
+        m2 = np.einsum("mi,mi->m", w, np.linalg.solve(S, w[..., None])[..., 0])
+        label[rest[m2 < chi2_max]] = g
+        label[i] = g
+        g += 1
+    return label
 
 
 # ------------------------------------------------------------------------------------------ generic (numerical)
@@ -762,3 +770,36 @@ def numeric_cov(fun, x: np.ndarray, noise_px: float, kind: str = "unit") -> np.n
         cols.append(d / (2 * FD_STEP_PX))
     J = np.stack(cols, -1)
     return noise_px ** 2 * J @ J.T
+
+
+def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intrinsics | np.ndarray,
+                             K2: Intrinsics | np.ndarray, R12: np.ndarray, noise_px: float, use=None,
+                             min_plane_angle_deg: float = 0.0, level: float = 0.95
+                             ) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The plane normal of :func:`study.geometry.pose.plane_normal_from_points` and its first-order uncertainty:
+    ``(n, cov (3, 3), std_deg, bound95_deg)``.
+
+    The estimate is the smallest eigenvector of ``M = sum w_i x_i x_i^T`` (rows ``x_i = c1 x c2`` of the segments
+    P0->Pi); at fixed weights (their change moves n only through the residuals ``n . x_i``, a higher order),
+    ``dn = -(M - l0 I)^+ sum w_i (dx_i (x_i . n) + x_i (dx_i . n))`` with ``dx_i = A_i dp`` (pixels of P0 and Pi in
+    both images): the shared point P0 correlates the segments, and the Jacobian over all ``4 k`` coordinates keeps
+    that. ``cov = noise_px^2 J J^T``.
+    """
+    n, idx, w, x, A = plane_fit(points1, points2, K1, K2, R12, min_plane_angle_deg, max(float(noise_px), 1e-6), use)
+    k = len(np.asarray(points1))
+    M = np.einsum("m,mi,mj->ij", w, x, x)
+    lam, V = np.linalg.eigh(M)
+    Minv = sum(np.outer(V[:, j], V[:, j]) / (lam[j] - lam[0]) for j in (1, 2) if lam[j] > lam[0])
+    # d(M n)/d(row i) along A: for each pixel column c of segment i: w_i (A_ic (x_i . n) + x_i (A_ic . n))
+    xn = x @ n  # (m,)
+    An = np.einsum("mci,i->mc", A, n)  # (m, 8)
+    G = w[:, None, None] * (A * xn[:, None, None] + x[:, None, :] * An[:, :, None])  # (m, 8, 3)
+    Jseg = -np.einsum("ij,mcj->mci", Minv, G)  # (m, 8, 3): dn / d pixels of segment i
+    J = np.zeros((3, 4 * k))  # columns: points1 (u, v) x k, then points2
+    for m, i in enumerate(idx):
+        for cam, off in ((0, 0), (1, 2 * k)):
+            J[:, off:off + 2] += Jseg[m, 4 * cam:4 * cam + 2].T  # P0
+            J[:, off + 2 * i:off + 2 * i + 2] += Jseg[m, 4 * cam + 2:4 * cam + 4].T  # Pi
+    cov = noise_px ** 2 * J @ J.T
+    std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
+    return n, cov, std, math.degrees(float(angle_bound(cov, level)))

@@ -105,7 +105,9 @@ _fronto = project_world(rectangle_corners(A, B), *look_at([0.0, 0.0, 3000.0], [0
     (GOOD, ["--model", "1", "--principal-point", "1;2"], "--principal-point: expected two finite numbers"),
     (GOOD, ["--model", "1", "--principal-point", "1,nan"], "--principal-point: expected two finite numbers"),
     (GOOD, ["--model", "4", "--principal-point", "1,2"], "only model 1 takes a known principal point"),
-    ({"views": GOOD["views"][:4]}, ["--model", "4", "--refine"], None),  # succeeds: 4 views, 3 dof
+    ({"views": GOOD["views"][:4]}, ["--model", "4", "--refine", "--noise-px", "0.01"], None),  # succeeds: 3 dof
+    # a minimal set without a noise: the error bars at the assumed 0.5 px show kx undetermined (issue 18, item 3)
+    ({"views": GOOD["views"][:4]}, ["--model", "4", "--refine"], "do not determine kx"),
     ({"views": GOOD["views"][:1]}, ["--model", "1", "--principal-point", "367.4,285.2", "--refine"], "no redundancy"),
 ])
 def test_error_paths_exit_2_with_one_line(tmp_path, capsys, content, args, msg):

@@ -94,7 +94,7 @@ def test_duplicated_views_keep_the_error_bars(tmp_path, capsys):
     assert not set(many["views_refined"]) & {r["index"] for r in many["rejected_views"]}
     twice = json.loads(_run(["calibrate", _write(tmp_path, _doc(np.concatenate([c[:1]] * 2)), "t.json"), "--model",
                              "1", "--principal-point", f"{C1.u0},{C1.v0}"], capsys)[1])
-    assert twice["stderr"]["kx"] is None and twice["warnings"]
+    assert twice["stderr"]["kx"] > 0 and twice["noise_source"].startswith("assumed (0.5 px)") and twice["warnings"]
 
 
 def test_calibrate_reads_stdin_and_noise(capsys):

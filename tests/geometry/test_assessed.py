@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from study.errors import DegenerateGeometryError, InputError
-from study.geometry.assessed import assess_calibration, assess_camera_pose, assess_line_pose, signed_area
+from study.geometry.assessed import DEFAULT_MINIMAL_NOISE_PX, assess_calibration, assess_camera_pose, assess_line_pose, signed_area
 from study.geometry.calibration import screen_views
 from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
 from study.geometry.so3 import angle_deg, exp
@@ -50,9 +50,12 @@ def test_duplicated_views_do_not_shrink_the_error_bars():
     ref = assess_calibration(np.concatenate([uv[:8]] * 2), 4, refine=True)
     assert ref.views_refined == list(range(8)) and not set(ref.views_refined) & {i for i, _ in ref.rejected_views}
     assert np.all(ref.stderr > 1e-3)
-    # model 1, the same view twice: no redundancy, no error bar (not 3.5e-11)
+    # model 1, the same view twice: no redundancy, so the error bars come from the assumed noise (not 3.5e-11)
     single = assess_calibration(np.concatenate([uv[:1]] * 2), 1, principal_point=(C1.u0, C1.v0))
-    assert single.noise_source == "unknown" and np.all(np.isnan(single.stderr[:2])) and single.warnings
+    at = assess_calibration(uv[:1], 1, principal_point=(C1.u0, C1.v0), noise_px=DEFAULT_MINIMAL_NOISE_PX)
+    assert single.noise_source == "assumed" and single.noise_px == DEFAULT_MINIMAL_NOISE_PX
+    assert np.allclose(single.stderr[:2], at.stderr[:2]) and at.stderr[0] > 1e-3
+    assert any("assumed" in w for w in single.warnings)
 
 
 def test_near_identical_views_are_refused_not_answered_confidently():

@@ -1,0 +1,142 @@
+"""Honest answers II (issue 18): minimal sets, distinct poses at any view count, linear memory, the noise floor, plane
+points with a degenerate segment. Every input is generated here from a seeded scene with a known truth."""
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from study.errors import DegenerateGeometryError
+from study.experiments.coverage import sample_views
+from study.geometry.assessed import (DEFAULT_MINIMAL_NOISE_PX, ENOUGH_POSES, NOISE_FLOOR_PX, assess_calibration,
+                                     assess_plane_pose)
+from study.geometry.calibration import find_duplicates
+from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
+from study.geometry.so3 import angle_between_deg, exp
+from study.geometry.uncertainty import distinct_pose_groups
+
+A, B = 150.0, 100.0
+TRUTH = np.array([C1.kx, C1.ky, C1.u0, C1.v0])
+
+
+def _views(n, seed, sigma=0.2, tilt=(25.0, 55.0)):
+    rng = np.random.default_rng(seed)
+    R, t = sample_views(rng, n, C1, A, B, (2500.0, 4000.0), tilt, (15.0, 75.0), (-180.0, 180.0))
+    return project_world(rectangle_corners(A, B), R, t, C1) + rng.normal(0.0, sigma, (n, 4, 2)), R, t
+
+
+def test_minimal_set_without_noise_gets_error_bars_from_the_assumed_noise():
+    # item 3: exactly the 4 views model 4 needs, nearly fronto-parallel, at the assumed 0.5 px: refused or warned,
+    # never answered far off with only "no error bars"
+    answered = refused = 0
+    for seed in range(40):
+        uv, _, _ = _views(4, seed, sigma=DEFAULT_MINIMAL_NOISE_PX, tilt=(3.0, 15.0))
+        try:
+            a = assess_calibration(uv, 4, image_size=(768, 576))
+        except DegenerateGeometryError:
+            refused += 1
+            continue
+        answered += 1
+        assert a.noise_source == "assumed" and a.noise_px == DEFAULT_MINIMAL_NOISE_PX
+        assert np.all(np.isfinite(a.stderr))
+        # the same as giving that noise
+        g = assess_calibration(uv, 4, image_size=(768, 576), noise_px=DEFAULT_MINIMAL_NOISE_PX)
+        assert np.allclose(a.stderr, g.stderr)
+        inside = (a.ci95[:, 0] <= TRUTH) & (TRUTH <= a.ci95[:, 1])
+        other = [w for w in a.warnings if "assumed" not in w]
+        assert inside.all() or other  # an answer outside its interval carries a warning
+        if abs(a.values[0] / C1.kx - 1) > 0.5:
+            assert other
+    assert refused > 0 and answered + refused == 40
+
+
+def test_distinct_poses_do_not_depend_on_the_number_of_views():
+    # item 6: 3,000 random, distinct, good views are answered (were "only 2 distinct poses")
+    uv, _, _ = _views(3000, 1)
+    a = assess_calibration(uv, 4, image_size=(768, 576))
+    assert not any("distinct poses" in w for w in a.warnings)
+    assert np.all(np.abs(a.values[:2] / TRUTH[:2] - 1) < 0.02)
+    assert distinct_pose_groups(uv, C1, 0.2, enough=ENOUGH_POSES).max() + 1 == ENOUGH_POSES
+    # three poses repeated with a tiny jitter count as three whatever their number
+    rng = np.random.default_rng(2)
+    _, R0, t0 = _views(3, 3)
+    for n in (12, 600, 3000):
+        idx = np.arange(n) % 3
+        R = np.stack([exp(rng.normal(0.0, np.radians(0.05), 3)) @ R0[i] for i in idx])
+        uv = project_world(rectangle_corners(A, B), R, t0[idx] + rng.normal(0, 1.0, (n, 3)), C1)
+        uv = uv + rng.normal(0, 0.05, uv.shape)
+        g = distinct_pose_groups(uv, C1, 0.05, enough=ENOUGH_POSES)
+        assert g.max() + 1 == 3 and np.array_equal(g, idx)
+
+
+def test_calibration_memory_is_linear_in_the_views():
+    # item 8: an (n, n, 8) array of 2,000 views alone is 256 MB; the whole assessment must stay far below
+    uv, _, _ = _views(2000, 4)
+    tracemalloc.start()
+    try:
+        a = assess_calibration(uv, 4, image_size=(768, 576))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 64e6
+    assert len(a.views_used) > 1800
+
+
+def test_find_duplicates_many_views_agrees_with_all_pairs():
+    uv, _, _ = _views(300, 5)
+    rng = np.random.default_rng(6)
+    src = rng.integers(0, 300, 40)
+    c = np.concatenate([uv, uv[src] + rng.uniform(-0.4, 0.4, (40, 4, 2))])
+    got = find_duplicates(c, 0.5)
+    # all pairs by brute force (the independent truth)
+    flat = c.reshape(len(c), 8)
+    want = np.full(len(c), -1)
+    for i in range(len(c)):
+        for j in range(i):
+            if np.max(np.abs(flat[i] - flat[j])) <= 0.5:
+                want[i] = j
+                break
+    assert np.array_equal(got, want) and np.sum(got >= 0) >= 40
+
+
+def test_refined_noise_estimate_is_floored():
+    # item 11: exact views give residuals of 1e-14 px; the reported noise is the documented floor
+    uv, _, _ = _views(8, 7, sigma=0.0)
+    a = assess_calibration(uv, 4, image_size=(768, 576), refine=True)
+    assert a.noise_px == NOISE_FLOOR_PX and a.noise_floored and a.noise_raw_px < 1e-6
+    assert np.all(a.stderr > 0) and np.allclose(a.values, TRUTH, rtol=1e-6)
+    c = assess_calibration(uv, 4, image_size=(768, 576))
+    assert c.noise_px == NOISE_FLOOR_PX and c.noise_floored
+
+
+def _plane(seed, k, baseline=600.0):
+    rng = np.random.default_rng(seed)
+    ctr = np.array([0.0, 0.0, 2000.0])
+    R2, t2 = look_at([baseline, -50.0, 100.0], ctr, up=(0.0, -1.0, 0.0))
+    nrm = np.array([0.3, -0.2, -1.0])
+    nrm /= np.linalg.norm(nrm)
+    u = np.cross(nrm, [1.0, 0, 0])
+    u /= np.linalg.norm(u)
+    v = np.cross(nrm, u)
+    X = ctr + rng.uniform(-200, 200, (k, 1)) * u + rng.uniform(-150, 150, (k, 1)) * v
+    p1 = project_world(X, np.eye(3), np.zeros(3), C1)
+    p2 = project_world(X, R2, t2, C2)
+    n = nrm if np.cross(X[1] - X[0], X[2] - X[0]) @ nrm > 0 else -nrm
+    return p1, p2, R2.T, n
+
+
+def test_plane_points_with_one_degenerate_pair_are_answered_from_the_rest():
+    # item 7: 300 good points, one of them a copy of point 0 in both images (its segment has no direction)
+    p1, p2, R12, n = _plane(8, 300)
+    p1[17], p2[17] = p1[0], p2[0]
+    a = assess_plane_pose(p1, p2, C1, C2, R12, noise_px=0.2)
+    why = dict(a.dropped)
+    assert "coincide" in why[17] and 17 not in a.used and len(a.used) + len(a.dropped) == 299
+    # the others left out lie within the 0.5 deg of an epipolar plane through point 0 (the --min-plane-angle rule)
+    assert all("interpretation planes" in r for i, r in a.dropped if i != 17) and len(a.used) > 280
+    assert any("point 17" in w for w in a.warnings)
+    assert float(angle_between_deg(a.normal, n)) < 1e-6
+    # too few usable segments: refused with the reason
+    with pytest.raises(DegenerateGeometryError, match="only 1 of the 2 segments"):
+        assess_plane_pose(p1[[0, 1, 17]], p2[[0, 1, 17]], C1, C2, R12)
