@@ -281,7 +281,7 @@ def _plane_pose(args: argparse.Namespace) -> dict:
         raise InputError(f"{src}: points1/points2: expected the same k >= 3 points in both images, got "
                          f"{len(p1)} and {len(p2)}")
     sigma, how = _noise(args, doc, src)
-    ang = _min_angle(args)
+    ang = None if args.min_plane_angle is None else _min_angle(args)  # default: none (assess_plane_pose)
     ans = _named(lambda: assess_plane_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=ang), src)
     return {"normal_c1": ans.normal, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg,
             "points_used": [0] + ans.used, "points_dropped": [{"index": i, "reason": r} for i, r in ans.dropped],

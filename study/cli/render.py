@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from study.errors import FeatureError
-    from study.world.features import detect_rectangle
+    from study.world.features import detect_quad_edges
     from study.world.images import read_png
 
     name = shown(args.image)
@@ -146,10 +146,12 @@ def run(args: argparse.Namespace) -> int:
     if args.dark:
         raise InputError("--dark: only with --photo")
     img = read_png(args.image)
-    corners = detect_rectangle(img, args.color, marker=not args.no_marker, name=name)
+    det = detect_quad_edges(img, args.color, marker=not args.no_marker, name=name)
+    corners = det["corners"]
     if not all(math.isfinite(float(x)) for x in np.ravel(corners)):
         raise FeatureError(f"{name}: the detected corners are not finite")
-    print(json.dumps({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners], "warnings": []}))
+    print(json.dumps({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners],
+                      "warnings": det["warnings"]}))
     return 0
 
 

@@ -36,8 +36,10 @@ import numpy as np
 import pandas as pd
 
 from study.errors import StudyError
-from study.geometry.assessed import assess_calibration, assess_camera_pose, assess_line_pose
-from study.geometry.camera import C1, Intrinsics, project_world, rectangle_corners
+from study.geometry.assessed import (DEFAULT_MINIMAL_NOISE_PX, assess_calibration, assess_camera_pose, assess_line_pose,
+                                     assess_plane_pose)
+from study.geometry.calibration import MIN_VIEWS
+from study.geometry.camera import C1, C2, Intrinsics, look_at, project_world, rectangle_corners
 from study.geometry.so3 import angle_between_deg, angle_deg, cross, exp, rot
 from study.experiments.engine import Engine
 from study.world.rig import Rig
@@ -61,16 +63,23 @@ CAL_KINDS: dict[str, dict] = {
     "copies": {"copies": True},
     "tiny": {"ab": (4.0, 3.0), "dist": (2500.0, 4000.0)},
     "distant": {"dist": (20000.0, 40000.0)},
+    "minimal": {"minimal": True},
 }
 CAL_DEFAULT = {"dist": (2500.0, 4000.0), "tilt": (25.0, 55.0), "az": (15.0, 75.0), "roll": (-20.0, 20.0),
                "ab": (300.0, 200.0), "views": (4, 15)}
 POSE_KINDS: dict[str, dict] = {"normal": {"tilt": (20.0, 50.0), "scale": 1.0},
                                "small_tilt": {"tilt": (2.0, 8.0), "scale": 1.0},
                                "small": {"tilt": (20.0, 50.0), "scale": 0.25}}
-LINE_KINDS = ("general", "near_epipolar")
-#: cases per kind (calibration, refinement subset, camera pose, line pose)
-COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000}
-_CODES = {"calibration": 1, "pose": 2, "lines": 3}
+LINE_KINDS = ("general", "near_epipolar", "short_baseline")
+#: plane-pose kinds (two cameras of a free rig, k points on a plane patch about 1.5-3 m away): camera baseline (mm),
+#: points k, patch radius (mm)
+PLANE_KINDS: dict[str, dict] = {"general": {"baseline": (300.0, 700.0), "points": (3, 12), "patch": (100.0, 400.0)},
+                                "short_baseline": {"baseline": (10.0, 60.0), "points": (3, 12), "patch": (50.0, 300.0)}}
+#: camera baseline (mm) of the line-pose kind ``short_baseline`` (interpretation planes within a few degrees)
+LINE_SHORT_BASELINE_MM = (5.0, 80.0)
+#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose)
+COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400}
+_CODES = {"calibration": 1, "pose": 2, "lines": 3, "plane": 4}
 
 COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",
            "warned", "off50", "off50_unwarned", "pp300_unwarned", "seed"]
@@ -109,13 +118,16 @@ def sample_views(rng: np.random.Generator, n: int, K: Intrinsics, a: float, b: f
     raise StudyError(f"coverage: could not place {n} views (distance {dist}, tilt {tilt})")
 
 
-def calibration_case(kind: str, case: int, K: Intrinsics = C1) -> dict:
-    """One seeded calibration scene of ``kind``: corners (n, 4, 2), sigma, the poses; same draws for every model."""
+def calibration_case(kind: str, case: int, K: Intrinsics = C1, model: int = 4) -> dict:
+    """One seeded calibration scene of ``kind``: corners (n, 4, 2), sigma, the poses; same draws for every model
+    (``minimal``: exactly the views ``model`` needs, at the noise the command assumes for them)."""
     p = {**CAL_DEFAULT, **CAL_KINDS[kind]}
     seed = [SEED, _CODES["calibration"], list(CAL_KINDS).index(kind), case]
     rng = np.random.default_rng(seed)
     n = int(rng.integers(p["views"][0], p["views"][1] + 1))
     sigma = float(rng.choice(SIGMAS))
+    if p.get("minimal"):
+        n, sigma = MIN_VIEWS[model], DEFAULT_MINIMAL_NOISE_PX
     a, b = p["ab"]
     if kind == "tiny":
         s = rng.uniform(0.7, 1.8)  # 4-11 px across at 2.5-4 m
@@ -235,7 +247,7 @@ def calibration_task(task: tuple[str, int, str]) -> _Events:
     kind, case, est = task
     model, given, ref, K = CAL_ESTIMATES[est]
     ev = _Events()
-    sc = calibration_case(kind, case, K)
+    sc = calibration_case(kind, case, K, model)
     pars = ("kx", "ky", "u0", "v0") if model != 1 else ("kx", "ky")
     try:
         a = assess_calibration(sc["corners"], model, principal_point=(K.u0, K.v0) if model == 1 else None,
@@ -360,6 +372,106 @@ def _lines(rig: Rig, rng: np.random.Generator, n: int, near_epipolar: bool):
     return p1, p2, L
 
 
+def free_rig(rng: np.random.Generator, baseline, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Camera 2 ``(R_2, t_2)`` (x_c2 = R_2 x_c1 + t_2) of a two-camera rig in camera 1's frame: centre at a random
+    offset of length ``baseline`` (mm, uniform in the range; mostly sideways), converging on ``target`` (jittered by
+    50 mm). Camera 1 is C1 at the origin looking along +z, camera 2 is C2."""
+    bl = rng.uniform(*baseline)
+    off = rng.normal(size=3)
+    off[2] *= 0.3
+    off = bl * off / np.linalg.norm(off)
+    return look_at(off, target + rng.normal(0, 50, 3), up=(0.0, -1.0, 0.0))
+
+
+def _in_image(p: np.ndarray, margin: float = 5.0) -> bool:
+    W, H = IMAGE_SIZE
+    return bool(np.all((p[:, 0] > margin) & (p[:, 0] < W - 1 - margin) & (p[:, 1] > margin)
+                       & (p[:, 1] < H - 1 - margin)))
+
+
+def plane_points(rng: np.random.Generator, baseline, points, patch) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                           np.ndarray]:
+    """A seeded plane-pose scene: ``(points1 (k, 2), points2 (k, 2), R_12, n)`` exact, with the true normal ``n`` in
+    camera 1 oriented as :func:`study.geometry.pose.plane_normal_from_points` orients it ((P0->P1) x (P0->P2)).
+    The rig is :func:`free_rig`; the plane passes through a point 1.5-3 m in front of camera 1, tilted 0-60 deg from
+    the line of sight; the k points (``points`` range) lie in a disc of radius ``patch`` (mm, range) on it."""
+    for _ in range(1000):
+        ctr = np.array([rng.uniform(-200, 200), rng.uniform(-150, 150), rng.uniform(1500, 3000)])
+        R2, t2 = free_rig(rng, baseline, ctr)
+        toward = -ctr / np.linalg.norm(ctr)
+        tilt = math.radians(rng.uniform(0.0, 60.0))
+        e1 = cross(toward, [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = cross(toward, e1)
+        az = rng.uniform(0, 2 * math.pi)
+        nrm = math.cos(tilt) * toward + math.sin(tilt) * (math.cos(az) * e1 + math.sin(az) * e2)
+        u = cross(nrm, e1)
+        u /= np.linalg.norm(u)
+        v = cross(nrm, u)
+        k = int(rng.integers(points[0], points[1] + 1))
+        r = rng.uniform(*patch) * np.sqrt(rng.uniform(0, 1, k))
+        th = rng.uniform(0, 2 * math.pi, k)
+        X = ctr + (r * np.cos(th))[:, None] * u + (r * np.sin(th))[:, None] * v
+        p1 = project_world(X, np.eye(3), np.zeros(3), C1)
+        p2 = project_world(X, R2, t2, C2)
+        if (_in_image(p1) and _in_image(p2) and np.all((X @ R2.T + t2)[:, 2] > 0)
+                and np.min(np.linalg.norm(p1[1:] - p1[0], axis=1)) > 5):
+            n = nrm if cross(X[1] - X[0], X[2] - X[0]) @ nrm > 0 else -nrm
+            return p1, p2, R2.T, n
+    raise StudyError("coverage: could not place the plane's points in both cameras")
+
+
+def plane_tasks(counts: dict) -> list[tuple[int, int]]:
+    """``(kind index, case)`` of every plane-pose case, in the table's order."""
+    return [(kc, case) for kc in range(len(PLANE_KINDS)) for case in range(counts["plane"])]
+
+
+def plane_task(task: tuple[int, int]) -> _Events:
+    """The normal of one seeded plane (:func:`plane_points`) through ``assess_plane_pose`` at the given noise."""
+    kc, case = task
+    kind, p = list(PLANE_KINDS.items())[kc]
+    ev = _Events()
+    seed = [SEED, _CODES["plane"], kc, case]
+    rng = np.random.default_rng(seed)
+    sd = "/".join(map(str, seed))
+    p1, p2, R12, n = plane_points(rng, **p)
+    sigma = float(rng.choice(SIGMAS))
+    q1 = p1 + rng.normal(0, sigma, p1.shape)
+    q2 = p2 + rng.normal(0, sigma, p2.shape)
+    try:
+        ans = assess_plane_pose(q1, q2, C1, C2, R12, noise_px=sigma)
+    except StudyError:
+        ev.refused("plane_pose_normal", ("angle",), kind, sd)
+        return ev
+    e = float(angle_between_deg(ans.normal, n))
+    ev.answer("plane_pose_normal", "angle", kind, sd, e <= ans.bound95_deg, bool(ans.warnings), e > OFF_ANGLE_DEG)
+    return ev
+
+
+def _short_baseline_lines(rng: np.random.Generator, n: int):
+    """``n`` segments (about 1.8-2.2 m away) seen by two cameras :data:`LINE_SHORT_BASELINE_MM` apart, each with its
+    own rig (:func:`free_rig`): interpretation planes within a few degrees of each other. Returns the points, the
+    truths and the rigs' R_12 (n, 3, 3)."""
+    out = []
+    for _ in range(100 * n):
+        c = rng.uniform([-150, -100, 1800], [150, 100, 2200])
+        R2, t2 = free_rig(rng, LINE_SHORT_BASELINE_MM, c)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        L = rng.uniform(150, 300)
+        A, B = c - 0.5 * L * d, c + 0.5 * L * d
+        sa, sb = rng.uniform(0.0, 0.3), rng.uniform(0.7, 1.0)
+        X2 = np.stack([A + sa * (B - A), A + sb * (B - A)])
+        p1 = project_world(np.stack([A, B]), np.eye(3), np.zeros(3), C1)
+        p2 = project_world(X2, R2, t2, C2)
+        if (_in_image(p1) and _in_image(p2) and np.all((X2 @ R2.T + t2)[:, 2] > 0)
+                and np.linalg.norm(p1[1] - p1[0]) > 20 and np.linalg.norm(p2[1] - p2[0]) > 20):
+            out.append((p1, p2, d, R2.T))
+            if len(out) == n:
+                break
+    return tuple(np.stack(x) for x in zip(*out))
+
+
 def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
     """Line directions of one kind, line by line (module docstring); ``task = (kind index, lines)``."""
     kc, n_lines = task
@@ -371,6 +483,8 @@ def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
     seed = [SEED, _CODES["lines"], kc]
     rng = np.random.default_rng(seed)
     sd = "/".join(map(str, seed))
+    if kind == "short_baseline":
+        return _short_baseline_line_task(rng, n_lines, kind, sd, ev)
     p1, p2, Lt = _lines(rig, rng, counts["lines"], kind == "near_epipolar")
     sig = rng.choice(SIGMAS, len(p1))
     for s in SIGMAS:
@@ -390,10 +504,29 @@ def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
     return ev
 
 
+def _short_baseline_line_task(rng: np.random.Generator, n_lines: int, kind: str, sd: str, ev: _Events) -> _Events:
+    """Line-pose near its singular regime: a rig per line with a baseline of :data:`LINE_SHORT_BASELINE_MM`."""
+    n = max(1, n_lines // 2)
+    p1, p2, Lt, R12 = _short_baseline_lines(rng, n)
+    sig = rng.choice(SIGMAS, len(p1))
+    for k in range(len(p1)):
+        s = float(sig[k])
+        q1 = p1[k:k + 1] + rng.normal(0, s, (1, 2, 2))
+        q2 = p2[k:k + 1] + rng.normal(0, s, (1, 2, 2))
+        ans = assess_line_pose(q1, q2, C1, C2, R12[k], noise_px=s)
+        if ans.status[0] != "ok":
+            ev.refused("line_pose_direction", ("angle",), kind, sd)
+            continue
+        e = float(angle_between_deg(ans.directions[0], Lt[k]))
+        ev.answer("line_pose_direction", "angle", kind, sd, e <= ans.bound95_deg[0], bool(ans.warnings[0]),
+                  e > OFF_ANGLE_DEG)
+    return ev
+
+
 def _task(task: tuple) -> _Events:
-    """The engine's task function: ``("calibration" | "pose" | "lines", sub-task)``."""
+    """The engine's task function: ``("calibration" | "pose" | "lines" | "plane", sub-task)``."""
     what, sub = task
-    return {"calibration": calibration_task, "pose": pose_task, "lines": line_task}[what](sub)
+    return {"calibration": calibration_task, "pose": pose_task, "lines": line_task, "plane": plane_task}[what](sub)
 
 
 # ------------------------------------------------------------------------------------------------ the study
@@ -407,7 +540,8 @@ def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> 
     The rig is ``scenes/pose_two_cameras.toml``."""
     counts = {**COUNTS, **(counts or {})}
     tasks = ([("calibration", t) for t in calibration_tasks(counts)] + [("pose", t) for t in pose_tasks(counts)]
-             + [("lines", (kc, counts["lines"])) for kc in range(len(LINE_KINDS))])
+             + [("lines", (kc, counts["lines"])) for kc in range(len(LINE_KINDS))]
+             + [("plane", t) for t in plane_tasks(counts)])
     eng = Engine(workers=1) if engine is None else engine
     tally = _Tally()
     for ev in eng.map(_task, tasks, desc="coverage"):

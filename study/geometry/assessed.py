@@ -53,6 +53,11 @@ ANGLE_WARN_DEG = 5.0
 #: itself holds 94-96 % of the errors up to 60 deg for lines near an epipolar plane, thanks to the widening for the
 #: uncertainty of |c1 x c2| in :func:`study.geometry.uncertainty.line_direction_uncertainty`.)
 LINE_REFUSE_DEG = 30.0
+#: Refuse a line direction whose interpretation planes are less than this many of their noise's standard deviations
+#: from coincident (``|c1 x c2|`` against its first-order standard deviation,
+#: :class:`study.geometry.uncertainty.DirectionUncertainty`'s ``snr``): there the first order fails (the coverage
+#: study's line-pose ``short_baseline`` kind: 95 % of the errors within the bound above 5, 41 % between 2 and 3).
+LINE_MIN_SNR = 5.0
 #: Refuse a camera rotation whose 95 % error bound exceeds this (deg).
 ROTATION_REFUSE_DEG = 30.0
 #: Smallest corner noise (px) assumed when the noise is estimated, not given: sub-pixel corner detectors reach about
@@ -630,8 +635,9 @@ def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.n
     """Line directions (30)-(35) in camera 1, line by line, with the uncertainty of the Sec. VI-A model.
 
     A line whose two points coincide, whose coordinates exceed :data:`MAX_COORD_PX`, whose interpretation planes are
-    within ``min_plane_angle_deg`` (Sec. VII-B), or whose 95 % error bound exceeds :data:`LINE_REFUSE_DEG` is not
-    answered: its row is NaN and its status says why; the other lines are answered.
+    within ``min_plane_angle_deg`` (Sec. VII-B) or within :data:`LINE_MIN_SNR` of their noise's standard deviations
+    (the near-singular regime where the first order fails), or whose 95 % error bound exceeds
+    :data:`LINE_REFUSE_DEG` is not answered: its row is NaN and its status says why; the other lines are answered.
     """
     p1 = np.asarray(points1, dtype=float)
     p2 = np.asarray(points2, dtype=float)
@@ -669,6 +675,12 @@ def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.n
         if not np.isfinite(bd):
             status[i] = "the direction's uncertainty is not finite (degenerate input)"
             continue
+        if float(u.snr[0]) < LINE_MIN_SNR:
+            status[i] = (f"direction not determined: the interpretation planes are {ang[i]:.2f} deg apart, only "
+                         f"{float(u.snr[0]):.1f} times the noise of that separation at {noise_px:g} px (the first-order "
+                         f"bound needs {LINE_MIN_SNR:g}: the problem is nearly singular)")
+            std[i], b95[i] = sd, bd
+            continue
         if bd > LINE_REFUSE_DEG:
             status[i] = (f"direction not determined: its 95 % error bound is {bd:.0f} deg at {noise_px:g} px of point "
                          f"noise (interpretation planes {ang[i]:.2f} deg apart)")
@@ -683,8 +695,14 @@ def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.n
 
 
 # ------------------------------------------------------------------------------------------ plane pose
-#: Refuse a plane normal whose 95 % error bound exceeds this (deg): the plane is not determined.
-PLANE_REFUSE_DEG = 30.0
+#: Refuse a plane normal whose 95 % error bound exceeds this (deg): the plane is not determined. (Lower than the
+#: line's: with a short baseline the bound estimated from noisy points scatters, and answers whose true bound is
+#: larger slip under a higher threshold with too small a bound; the coverage study's short_baseline kind.)
+PLANE_REFUSE_DEG = 20.0
+#: Refuse a plane normal whose weakest direction carries less information than this multiple of the noise's
+#: (:func:`study.geometry.uncertainty.plane_normal_uncertainty`'s snr): the near-singular regime, where the first
+#: order does not hold.
+PLANE_MIN_SNR = 3.0
 
 
 @dataclass
@@ -710,7 +728,7 @@ def assess_plane_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.
 
     The estimator is :func:`study.geometry.pose.plane_normal_from_points` (the weighted least squares of the
     segments P0->Pi). A segment whose two points coincide in an image, whose interpretation planes are within
-    ``min_plane_angle_deg``, or whose coordinates exceed :data:`MAX_COORD_PX`, is left out with a warning naming the
+    ``min_plane_angle_deg`` (default none: the weights take care of such segments), or whose coordinates exceed :data:`MAX_COORD_PX`, is left out with a warning naming the
     point; the answer comes from the rest (at least two segments). The uncertainty is the first-order propagation of
     the point noise through the estimator itself (:func:`study.geometry.uncertainty.plane_normal_uncertainty`: every
     image coordinate, so the shared point P0 and each segment's direction uncertainty are in it), its 95 % bound the quantile of the angle; a
@@ -723,7 +741,9 @@ def assess_plane_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.
                          f"{list(p1.shape)} and {list(p2.shape)}")
     if not (math.isfinite(noise_px) and noise_px >= 0):
         raise InputError(f"noise_px: expected a non-negative number, got {noise_px!r}")
-    ang_min = MIN_PLANE_ANGLE_DEG if min_plane_angle_deg is None else float(min_plane_angle_deg)
+    # no smallest plane angle by default: a segment whose interpretation planes nearly coincide gets a small weight
+    # (a cut on the measured angle would keep exactly the segments whose noise made the angle look larger)
+    ang_min = 0.0 if min_plane_angle_deg is None else float(min_plane_angle_deg)
     k = len(p1)
     if np.any(np.abs(p1[0]) > MAX_COORD_PX) or np.any(np.abs(p2[0]) > MAX_COORD_PX):
         raise DegenerateGeometryError(f"points[0]: a coordinate lies beyond {MAX_COORD_PX:g} px: no plane can be computed")
@@ -744,9 +764,14 @@ def assess_plane_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.
         raise DegenerateGeometryError(
             f"points: only {len(used)} of the {k - 1} segments from point 0 are usable, a plane needs 2"
             + (f" (point {dropped[0][0]}: {dropped[0][1]})" if dropped else ""))
-    n, cov, std, b95 = plane_normal_uncertainty(p1, p2, K1, K2, R12, float(noise_px), use=used, level=level)
+    n, cov, std, b95, snr = plane_normal_uncertainty(p1, p2, K1, K2, R12, float(noise_px), use=used, level=level)
     if not math.isfinite(b95):
         raise DegenerateGeometryError("points: the normal's uncertainty is not finite (degenerate input)")
+    if not snr >= PLANE_MIN_SNR:
+        raise DegenerateGeometryError(
+            f"points: the plane is not determined: its weakest direction carries {max(snr, 0.0):.2g} times the "
+            f"information of the noise at {noise_px:g} px (at least {PLANE_MIN_SNR:g} needed; the segments' "
+            "interpretation planes nearly coincide: a longer baseline or more points)")
     if b95 > PLANE_REFUSE_DEG:
         raise DegenerateGeometryError(f"points: the plane is not determined: its normal's 95 % error bound is "
                                       f"{b95:.0f} deg at {noise_px:g} px of point noise")

@@ -458,19 +458,32 @@ def plane_normal_from_points(points1: ArrayLike, points2: ArrayLike, K1: Intrins
     directions of :func:`plane_normal`) divides by ``|x_i|``, which is itself uncertain when a segment's two
     interpretation planes nearly coincide (a short baseline): a few wild directions then turn the plane (45 deg off
     with a first-order bound of 3 deg). Here the rows ``x_i`` are kept unnormalized and weighted by the variance of
-    ``n . x_i`` (first and second order, :func:`_segment_row_covariances`): the weighted total least squares
-    ``min_n sum (n . x_i)^2 / (n^T S_i n)``, ``|n| = 1``, by a few reweighted eigen-solutions. A segment whose
+    ``n . x_i`` (first and second order, :func:`_segment_row_covariances`): ``min_n sum (n . x_i)^2 / (n^T S_i n)``
+    by reweighted generalized eigen-solutions ``M n = l N n``, ``M = sum w_i x_i x_i^T``, ``N = sum w_i S_i``,
+    ``w_i = 1 / (n^T S_i n)`` (the fundamental numerical scheme of Chojnacki et al., 2000). Dividing by ``N`` removes
+    the bias ``E[x x^T] = x0 x0^T + S`` that a plain eigenvector of ``M`` has when the rows are noisy. A segment whose
     direction the noise does not determine then carries little weight instead of turning the answer.
     """
     return plane_fit(points1, points2, K1, K2, R_12, min_plane_angle_deg, noise_px, use)[0]
 
 
+def _generalized_min(M: np.ndarray, N: np.ndarray) -> np.ndarray:
+    """Unit ``n`` minimizing ``n^T M n / n^T N n`` (M, N symmetric 3x3, N positive definite): the generalized
+    eigenvector of the smallest eigenvalue of ``M n = l N n``, by the Cholesky factor of N."""
+    Lc = np.linalg.cholesky(N + 1e-300 * np.eye(3))
+    Li = np.linalg.inv(Lc)
+    y = np.linalg.eigh(Li @ M @ Li.T)[1][:, 0]
+    n = Li.T @ y
+    return n / np.linalg.norm(n)
+
+
 def plane_fit(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | ArrayLike, K2: Intrinsics | ArrayLike,
               R_12: ArrayLike, min_plane_angle_deg: float = MIN_PLANE_ANGLE_DEG, noise_px: float = 0.5,
-              use: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`plane_normal_from_points` with its internals: ``(n, idx, w, x, A)``: the normal, the used points i,
-    the final weights (m,), the rows ``x_i = c1 x c2`` (m, 3) and their derivatives ``A`` (m, 8, 3) with respect to
-    ``(u0, v0, ui, vi)`` in camera 1 then camera 2 (for the first-order uncertainty)."""
+              use: ArrayLike | None = None) -> tuple[np.ndarray, ...]:
+    """:func:`plane_normal_from_points` with its internals: ``(n, idx, w, x, A, S)``: the normal, the used points i,
+    the final weights (m,), the rows ``x_i = c1 x c2`` (m, 3), their derivatives ``A`` (m, 8, 3) with respect to
+    ``(u0, v0, ui, vi)`` in camera 1 then camera 2, and their covariances ``S`` (m, 3, 3) (for the first-order
+    uncertainty)."""
     p1 = _points(points1, "points1", (2,))
     p2 = _points(points2, "points2", (2,))
     if p1.ndim != 2 or p1.shape[0] < 3 or p1.shape != p2.shape:
@@ -488,19 +501,27 @@ def plane_fit(points1: ArrayLike, points2: ArrayLike, K1: Intrinsics | ArrayLike
         raise DegenerateGeometryError("points: all segments P0->Pi are (nearly) parallel (< 0.1 deg); no plane defined")
     w = 1.0 / np.einsum("mii->m", S)
     n = None
-    for _ in range(8):
-        M = np.einsum("m,mi,mj->ij", w, x, x)
-        n_new = np.linalg.eigh(M)[1][:, 0]
-        if n is not None and abs(float(n_new @ n)) > 1 - 1e-15:
+    for _ in range(10):
+        n_new = _generalized_min(np.einsum("m,mi,mj->ij", w, x, x), np.einsum("m,mij->ij", w, S))
+        if n is not None and abs(float(n_new @ n)) > 1 - 1e-14:
             n = n_new
             break
         n = n_new
         w = 1.0 / np.maximum(np.einsum("i,mij,j->m", n, S, n), 1e-300)
-    ref = cross(d[0], d[1])
+    # the sign from camera 1's image alone: for plane points X0, Xa, Xb, ((Xa - X0) x (Xb - X0)) . X0 =
+    # det[X0, Xa, Xb] = z0 za zb det[P0, Pa, Pb] (rays P of (30), z > 0), and n . X0 has the sign of n . P0; so n has
+    # the sign of (P0->Pa) x (P0->Pb) when sign(n . P0) = sign(det[P0, Pa, Pb]). (The measured directions' cross
+    # product flips with them when the segments are poorly determined.)
+    P = rays(np.stack([p1[0], p1[idx[0]], p1[idx[1]]]), K1)
+    det = float(np.linalg.det(P))
+    side = float(n @ P[0]) / float(np.linalg.norm(P[0]))
+    if abs(det) > 1e-9 * float(np.prod(np.linalg.norm(P, axis=-1))) and abs(side) > 1e-3:
+        return (-n if side * det < 0 else n), idx, w, x, A, S
+    ref = cross(d[0], d[1])  # the plane seen edge-on, or P0, Pa, Pb on one image line: the measured directions
     if np.linalg.norm(ref) <= 1e-9:  # the first two segments parallel: the first non-parallel pair
         j = int(np.argmax(np.linalg.norm(cross(d[0], d), axis=-1)))
         ref = cross(d[0], d[j])
-    return (-n if n @ ref < 0 else n), idx, w, x, A
+    return (-n if n @ ref < 0 else n), idx, w, x, A, S
 
 
 def cuboid_rotation(d1: ArrayLike, d2: ArrayLike, d3: ArrayLike) -> np.ndarray:

@@ -55,7 +55,7 @@ from typing import Callable
 
 import numpy as np
 
-from study.errors import DegenerateGeometryError, InputError
+from study.errors import DegenerateGeometryError, InputError, StudyError
 from study.geometry import sensitivity
 from study.geometry.calibration import CalibrationResult, check_corners, screen_views
 from study.geometry.camera import Intrinsics, as_k, back_project, rectangle_corners
@@ -625,6 +625,9 @@ class DirectionUncertainty:
     std_deg: np.ndarray
     bound95_deg: np.ndarray
     jacobian: np.ndarray = field(repr=False, default=None)
+    #: ``|c1 x c2|`` over its first-order standard deviation (m,): how far from coincident the two interpretation
+    #: planes are, in units of the noise (inf without noise); below about 5 the first-order bound does not hold
+    snr: np.ndarray | None = None
 
 
 def _direction_jacobian_general(points1, points2, K1, K2, R12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -692,7 +695,9 @@ def line_direction_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Int
     shrink = 1.0 - normal_quantile(level) * noise_px * rel
     bound = np.degrees(np.where(shrink > 0, np.arctan(np.tan(np.minimum(lin, 1.5)) / np.where(shrink > 0, shrink, 1.0)),
                                 math.pi / 2))
-    return DirectionUncertainty(cov=cov, std_deg=std, bound95_deg=bound, jacobian=J)
+    with np.errstate(divide="ignore"):
+        snr = np.where(noise_px * rel > 0, 1.0 / np.where(noise_px * rel > 0, noise_px * rel, 1.0), np.inf)
+    return DirectionUncertainty(cov=cov, std_deg=std, bound95_deg=bound, jacobian=J, snr=snr)
 
 
 def distinct_pose_groups(corners: np.ndarray, K: Intrinsics | np.ndarray, noise_px: float,
@@ -775,26 +780,45 @@ def numeric_cov(fun, x: np.ndarray, noise_px: float, kind: str = "unit") -> np.n
 def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intrinsics | np.ndarray,
                              K2: Intrinsics | np.ndarray, R12: np.ndarray, noise_px: float, use=None,
                              min_plane_angle_deg: float = 0.0, level: float = 0.95
-                             ) -> tuple[np.ndarray, np.ndarray, float, float]:
+                             ) -> tuple[np.ndarray, np.ndarray, float, float, float]:
     """The plane normal of :func:`study.geometry.pose.plane_normal_from_points` and its first-order uncertainty:
-    ``(n, cov (3, 3), std_deg, bound95_deg)``.
+    ``(n, cov (3, 3), std_deg, bound95_deg, snr)``; ``snr`` is the information of the weakest direction of the
+    normal against the noise's (the smallest eigenvalue of ``M - N`` relative to ``N`` in the plane orthogonal to
+    n): the first order holds only when it is well above 1.
 
-    The estimate is the smallest eigenvector of ``M = sum w_i x_i x_i^T`` (rows ``x_i = c1 x c2`` of the segments
-    P0->Pi); at fixed weights (their change moves n only through the residuals ``n . x_i``, a higher order),
-    ``dn = -(M - l0 I)^+ sum w_i (dx_i (x_i . n) + x_i (dx_i . n))`` with ``dx_i = A_i dp`` (pixels of P0 and Pi in
-    both images): the shared point P0 correlates the segments, and the Jacobian over all ``4 k`` coordinates keeps
+    The estimate solves ``M n = l N n`` (``M = sum w_i x_i x_i^T`` of the rows ``x_i = c1 x c2`` of the segments
+    P0->Pi, ``N = sum w_i S_i``); at fixed weights (their change moves n only through the residuals ``n . x_i``, a
+    higher order), ``dn = -(M - N)^+ (dM n - dl N n)`` (``M - N``: the noise-free information, see below) in the plane orthogonal to n, ``dM n = sum w_i (dx_i (x_i .
+    n) + x_i (dx_i . n))``, ``dl = n^T dM n / n^T N n``, with ``dx_i = A_i dp`` (pixels of P0 and Pi in both images): the shared point P0 correlates the segments, and the Jacobian over all ``4 k`` coordinates keeps
     that. ``cov = noise_px^2 J J^T``.
     """
-    n, idx, w, x, A = plane_fit(points1, points2, K1, K2, R12, min_plane_angle_deg, max(float(noise_px), 1e-6), use)
+    n, idx, w, x, A, S = plane_fit(points1, points2, K1, K2, R12, min_plane_angle_deg, max(float(noise_px), 1e-6),
+                                   use)
     k = len(np.asarray(points1))
     M = np.einsum("m,mi,mj->ij", w, x, x)
-    lam, V = np.linalg.eigh(M)
-    Minv = sum(np.outer(V[:, j], V[:, j]) / (lam[j] - lam[0]) for j in (1, 2) if lam[j] > lam[0])
-    # d(M n)/d(row i) along A: for each pixel column c of segment i: w_i (A_ic (x_i . n) + x_i (A_ic . n))
+    N = np.einsum("m,mij->ij", w, S)
+    nNn = float(n @ N @ n)
+    lam = float(n @ M @ n) / nNn
+    # M n = l N n at fixed weights and S: (M - l N) dn = -(dM n - dl N n), dl = n^T dM n / n^T N n, dn . n = 0
+    P = np.eye(3) - np.outer(n, n)
+    # the information: at noisy rows E[M] = M0 + N (the noise of the rows looks like information), so the tangent
+    # part of M - N estimates M0; its smallest eigenvalue against N's is the signal-to-noise ratio of the weakest
+    # direction (below a few, the first order does not hold: the near-singular regime)
+    E = np.linalg.svd(P)[0][:, :2]  # an orthonormal basis of the tangent plane
+    T = E.T @ (M - N) @ E
+    Nt = E.T @ N @ E
+    Lc = np.linalg.cholesky(Nt)
+    Li = np.linalg.inv(Lc)
+    snr = float(np.linalg.eigvalsh(Li @ T @ Li.T)[0])
+    lt, Vt_ = np.linalg.eigh(T)
+    lt = np.maximum(lt, 1e-12 * max(float(np.max(np.abs(lt))), 1e-300))
+    Ainv = E @ (Vt_ / lt) @ Vt_.T @ E.T
     xn = x @ n  # (m,)
     An = np.einsum("mci,i->mc", A, n)  # (m, 8)
-    G = w[:, None, None] * (A * xn[:, None, None] + x[:, None, :] * An[:, :, None])  # (m, 8, 3)
-    Jseg = -np.einsum("ij,mcj->mci", Minv, G)  # (m, 8, 3): dn / d pixels of segment i
+    G = w[:, None, None] * (A * xn[:, None, None] + x[:, None, :] * An[:, :, None])  # (m, 8, 3): dM n per pixel
+    dl = 2.0 * w[:, None] * xn[:, None] * An / nNn  # (m, 8)
+    G = G - dl[..., None] * (N @ n)
+    Jseg = -np.einsum("ij,mcj->mci", Ainv @ P, G)  # (m, 8, 3): dn / d pixels of segment i
     J = np.zeros((3, 4 * k))  # columns: points1 (u, v) x k, then points2
     for m, i in enumerate(idx):
         for cam, off in ((0, 0), (1, 2 * k)):
@@ -802,4 +826,36 @@ def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intri
             J[:, off + 2 * i:off + 2 * i + 2] += Jseg[m, 4 * cam + 2:4 * cam + 4].T  # Pi
     cov = noise_px ** 2 * J @ J.T
     std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
-    return n, cov, std, math.degrees(float(angle_bound(cov, level)))
+    return n, cov, std, math.degrees(float(angle_bound(cov, level))), snr
+
+
+def linearity_defect(fun: Callable[[np.ndarray], np.ndarray], x: np.ndarray, J: np.ndarray, noise_px: float,
+                     directions: int = 2, step_sigmas: float = 2.0) -> float:
+    """How far a unit-vector estimator ``fun`` is from its first order at ``x``: the validity of a first-order bound.
+
+    ``J`` (3, P) is ``d fun / d x`` (flattened ``x``). Along each of the ``directions`` most sensitive directions of
+    the data (the right singular vectors of J) the data are moved by ``+- step_sigmas * noise_px`` (the scale of the
+    95 % bound) and the angle the estimate turns is compared with the first-order prediction ``step * s_k``
+    (``s_k`` the singular value): the result is the largest relative deviation, ``|angle / prediction - 1|``
+    (0 for a linear estimator; a second-order term or a near-singular problem makes it grow; ``inf`` when a moved
+    input has no answer). Above about 0.3 the first-order bound does not describe the errors.
+    """
+    x = np.asarray(x, dtype=float)
+    f0 = np.asarray(fun(x), dtype=float)
+    if not noise_px > 0:
+        return 0.0
+    _, sv, Vt = np.linalg.svd(np.asarray(J, dtype=float).reshape(3, -1), full_matrices=False)
+    h = step_sigmas * noise_px
+    worst = 0.0
+    for k in range(min(directions, len(sv))):
+        pred = h * sv[k]
+        if not pred > 1e-12:
+            continue
+        for sgn in (1.0, -1.0):
+            try:
+                f = np.asarray(fun(x + sgn * h * Vt[k].reshape(x.shape)), dtype=float)
+            except StudyError:
+                return math.inf
+            ang = math.atan2(float(np.linalg.norm(np.cross(f, f0))), float(f @ f0))
+            worst = max(worst, abs(ang / math.atan(pred) - 1.0))
+    return worst

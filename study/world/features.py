@@ -98,6 +98,10 @@ def _outer_contours(mask: np.ndarray) -> tuple:
     return cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0]
 
 
+#: Another region at least this fraction of the chosen (largest) one's area makes the choice ambiguous: a warning.
+RIVAL_AREA_RATIO = 0.7
+
+
 def _filled_px(c: np.ndarray) -> float:
     """Pixel count of the filled region of an outer contour (Pick: area + perimeter / 2 + 1)."""
     return cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True) + 1.0
@@ -111,9 +115,12 @@ def _segment(img: np.ndarray, color255: np.ndarray | None, tol: float, grey_leve
 
 
 def _region(img: np.ndarray, color: Sequence[float] | None, tol: float, margin: int,
-            name: str) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+            name: str, rivals: list | None = None) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
     """The region (module doc, steps 1-2): its outer contour (N, 2) in full-image pixels, its filled mask
-    (uint8, :data:`REGION` inside) over the ROI, and the ROI's offset ``(v0, u0)``."""
+    (uint8, :data:`REGION` inside) over the ROI, and the ROI's offset ``(v0, u0)``. ``rivals``, when given, is
+    filled with ``(u, v)`` of the chosen region's centre, ``(u, v)`` of another region's centre and its area
+    ratio, for every other region at least :data:`RIVAL_AREA_RATIO` as large (coarse image)."""
+    rivals = [] if rivals is None else rivals
     H, W = img.shape[:2]
     s = COARSE_STEP
     small = cv2.resize(img, (W // s, H // s), interpolation=cv2.INTER_NEAREST)  # pixel (s*j, s*i)
@@ -133,7 +140,16 @@ def _region(img: np.ndarray, color: Sequence[float] | None, tol: float, margin: 
     cs = _outer_contours(small_mask)
     if not cs:
         raise FeatureError(f"{name}: no {what} found")
-    x, y, w, h = cv2.boundingRect(max(cs, key=_filled_px))
+    big = max(cs, key=_filled_px)
+    x, y, w, h = cv2.boundingRect(big)
+    # other regions of the same kind nearly as large: the choice of the largest is then a guess (two equal
+    # rectangles in one image); the caller warns, naming the one taken and the others
+    rivals.clear()
+    for c in cs:
+        if c is not big and _filled_px(c) >= RIVAL_AREA_RATIO * _filled_px(big) and _filled_px(c) * s * s >= MIN_AREA_PX:
+            rx, ry, rw, rh = cv2.boundingRect(c)
+            rivals.append(((x + 0.5 * w) * s, (y + 0.5 * h) * s, (rx + 0.5 * rw) * s, (ry + 0.5 * rh) * s,
+                           _filled_px(c) / _filled_px(big)))
     g = s + margin
     box = (max(y * s - g, 0), max(x * s - g, 0), min((y + h) * s + g, H), min((x + w) * s + g, W))
     for _ in range(2):
@@ -552,7 +568,7 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     dict
         ``{"corners": (4, 2) P1..P4, "lines": (4, 3) [nx, ny, c] with nx u + ny v = c for the sides P1P2,
         P2P3, P3P4, P4P1, "edge_points": 4 arrays (n_i, 2), "line_rms": (4,) px, "marker_uv": (2,) or None,
-        "area_px": float}``.
+        "area_px": float, "warnings": [str]}`` (``warnings``: other regions nearly as large as the one taken).
 
     Raises
     ------
@@ -565,7 +581,8 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     img = _check_image(rgb, name)
     H, W = img.shape[:2]
     margin = 8 + int(np.ceil(half_width))
-    contour, comp, off = _region(img, color, tol, margin, name)
+    rivals: list = []
+    contour, comp, off = _region(img, color, tol, margin, name, rivals)
     cen = contour.mean(axis=0)
     # outward normals (region inside), lines ordered by the normal's direction
     L = []
@@ -625,8 +642,11 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
         lines_out.append(fitted[best])
         pts_out.append(epts[best])
         rms_out.append(rms[best])
+    warns = [f"{len(rivals) + 1} regions of nearly the same size: took the one centred near ({r[0]:.0f}, {r[1]:.0f}) "
+             f"px, not the one near ({r[2]:.0f}, {r[3]:.0f}) px ({100 * r[4]:.0f} % of its area); give --color or crop "
+             "the image if that is the wrong one" for r in rivals[:3]]
     return {"corners": corners, "lines": np.array(lines_out), "edge_points": pts_out,
-            "line_rms": np.array(rms_out), "marker_uv": marker_uv, "area_px": poly_area}
+            "line_rms": np.array(rms_out), "marker_uv": marker_uv, "area_px": poly_area, "warnings": warns}
 
 
 def detect_rectangle(rgb: np.ndarray, color: Sequence[float] | None = None, *, marker: bool = True,

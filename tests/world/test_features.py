@@ -2,6 +2,7 @@
 accuracy of the previous scipy/Hough detector (commit e602345, measured on these very images), and the
 closed forms / scipy equivalents of its building blocks. No timings (make bench: results/bench/detection.csv)."""
 import os
+import re
 
 import numpy as np
 import pytest
@@ -295,3 +296,24 @@ def test_colour_mask_and_components_are_the_numpy_and_scipy_ones():
         assert np.array_equal(full, lab == big)
         for it in (1, 2, 3):
             assert np.array_equal(ff._dilate(mask, it), ndimage.binary_dilation(mask, iterations=it))
+
+
+def test_two_equal_rectangles_are_warned(renderer):
+    """Issue 18, item 5: two equal rectangles side by side in one render: the detector takes one and says so, naming
+    both; one rectangle alone gives no such warning."""
+    R, t = SPEC.sample(8)
+    a, b = 0.45 * SPEC.a, 0.45 * SPEC.b
+    left = Quad(rectangle_corners(a, b) - [1.15 * a, 0, 0], color=(1.0, 1.0, 1.0), marker=False)
+    right = Quad(rectangle_corners(a, b) + [1.15 * a, 0, 0], color=(1.0, 1.0, 1.0), marker=False)
+    for i in range(3):
+        det = ff.detect_quad_edges(renderer.render([left, right], C1, R[i], t[i]).rgb, marker=False)
+        truths = [project_world(q.corners_w, R[i], t[i], C1) for q in (left, right)]
+        taken = min(range(2), key=lambda j: np.abs(np.sort(det["corners"], 0) - np.sort(truths[j], 0)).max())
+        assert np.abs(np.sort(det["corners"], 0) - np.sort(truths[taken], 0)).max() < 0.5
+        assert len(det["warnings"]) == 1 and "2 regions of nearly the same size" in det["warnings"][0]
+        other = truths[1 - taken].mean(0)
+        # the warning names the other rectangle's centre (within the coarse grid)
+        named = [tuple(map(float, m)) for m in re.findall(r"\((\d+), (\d+)\) px", det["warnings"][0])]
+        assert np.linalg.norm(np.array(named[1]) - other) < 20 and np.linalg.norm(np.array(named[0]) - truths[taken].mean(0)) < 20
+        alone = ff.detect_quad_edges(renderer.render([left], C1, R[i], t[i]).rgb, marker=False)
+        assert alone["warnings"] == []
