@@ -15,15 +15,25 @@ Calibration kinds (camera C1 of the paper, 768 x 576; models 3 and 1 on C1 with 
 nearly fronto-parallel), ``near_axis`` (azimuth within 2 deg of an axis: one group of sides nearly parallel in the
 image), ``no_roll`` (the horizon level in every view), ``few_views`` (4-6), ``near_identical`` (2-3 poses, each
 repeated with 0.05 deg of pose jitter), ``copies`` (normal views, some of them given twice with the same corners),
-``tiny`` (rectangles 4-11 px across), ``distant`` (20-40 m away, 15-40 px). Views 4-15 (few_views 4-6), noise
-sigma in {0.05, 0.1, 0.2, 0.5} px. Estimates: closed form model 4 with the noise estimated from the residuals (the
+``tiny`` (rectangles 4-11 px across), ``distant`` (20-40 m away, 15-40 px), ``minimal`` (exactly the views the
+model needs: 4, 3, 1; no residuals, so the command assumes 0.5 px of corner noise, and these sets are drawn at that
+noise: the coverage of the assumed-noise error bars when the assumption holds; the noise-given estimate is the same
+answer and is left out; its own count ``minimal``). Views 4-15 (few_views 4-6), noise sigma in {0.05, 0.1, 0.2,
+0.5} px. Estimates: closed form model 4 with the noise estimated from the residuals (the
 command's default) and with the noise given; the ML refinement (model 4, noise estimated); models 3 and 1 (noise
 estimated; model 1 given the true principal point).
 
 Pose kinds (the two-camera rig ``scenes/pose_two_cameras.toml``, C1 and C2): camera-pose of a 300 x 200 mm
 rectangle (``normal`` tilt 20-50 deg, ``small_tilt`` 2-8 deg, ``small``: a 75 x 50 mm rectangle, 20-30 px across), R_1w, R_12 and t_1 (size
-given) at the given noise; line-pose of random segments (``general``) and of segments within 0.3-3 deg of an
-epipolar plane (``near_epipolar``: interpretation planes nearly coincident, just above the 0.5 deg limit).
+given) at the given noise; line-pose of random segments (``general``), of segments within 0.3-3 deg of an
+epipolar plane (``near_epipolar``: interpretation planes nearly coincident, just above the 0.5 deg limit) and, near
+the singular regime, of random segments seen by two cameras 5-80 mm apart (``short_baseline``: a rig per segment,
+:func:`free_rig`; interpretation planes a fraction of a degree to a few degrees apart).
+
+Plane-pose kinds (:func:`plane_points`: a rig per case, C1 at the origin and C2 converging on a plane patch 1.5-3 m
+away, 3-12 points): ``general`` (baseline 300-700 mm, patch radius 100-400 mm) and ``short_baseline`` (10-60 mm,
+50-300 mm: few points, small plane angles, the near-singular regime of :func:`study.geometry.assessed.
+assess_plane_pose`). Every answer outside its own interval without a warning is counted (``outside_unwarned``).
 
 Every draw comes from ``numpy.random.default_rng([SEED, study code, kind code, case])``; the seeds are in the
 table. Cost on the project's 2-core machine: about half a minute with the default counts.
@@ -77,12 +87,12 @@ PLANE_KINDS: dict[str, dict] = {"general": {"baseline": (300.0, 700.0), "points"
                                 "short_baseline": {"baseline": (10.0, 60.0), "points": (3, 12), "patch": (50.0, 300.0)}}
 #: camera baseline (mm) of the line-pose kind ``short_baseline`` (interpretation planes within a few degrees)
 LINE_SHORT_BASELINE_MM = (5.0, 80.0)
-#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose)
-COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400}
+#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose, minimal calibration sets)
+COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400, "minimal": 250}
 _CODES = {"calibration": 1, "pose": 2, "lines": 3, "plane": 4}
 
 COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",
-           "warned", "off50", "off50_unwarned", "pp300_unwarned", "seed"]
+           "warned", "off50", "off50_unwarned", "pp300_unwarned", "outside_unwarned", "seed"]
 
 
 # ------------------------------------------------------------------------------------------------ sampling
@@ -159,7 +169,7 @@ class _Tally:
         if key not in self.rows:
             self.rows[key] = {"estimate": est, "parameter": par, "kind": kind, "cases": 0, "answered": 0,
                               "refused": 0, "with_interval": 0, "covered": 0, "warned": 0, "off50": 0,
-                              "off50_unwarned": 0, "pp300_unwarned": 0, "seed": seed}
+                              "off50_unwarned": 0, "pp300_unwarned": 0, "outside_unwarned": 0, "seed": seed}
         return self.rows[key]
 
     def refused(self, est: str, pars, kind: str, seed: str) -> None:
@@ -176,6 +186,7 @@ class _Tally:
         if covered is not None:
             r["with_interval"] += 1
             r["covered"] += int(covered)
+            r["outside_unwarned"] += int(not covered and not warned)
         r["warned"] += int(warned)
         r["off50"] += int(off50)
         r["off50_unwarned"] += int(off50 and not warned)
@@ -238,8 +249,15 @@ CAL_ESTIMATES = {  # name: (model, noise given, refine, camera)
 
 def calibration_tasks(counts: dict) -> list[tuple[str, int, str]]:
     """``(kind, case, estimate)`` of every calibration case, in the table's order."""
-    return [(kind, case, est) for kind in CAL_KINDS for case in range(counts["calibration"])
-            for est, (_, _, ref, _) in CAL_ESTIMATES.items() if not (ref and case >= counts["refine"])]
+    out = []
+    for kind in CAL_KINDS:
+        minimal = bool(CAL_KINDS[kind].get("minimal"))
+        for case in range(counts["minimal"] if minimal else counts["calibration"]):
+            for est, (_, given, ref, _) in CAL_ESTIMATES.items():
+                # a minimal set's noise given is its assumed noise: the same answer as without it
+                if not (ref and case >= counts["refine"]) and not (minimal and given):
+                    out.append((kind, case, est))
+    return out
 
 
 def calibration_task(task: tuple[str, int, str]) -> _Events:
@@ -562,6 +580,9 @@ def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> 
         "answers more than 50 % off (kx, ky relative; u0, v0 by half the image; angles by 29 deg) without a warning, "
         f"over every estimate and kind ({int(allr.answered.sum())} parameter answers); target 0")}
     vals["off50_total"] = {"value": int(allr.off50.sum()), "note": "answers more than 50 % off, warned or not"}
+    vals["outside_unwarned_total"] = {"value": int(allr.outside_unwarned.sum()), "note": (
+        "answers outside their own 95 % interval without a warning, over every estimate and kind (about 5 % of the "
+        "answers without a warning are expected there)")}
     vals["pp300_unwarned_total"] = {"value": int(allr.pp300_unwarned.sum()), "note": (
         "principal points more than 300 px off without a warning; target 0")}
     cov = allr.coverage.dropna()

@@ -1,7 +1,8 @@
 """Figure of the calibrated-error-bar study (:mod:`study.experiments.coverage`), drawn from its cached table.
 
 ``coverage_figure(df)`` takes ``results/tables/coverage.csv`` and returns the Figure: left, the coverage of every
-estimate's 95 % interval over all kinds with its binomial 95 % range and the target band 95 +- 3 %; right, per kind,
+estimate's 95 % interval over all kinds (and, for the near-singular kinds, per kind) with its binomial 95 % range
+and the target band 95 +- 3 %; right, per kind,
 the fraction of cases answered without a warning, answered with one, and refused.
 """
 from __future__ import annotations
@@ -16,7 +17,11 @@ LABELS = {"closed_form_4": "closed form, model 4", "closed_form_4_noise_given": 
           "refined_4": "ML refinement, model 4", "closed_form_3": "closed form, model 3",
           "closed_form_1": "closed form, model 1", "camera_pose_R1w": "camera-pose R1w",
           "camera_pose_R12": "camera-pose R12", "camera_pose_t1": "camera-pose t1 (size given)",
-          "line_pose_direction": "line-pose direction"}
+          "line_pose_direction": "line-pose direction", "plane_pose_normal": "plane-pose normal"}
+#: per-kind rows drawn besides the all-kinds ones (the near-singular kinds of issue 18): (estimate, kind)
+KIND_ROWS = (("line_pose_direction", "near_epipolar"), ("line_pose_direction", "short_baseline"),
+             ("plane_pose_normal", "general"), ("plane_pose_normal", "short_baseline"),
+             ("closed_form_4", "minimal"), ("closed_form_3", "minimal"), ("closed_form_1", "minimal"))
 
 
 def coverage_figure(df: pd.DataFrame) -> "plt.Figure":
@@ -24,7 +29,17 @@ def coverage_figure(df: pd.DataFrame) -> "plt.Figure":
     allr = df[df.kind == "all"].copy()
     allr["label"] = [f"{LABELS.get(e, e)}: {p}" if p not in ("angle", "t") else LABELS.get(e, e)
                      for e, p in zip(allr.estimate, allr.parameter)]
-    fig, ax = plt.subplots(1, 2, figsize=(11, 5.2), constrained_layout=True, gridspec_kw={"width_ratios": [1.1, 1]})
+    extra = []
+    for est, kind in KIND_ROWS:
+        r = df[(df.estimate == est) & (df.kind == kind)]
+        if len(r):
+            r = r.iloc[[0]].copy()  # kx for the calibrations
+            par = r.parameter.iloc[0]
+            r["label"] = f"{LABELS.get(est, est)}{'' if par in ('angle', 't') else ': ' + par}, {kind} only"
+            extra.append(r)
+    if extra:
+        allr = pd.concat([allr] + extra, ignore_index=True)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 6.4), constrained_layout=True, gridspec_kw={"width_ratios": [1.1, 1]})
     y = np.arange(len(allr))[::-1]
     n = allr.with_interval.to_numpy(float)
     p = allr.coverage.to_numpy(float)
@@ -40,7 +55,7 @@ def coverage_figure(df: pd.DataFrame) -> "plt.Figure":
     ax[0].set_title(f"all kinds; answers > 50 % off without a warning: {unwarned}", fontsize=9)
     ax[0].legend(fontsize=7, loc="lower left")
     first = df[(df.kind != "all")].groupby(["estimate", "kind"], sort=False).first().reset_index()
-    first = first[first.estimate.isin(["closed_form_4", "camera_pose_R1w", "line_pose_direction"])]
+    first = first[first.estimate.isin(["closed_form_4", "camera_pose_R1w", "line_pose_direction", "plane_pose_normal"])]
     lab = [f"{LABELS[e].split(',')[0].split(' R1w')[0]}: {k}" for e, k in zip(first.estimate, first.kind)]
     cases = first.cases.to_numpy(float)
     refused = first.refused.to_numpy(float) / cases

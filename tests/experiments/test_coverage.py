@@ -5,7 +5,7 @@ import numpy as np
 
 from study.experiments.coverage import CAL_ESTIMATES, CAL_KINDS, calibration_case, coverage_study
 
-SMALL = {"calibration": 3, "refine": 1, "pose": 3, "lines": 30}
+SMALL = {"calibration": 3, "refine": 1, "pose": 3, "lines": 30, "plane": 3, "minimal": 3}
 
 
 def test_reduced_coverage_run():
@@ -14,6 +14,10 @@ def test_reduced_coverage_run():
     assert kinds == set(CAL_KINDS) | {"all"} and set(CAL_ESTIMATES) <= set(df.estimate)
     assert vals["off50_unwarned_total"]["value"] == 0 and vals["pp300_unwarned_total"]["value"] == 0
     assert np.all(df.covered <= df.with_interval) and np.all(df.answered + df.refused == df.cases)
+    assert set(df[df.estimate == "plane_pose_normal"].kind) == {"general", "short_baseline", "all"}
+    assert "short_baseline" in set(df[df.estimate == "line_pose_direction"].kind)
+    assert not len(df[(df.estimate == "closed_form_4_noise_given") & (df.kind == "minimal")])
+    assert np.all(df.outside_unwarned <= df.with_interval - df.covered)
     tiny = df[(df.estimate == "closed_form_4") & (df.kind == "tiny")]
     assert (tiny.refused == tiny.cases).all()
     again = calibration_case("copies", 2)
@@ -26,7 +30,7 @@ def test_same_table_on_one_and_two_workers():
     table is the same, byte for byte."""
     from study.experiments.engine import Engine
 
-    small = {"calibration": 1, "refine": 1, "pose": 2, "lines": 10}
+    small = {"calibration": 1, "refine": 1, "pose": 2, "lines": 10, "plane": 2, "minimal": 1}
     out = []
     for workers in (1, 2):
         with Engine(workers=workers, progress=False) as eng:

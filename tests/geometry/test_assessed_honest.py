@@ -140,3 +140,69 @@ def test_plane_points_with_one_degenerate_pair_are_answered_from_the_rest():
     # too few usable segments: refused with the reason
     with pytest.raises(DegenerateGeometryError, match="only 1 of the 2 segments"):
         assess_plane_pose(p1[[0, 1, 17]], p2[[0, 1, 17]], C1, C2, R12)
+
+
+def _plane_mc(kind_params, cases, seed, sigma=None):
+    """assess_plane_pose over generated point sets (study.experiments.coverage.plane_points): per answer the error,
+    the bound and whether it was warned; the number refused."""
+    from study.experiments.coverage import SIGMAS, plane_points
+    from study.errors import StudyError
+    out, refused = [], 0
+    for case in range(cases):
+        rng = np.random.default_rng([seed, case])
+        p1, p2, R12, n = plane_points(rng, **kind_params)
+        s = float(rng.choice(SIGMAS)) if sigma is None else sigma
+        try:
+            a = assess_plane_pose(p1 + rng.normal(0, s, p1.shape), p2 + rng.normal(0, s, p2.shape), C1, C2, R12,
+                                  noise_px=s)
+        except StudyError:
+            refused += 1
+            continue
+        out.append((float(angle_between_deg(a.normal, n)), a.bound95_deg, bool(a.warnings)))
+    return np.array(out), refused
+
+
+def test_plane_bound_holds_by_monte_carlo():
+    # item 1: the 95 % bound holds the error in 95 % of generated well-posed sets ...
+    from study.experiments.coverage import PLANE_KINDS
+    r, _ = _plane_mc(PLANE_KINDS["general"], 300, 11)
+    assert 0.92 <= np.mean(r[:, 0] <= r[:, 1]) <= 0.985 and len(r) > 270
+    # ... and, near the singular regime (the issue's typical case: 10 points, a 21 mm baseline, 0.1 px), no answer is
+    # far off without a warning, and the bound still holds the errors of the answers given
+    near = {"baseline": (21.0, 21.0), "points": (10, 10), "patch": (50.0, 300.0)}
+    r, refused = _plane_mc(near, 200, 12, sigma=0.1)
+    assert refused > 0 and len(r) > 40
+    assert not np.any((r[:, 0] > 20.0) & ~r[:, 2].astype(bool))
+    assert not np.any((r[:, 0] > 2 * r[:, 1]) & ~r[:, 2].astype(bool))
+    assert np.mean(r[:, 0] <= r[:, 1]) >= 0.85
+
+
+def test_line_pose_refuses_the_near_singular_regime():
+    # item 2: a 1-20 mm baseline, interpretation planes within a few degrees: where the first order fails the lines
+    # are refused, the others answered with a bound that holds; none is far off without a warning
+    from study.experiments.coverage import SIGMAS, free_rig
+    from study.geometry.assessed import LINE_MIN_SNR, assess_line_pose
+    from study.geometry.camera import project_world
+    errs, refused, singular = [], 0, 0
+    rng = np.random.default_rng(13)
+    for _ in range(400):
+        c = rng.uniform([-150, -100, 1800], [150, 100, 2200])
+        R2, t2 = free_rig(rng, (1.0, 20.0), c)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        X = np.stack([c - 100 * d, c + 100 * d])
+        p1 = project_world(X, np.eye(3), np.zeros(3), C1)
+        p2 = project_world(X, R2, t2, C2)
+        s = float(rng.choice(SIGMAS))
+        a = assess_line_pose((p1 + rng.normal(0, s, p1.shape))[None], (p2 + rng.normal(0, s, p2.shape))[None], C1, C2,
+                             R2.T, noise_px=s, min_plane_angle_deg=0.0)
+        if a.status[0] != "ok":
+            refused += 1
+            singular += "nearly singular" in a.status[0]
+            continue
+        errs.append((float(angle_between_deg(a.directions[0], d)), a.bound95_deg[0], bool(a.warnings[0])))
+    e = np.array(errs)
+    assert refused > 100 and singular > 50 and len(e) > 30
+    assert not np.any((e[:, 0] > 20.0) & ~e[:, 2].astype(bool))
+    assert np.mean(e[:, 0] <= e[:, 1]) >= 0.88
+    assert LINE_MIN_SNR == 5.0
