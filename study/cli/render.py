@@ -160,7 +160,7 @@ def _detect_photo(args: argparse.Namespace, name: str) -> int:
     import sys
 
     from study.cli.checks import emit
-    from study.world.photo import detect_photo_rectangle, read_photo
+    from study.world.photo import detect_photo_rectangles, read_photo, rival_rectangles
 
     if args.no_marker:
         raise InputError("--no-marker: photographs have no P1 marker; --photo orders the corners by its own convention")
@@ -168,13 +168,18 @@ def _detect_photo(args: argparse.Namespace, name: str) -> int:
         raise InputError("--dark: not with --color (a coloured face is found by its colour, not its brightness)")
     img = read_photo(args.image, name)
     color = None if args.color is None else [255.0 * c for c in args.color]
-    det = detect_photo_rectangle(img, polarity="dark" if args.dark else "bright", color=color, name=name)
+    dets = detect_photo_rectangles(img, polarity="dark" if args.dark else "bright", color=color, name=name)
+    det = dets[0]
     sides = ("P1P2", "P2P3", "P3P4", "P4P1")
     warns = [f"P{i + 1} lies outside the image: it is the intersection of the fitted sides"
              for i in range(4) if not det.in_image[i]]
     warns += [f"side {sides[i]}: only {100 * f:.0f} % of its length inside the image gave edge points (covered or "
               "weak); its line rests on that part"
               for i, f in enumerate(det.visible_fraction) if f < 0.5]
+    cen = det.corners.mean(0)
+    warns += [f"another quadrilateral of nearly the same size near ({r.corners.mean(0)[0]:.0f}, "
+              f"{r.corners.mean(0)[1]:.0f}) px: took the one near ({cen[0]:.0f}, {cen[1]:.0f}) px; give --color or "
+              "crop the photograph if that is the wrong one" for r in rival_rectangles(dets)[:3]]
     sys.stdout.write(emit({"image_size": [int(det.image_size[0]), int(det.image_size[1])],
                            "corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det.corners],
                            "in_image": [bool(x) for x in det.in_image],

@@ -661,6 +661,21 @@ def detect_photo_rectangle(image: np.ndarray, **kw) -> RectangleDetection:
     return detect_photo_rectangles(image, **kw)[0]
 
 
+#: A second quadrilateral outside the best one with at least this fraction of its score makes the choice a guess.
+RIVAL_SCORE_RATIO = 0.8
+
+
+def rival_rectangles(dets: Sequence[RectangleDetection], ratio: float = RIVAL_SCORE_RATIO) -> list[RectangleDetection]:
+    """The detections of :func:`detect_photo_rectangles` (best first) that rival the best one: a score at least
+    ``ratio`` of its score, and not nested with it (neither centre inside the other quadrilateral): two equal
+    sheets in one photograph, where taking the best is a guess."""
+    if not dets:
+        return []
+    best = dets[0]
+    return [d for d in dets[1:] if d.score >= ratio * best.score
+            and not _contains(best.corners, d.corners.mean(0)) and not _contains(d.corners, best.corners.mean(0))]
+
+
 def refit(det: RectangleDetection, transform: Callable[[np.ndarray], np.ndarray] | None = None
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Lines, corners and per-side RMS after mapping every edge point by ``transform`` (e.g. undistortion).

@@ -155,6 +155,14 @@ def test_plane_and_cuboid_pose_from_the_command_line(tmp_path, capsys):
     rc, out, _ = _run(["plane-pose", _write(tmp_path, doc), "--noise-px", "0.1"], capsys)
     res = json.loads(out)
     assert rc == 0 and np.allclose(res["normal_c1"], R1 @ Rb[:, 2], atol=1e-9) and res["std_deg"] > 0
+    assert res["points_used"] == [0, 1, 2, 3] and res["points_dropped"] == []
+    # a point given twice (point 4 = point 0): its segment is left out with a warning, the rest answers (issue 18)
+    doc["points1"].append(doc["points1"][0])
+    doc["points2"].append(doc["points2"][0])
+    rc, out, _ = _run(["plane-pose", _write(tmp_path, doc, "p5.json"), "--noise-px", "0.1"], capsys)
+    res = json.loads(out)
+    assert rc == 0 and np.allclose(res["normal_c1"], R1 @ Rb[:, 2], atol=1e-9) and res["points_used"] == [0, 1, 2, 3]
+    assert [d["index"] for d in res["points_dropped"]] == [4] and any("point 4" in w for w in res["warnings"])
     edges = []
     for k, L in enumerate((200.0, 150.0, 100.0)):
         e = np.stack([ctr, ctr + L * Rb[:, k]])
@@ -290,3 +298,24 @@ def test_sigint_at_any_time_exits_130_and_leaves_nothing(tmp_path, delay):
         pytest.skip("the render finished before the signal")
     assert proc.returncode == 130 and se.endswith("study: interrupted\n"), (proc.returncode, se)
     assert not out.exists() and os.listdir(tmp_path) == ["in.json"]
+
+
+def test_minimal_sets_and_the_noise_floor_in_calibrate(tmp_path, capsys):
+    """Issue 18: a minimal set without --noise-px gets error bars from the assumed 0.5 px (said in noise_source and
+    a warning), and exact views report the documented 0.01 px floor, refined or not."""
+    R, t, c = _views(4, sigma=0.1, seed=9)
+    rc, out, err = _run(["calibrate", _write(tmp_path, _doc(c), "m.json"), "--model", "4"], capsys)
+    res = json.loads(out)
+    assert rc == 0 and res["noise_source"].startswith("assumed (0.5 px)") and res["noise_px"] == 0.5
+    assert res["stderr"]["kx"] > 0 and any("assumed to be 0.5 px" in w for w in res["warnings"])
+    lo, hi = res["ci95"]["kx"]
+    assert lo <= C1.kx <= hi
+    given = json.loads(_run(["calibrate", _write(tmp_path, _doc(c), "m.json"), "--model", "4", "--noise-px", "0.5"],
+                            capsys)[1])
+    assert given["stderr"] == pytest.approx(res["stderr"])
+    R, t, exact = _views(8, sigma=0.0, seed=6)
+    for extra in ([], ["--refine"]):
+        rc, out, _ = _run(["calibrate", _write(tmp_path, _doc(exact), "e.json"), "--model", "4", *extra], capsys)
+        res = json.loads(out)
+        assert rc == 0 and res["noise_px"] == 0.01 and "floored at 0.01 px" in res["noise_source"]
+        assert res["kx"] == pytest.approx(C1.kx, rel=1e-6) and res["stderr"]["kx"] > 0

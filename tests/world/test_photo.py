@@ -1,6 +1,8 @@
 """The photograph detectors on drawn images with exactly known edges (study.world.drawn: exact pixel coverage, the
 lens by OpenCV's own undistortPoints): the rectangle detector (grey and colour, clutter, uneven light, JPEG,
 occlusion, cut by the image border, radial distortion) and the chessboard corners and printed border."""
+import json
+
 import cv2
 import numpy as np
 import pytest
@@ -133,3 +135,27 @@ def test_chessboard_corners_lines_and_printed_border():
         find_chessboard(np.full((120, 160), 128, np.uint8), (9, 6), name="flat.png")
     with pytest.raises(InputError, match="pattern"):
         find_chessboard(img, (2, 6))
+
+
+def test_two_equal_sheets_are_rivals(tmp_path, capsys):
+    """Issue 18, item 5: two equal sheets in one photograph: the best is taken and the other named as a rival (the
+    command warns); one sheet alone, or a board inside its card, has none."""
+    from study.cli import main
+    from study.world.photo import detect_photo_rectangles, rival_rectangles
+
+    left = [[60, 100], [280, 110], [270, 330], [70, 320]]
+    right = [[350, 110], [580, 100], [590, 320], [360, 330]]
+    img = np.maximum(draw_quad((640, 480), left, seed=1), draw_quad((640, 480), right, seed=2))
+    dets = detect_photo_rectangles(img)
+    riv = rival_rectangles(dets)
+    centres = sorted(float(d.corners.mean(0)[0]) for d in [dets[0], *riv])
+    assert len(riv) == 1 and abs(centres[0] - 170) < 5 and abs(centres[1] - 470) < 5
+    assert rival_rectangles(detect_photo_rectangles(draw_quad((640, 480), left, seed=1))) == []
+    nested = np.minimum(draw_quad((640, 480), left, seed=1),
+                        draw_quad((640, 480), [[120, 160], [220, 165], [215, 270], [125, 265]], inside=90.0,
+                                  outside=235.0, seed=3))
+    assert rival_rectangles(detect_photo_rectangles(nested)) == []
+    write_png(tmp_path / "two.png", np.stack([img] * 3, -1))
+    assert main(["detect-rectangle", "--photo", str(tmp_path / "two.png")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert any("another quadrilateral of nearly the same size" in w for w in out["warnings"])
