@@ -35,6 +35,10 @@ away, 3-12 points): ``general`` (baseline 300-700 mm, patch radius 100-400 mm) a
 50-300 mm: few points, small plane angles, the near-singular regime of :func:`study.geometry.assessed.
 assess_plane_pose`). Every answer outside its own interval without a warning is counted (``outside_unwarned``).
 
+calibrate-images (``calibrate_images``, kind ``chessboard_no_distortion``): the command's defaults (model 4, radial
+distortion k1 k2 estimated, the refinement) on sets of 6 drawn chessboard photographs of a camera without lens
+distortion (:func:`chessboard_set`); few sets (about 2 s each), so its coverage carries a wide binomial error.
+
 Every draw comes from ``numpy.random.default_rng([SEED, study code, kind code, case])``; the seeds are in the
 table. Cost on the project's 2-core machine: about half a minute with the default counts.
 """
@@ -52,6 +56,8 @@ from study.geometry.calibration import MIN_VIEWS
 from study.geometry.camera import C1, C2, Intrinsics, look_at, project_world, rectangle_corners
 from study.geometry.so3 import angle_between_deg, angle_deg, cross, exp, rot
 from study.experiments.engine import Engine
+from study.experiments.real import calibrate_images
+from study.world.drawn import chessboard_truth, draw_chessboard
 from study.world.rig import Rig
 from study.world.specs import load_spec
 
@@ -87,9 +93,10 @@ PLANE_KINDS: dict[str, dict] = {"general": {"baseline": (300.0, 700.0), "points"
                                 "short_baseline": {"baseline": (10.0, 60.0), "points": (3, 12), "patch": (50.0, 300.0)}}
 #: camera baseline (mm) of the line-pose kind ``short_baseline`` (interpretation planes within a few degrees)
 LINE_SHORT_BASELINE_MM = (5.0, 80.0)
-#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose, minimal calibration sets)
-COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400, "minimal": 250}
-_CODES = {"calibration": 1, "pose": 2, "lines": 3, "plane": 4}
+#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose, minimal calibration sets,
+#: calibrate-images sets: about 2 s of CPU each, so few)
+COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400, "minimal": 250, "images": 8}
+_CODES = {"calibration": 1, "pose": 2, "lines": 3, "plane": 4, "images": 5}
 
 COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",
            "warned", "off50", "off50_unwarned", "pp300_unwarned", "outside_unwarned", "seed"]
@@ -541,10 +548,62 @@ def _short_baseline_line_task(rng: np.random.Generator, n_lines: int, kind: str,
     return ev
 
 
+# ------------------------------------------------------------------------------------------- calibrate-images
+#: the camera of the calibrate-images kind (640 x 480, no lens distortion) and its chessboard views per set
+IMAGES_K = np.array([[530.0, 0.0, 335.0], [0.0, 532.0, 236.0], [0.0, 0.0, 1.0]])
+IMAGES_SIZE = (640, 480)
+IMAGES_PER_SET = 6
+
+
+def chessboard_set(rng: np.random.Generator, n: int = IMAGES_PER_SET) -> list[np.ndarray]:
+    """``n`` drawn photographs (:func:`study.world.drawn.draw_chessboard`, 9 x 6 inner corners, grey noise 1.5,
+    blur 0.7) of a chessboard before the distortion-free camera :data:`IMAGES_K`, rotated up to 35 deg about x and
+    y and 30 deg about z, about 11 squares away, every inner corner at least 25 px inside the image."""
+    out = []
+    W, H = IMAGES_SIZE
+    for _ in range(100 * n):
+        R = exp(np.radians(rng.uniform([-35, -35, -30], [35, 35, 30])))
+        t = rng.uniform([-4.5, -3.0, 10.5], [-3.5, -2.0, 12.5])
+        uv = chessboard_truth(R, t, IMAGES_K, None).reshape(-1, 2)
+        if np.all((uv > 25) & (uv < [W - 26, H - 26])):
+            out.append(draw_chessboard(IMAGES_SIZE, R, t, IMAGES_K, None, seed=int(rng.integers(1 << 31))))
+            if len(out) == n:
+                return out
+    raise StudyError("coverage: could not place the chessboards")
+
+
+def images_task(case: int) -> _Events:
+    """calibrate-images (its defaults: model 4, distortion k1k2, the refinement) on one seeded set of drawn
+    chessboard photographs without lens distortion; the interval is the estimate +- 1.96 standard errors. Warned
+    as the command warns: no refinement, photographs not used, lines dropped, the refinement's own warnings."""
+    ev = _Events()
+    seed = [SEED, _CODES["images"], 0, case]
+    rng = np.random.default_rng(seed)
+    sd = "/".join(map(str, seed))
+    pars = ("kx", "ky", "u0", "v0")
+    imgs = chessboard_set(rng)
+    try:
+        cal = calibrate_images(imgs, [f"board{i}" for i in range(len(imgs))], "chessboard", pattern=(9, 6)).calibration
+    except StudyError:
+        ev.refused("calibrate_images", pars, "chessboard_no_distortion", sd)
+        return ev
+    warned = cal.refined is None or bool(cal.rejected) or bool(cal.dropped_lines) or bool(cal.refined.warnings)
+    truth = np.array([IMAGES_K[0, 0], IMAGES_K[1, 1], IMAGES_K[0, 2], IMAGES_K[1, 2]])
+    vals = np.asarray(cal.intrinsics.array, dtype=float)
+    for j, nm in enumerate(pars):
+        se = (cal.stderr or {}).get(nm)
+        covered = None if se is None or not np.isfinite(se) else bool(abs(vals[j] - truth[j]) <= 1.959964 * se)
+        off = abs(vals[j] / truth[j] - 1.0) > 0.5 if j < 2 else abs(vals[j] - truth[j]) > 0.5 * IMAGES_SIZE[j - 2]
+        ev.answer("calibrate_images", nm, "chessboard_no_distortion", sd, covered, warned, off,
+                  j >= 2 and abs(vals[j] - truth[j]) > 300.0)
+    return ev
+
+
 def _task(task: tuple) -> _Events:
     """The engine's task function: ``("calibration" | "pose" | "lines" | "plane", sub-task)``."""
     what, sub = task
-    return {"calibration": calibration_task, "pose": pose_task, "lines": line_task, "plane": plane_task}[what](sub)
+    return {"calibration": calibration_task, "pose": pose_task, "lines": line_task, "plane": plane_task,
+            "images": images_task}[what](sub)
 
 
 # ------------------------------------------------------------------------------------------------ the study
@@ -559,7 +618,7 @@ def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> 
     counts = {**COUNTS, **(counts or {})}
     tasks = ([("calibration", t) for t in calibration_tasks(counts)] + [("pose", t) for t in pose_tasks(counts)]
              + [("lines", (kc, counts["lines"])) for kc in range(len(LINE_KINDS))]
-             + [("plane", t) for t in plane_tasks(counts)])
+             + [("plane", t) for t in plane_tasks(counts)] + [("images", k) for k in range(counts["images"])])
     eng = Engine(workers=1) if engine is None else engine
     tally = _Tally()
     for ev in eng.map(_task, tasks, desc="coverage"):

@@ -17,7 +17,8 @@ LABELS = {"closed_form_4": "closed form, model 4", "closed_form_4_noise_given": 
           "refined_4": "ML refinement, model 4", "closed_form_3": "closed form, model 3",
           "closed_form_1": "closed form, model 1", "camera_pose_R1w": "camera-pose R1w",
           "camera_pose_R12": "camera-pose R12", "camera_pose_t1": "camera-pose t1 (size given)",
-          "line_pose_direction": "line-pose direction", "plane_pose_normal": "plane-pose normal"}
+          "line_pose_direction": "line-pose direction", "plane_pose_normal": "plane-pose normal",
+          "calibrate_images": "calibrate-images, chessboards without distortion"}
 #: per-kind rows drawn besides the all-kinds ones (the near-singular kinds of issue 18): (estimate, kind)
 KIND_ROWS = (("line_pose_direction", "near_epipolar"), ("line_pose_direction", "short_baseline"),
              ("plane_pose_normal", "general"), ("plane_pose_normal", "short_baseline"),

@@ -5,7 +5,7 @@ import numpy as np
 
 from study.experiments.coverage import CAL_ESTIMATES, CAL_KINDS, calibration_case, coverage_study
 
-SMALL = {"calibration": 3, "refine": 1, "pose": 3, "lines": 30, "plane": 3, "minimal": 3}
+SMALL = {"calibration": 3, "refine": 1, "pose": 3, "lines": 30, "plane": 3, "minimal": 3, "images": 1}
 
 
 def test_reduced_coverage_run():
@@ -16,6 +16,7 @@ def test_reduced_coverage_run():
     assert np.all(df.covered <= df.with_interval) and np.all(df.answered + df.refused == df.cases)
     assert set(df[df.estimate == "plane_pose_normal"].kind) == {"general", "short_baseline", "all"}
     assert "short_baseline" in set(df[df.estimate == "line_pose_direction"].kind)
+    assert set(df[df.estimate == "calibrate_images"].parameter) == {"kx", "ky", "u0", "v0"}
     assert not len(df[(df.estimate == "closed_form_4_noise_given") & (df.kind == "minimal")])
     assert np.all(df.outside_unwarned <= df.with_interval - df.covered)
     tiny = df[(df.estimate == "closed_form_4") & (df.kind == "tiny")]
@@ -30,7 +31,7 @@ def test_same_table_on_one_and_two_workers():
     table is the same, byte for byte."""
     from study.experiments.engine import Engine
 
-    small = {"calibration": 1, "refine": 1, "pose": 2, "lines": 10, "plane": 2, "minimal": 1}
+    small = {"calibration": 1, "refine": 1, "pose": 2, "lines": 10, "plane": 2, "minimal": 1, "images": 0}
     out = []
     for workers in (1, 2):
         with Engine(workers=workers, progress=False) as eng:
