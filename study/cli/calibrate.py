@@ -12,8 +12,8 @@ Minimal example (model 4 needs at least 4 views; 5 or more give error bars)::
 
 Output: one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``, ``K`` (3x3), ``stderr`` and ``ci95`` (95 %
 intervals) per parameter (``null`` for a parameter held fixed: model 1's principal point), ``principal_point`` (how
-it was obtained) and ``principal_point_fixed`` (bool), ``noise_px`` with ``noise_source`` (given, or estimated from
-the residuals) and ``noise_dof``, ``views_used`` (closed form), ``rejected_views`` ``[{"index", "reason"}]`` (views
+it was obtained) and ``principal_point_fixed`` (bool), ``noise_px`` with ``noise_source`` (given; estimated from
+the residuals, floored at 0.01 px; or assumed, 0.5 px, for a minimal set without residuals) and ``noise_dof``, ``views_used`` (closed form), ``rejected_views`` ``[{"index", "reason"}]`` (views
 used by no estimate: copies, views too small, views without a determined vanishing point, ...), ``views``: for each
 view with a pose, its ``index``, ``R`` and ``t`` (``x_c = R x_w + t``; t in units of the rectangle's half-side a,
 since no metric size is known) and ``rms_px`` (corner reprojection error), ``per_view_rms_px`` (the same list),
@@ -51,7 +51,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--principal-point", metavar="U0,V0", default=None,
                         help="model 1 only: the known principal point (default: the image centre ((W-1)/2, (H-1)/2))")
     parser.add_argument("--noise-px", type=float, default=None, metavar="S",
-                        help="corner noise per coordinate (px) for the error bars (default: estimated from the residuals)")
+                        help="corner noise per coordinate (px) for the error bars (default: estimated from the residuals; "
+                        "0.5 px assumed for a minimal set)")
     parser.add_argument("--refine", action="store_true",
                         help="maximum-likelihood refinement of the closed form, with standard errors")
     parser.add_argument("--distortion", choices=("none", "k1", "k1k2"), default="none",

@@ -72,7 +72,9 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                             help="null vector by SVD (default) or the paper's normalized least squares (28)-(29)")
     else:
         parser.add_argument("--min-plane-angle", type=float, default=None, metavar="DEG",
-                            help="smallest angle between a line's interpretation planes (default: study.geometry.pose's)")
+                            help="smallest angle between a line's interpretation planes (default: study.geometry.pose's"
+                            + ("; plane-pose: none, nearly singular segments get a small weight instead)"
+                               if name == "plane-pose" else ")"))
 
 
 def _camera(doc: dict, key: str, src: str):

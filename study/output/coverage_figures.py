@@ -50,7 +50,7 @@ def coverage_figure(df: pd.DataFrame) -> "plt.Figure":
     ax[0].errorbar(p, y, xerr=half, fmt="o", color="k", ms=4, capsize=2, label="coverage (binomial 95 %)")
     ax[0].set_yticks(y)
     ax[0].set_yticklabels([f"{lab} (n={int(k)})" for lab, k in zip(allr.label, n)], fontsize=7)
-    ax[0].set_xlim(0.8, 1.0)
+    ax[0].set_xlim(min(0.8, 0.05 * np.floor(20 * (np.nanmin(p - half) if len(p) else 0.8))), 1.0)
     ax[0].set_xlabel("fraction of answers whose 95 % interval holds the truth")
     unwarned = int(allr.off50_unwarned.sum())
     ax[0].set_title(f"all kinds; answers > 50 % off without a warning: {unwarned}", fontsize=9)
