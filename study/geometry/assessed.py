@@ -20,6 +20,8 @@ refusal:
   orientation of P1..P4 on screen (signed area) and the aspect ``b / a`` each camera sees (a list shifted by one
   corner swaps a and b).
 * :func:`assess_line_pose`: line directions (30)-(35) answered line by line, with the Sec. VI-A uncertainty.
+* :func:`assess_plane_pose`: a plane's normal from points seen by both cameras (Sec. IV-B2), degenerate segments
+  left out with a warning, the near-singular regime refused.
 
 Thresholds are module constants; every warning and refusal states the number it compares.
 """

@@ -380,12 +380,13 @@ def _segment_rows(p1: np.ndarray, p2: np.ndarray, K1, K2, R_12: np.ndarray) -> n
 
 def _segment_row_covariances(p1: np.ndarray, p2: np.ndarray, K1, K2, R_12: np.ndarray,
                              noise_px: float) -> tuple[np.ndarray, np.ndarray]:
-    """Covariance (m, 3, 3) and first-order derivative ``A`` (m, 8, 3) (pixels ``u11 v11 u12 v12 u21 v21 u22 v22``) of ``x = c1 x c2`` of segments (m, 2, 2) for i.i.d. pixel noise ``noise_px``, to second
-    order: ``noise_px^2 A A^T`` (A = dx / d pixels, by central differences: x is a polynomial of degree 2 in each
-    camera's pixels, so the differences are exact for the first order) plus the ``noise_px^4`` variance of the
-    products of first-order terms (``dc1 x dc2`` and the two ``dP x dP`` of each camera; zero mean, uncorrelated
-    with the first order). The second-order part keeps the weight of a segment whose interpretation planes nearly
-    coincide (``|x|`` of the order of its noise) honest."""
+    """Covariance (m, 3, 3) and first-order derivative ``A`` (m, 8, 3) (pixels ``u11 v11 u12 v12 u21 v21 u22 v22``)
+    of ``x = c1 x c2`` of segments (m, 2, 2) for i.i.d. pixel noise ``noise_px``, to second order: ``noise_px^2 A
+    A^T`` (A = dx / d pixels, by central differences: x is a polynomial of degree 2 in each camera's pixels, so the
+    differences are exact for the first order) plus the ``noise_px^4`` variance of the products of first-order terms
+    (``dc1 x dc2`` and the two ``dP x dP`` of each camera; zero mean, uncorrelated with the first order). The
+    second-order part keeps the weight of a segment whose interpretation planes nearly coincide (``|x|`` of the
+    order of its noise) honest."""
     m = len(p1)
     h = 1.0
     base = np.concatenate([p1, p2], -2).reshape(m, 8)

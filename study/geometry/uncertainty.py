@@ -1,6 +1,6 @@
 """First-order uncertainty of the paper's estimators (beyond the paper): every estimate with an error bar.
 
-Three propagations of i.i.d. Gaussian corner noise (``sigma`` px per image coordinate) to the answers, each a pure
+Propagations of i.i.d. Gaussian corner noise (``sigma`` px per image coordinate) to the answers, each a pure
 numpy function of image coordinates:
 
 * :func:`closed_form_uncertainty`: the closed forms (12)-(21) of Sec. III (models 1, 3, 4). Per view the two
@@ -32,6 +32,10 @@ numpy function of image coordinates:
   correction), which holds 94-96 % of the errors up to 60 deg in the coverage study (without it, 87-91 % above
   10 deg).
 
+* :func:`plane_normal_uncertainty`: the normal of a plane through points seen by two cameras (Sec. IV-B2), by
+  the implicit-function theorem on the weighted fit of :func:`study.geometry.pose.plane_normal_from_points`, with
+  the noise-free information ``M - N`` and its signal-to-noise ratio (the near-singular regime).
+
 A direction or rotation error is reported as an angle: ``std`` is ``sqrt(trace(cov))`` (the RMS angle) and the 95 %
 bound is the quantile of ``|dtheta|`` for ``dtheta ~ N(0, cov)``, a weighted sum of chi-square variables
 approximated by ``g chi2_h`` (Satterthwaite-Patnaik: ``g = sum l^2 / sum l``, ``h = (sum l)^2 / sum l^2`` over the
@@ -55,7 +59,7 @@ from typing import Callable
 
 import numpy as np
 
-from study.errors import DegenerateGeometryError, InputError, StudyError
+from study.errors import DegenerateGeometryError, InputError
 from study.geometry import sensitivity
 from study.geometry.calibration import CalibrationResult, check_corners, screen_views
 from study.geometry.camera import Intrinsics, as_k, back_project, rectangle_corners
@@ -788,9 +792,10 @@ def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intri
 
     The estimate solves ``M n = l N n`` (``M = sum w_i x_i x_i^T`` of the rows ``x_i = c1 x c2`` of the segments
     P0->Pi, ``N = sum w_i S_i``); at fixed weights (their change moves n only through the residuals ``n . x_i``, a
-    higher order), ``dn = -(M - N)^+ (dM n - dl N n)`` (``M - N``: the noise-free information, see below) in the plane orthogonal to n, ``dM n = sum w_i (dx_i (x_i .
-    n) + x_i (dx_i . n))``, ``dl = n^T dM n / n^T N n``, with ``dx_i = A_i dp`` (pixels of P0 and Pi in both images): the shared point P0 correlates the segments, and the Jacobian over all ``4 k`` coordinates keeps
-    that. ``cov = noise_px^2 J J^T``.
+    higher order), ``dn = -(M - N)^+ (dM n - dl N n)`` (``M - N``: the noise-free information, see below) in the
+    plane orthogonal to n, ``dM n = sum w_i (dx_i (x_i . n) + x_i (dx_i . n))``, ``dl = n^T dM n / n^T N n``, with
+    ``dx_i = A_i dp`` (pixels of P0 and Pi in both images): the shared point P0 correlates the segments, and the
+    Jacobian over all ``4 k`` coordinates keeps that. ``cov = noise_px^2 J J^T``.
     """
     n, idx, w, x, A, S = plane_fit(points1, points2, K1, K2, R12, min_plane_angle_deg, max(float(noise_px), 1e-6),
                                    use)
@@ -828,34 +833,3 @@ def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intri
     std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
     return n, cov, std, math.degrees(float(angle_bound(cov, level))), snr
 
-
-def linearity_defect(fun: Callable[[np.ndarray], np.ndarray], x: np.ndarray, J: np.ndarray, noise_px: float,
-                     directions: int = 2, step_sigmas: float = 2.0) -> float:
-    """How far a unit-vector estimator ``fun`` is from its first order at ``x``: the validity of a first-order bound.
-
-    ``J`` (3, P) is ``d fun / d x`` (flattened ``x``). Along each of the ``directions`` most sensitive directions of
-    the data (the right singular vectors of J) the data are moved by ``+- step_sigmas * noise_px`` (the scale of the
-    95 % bound) and the angle the estimate turns is compared with the first-order prediction ``step * s_k``
-    (``s_k`` the singular value): the result is the largest relative deviation, ``|angle / prediction - 1|``
-    (0 for a linear estimator; a second-order term or a near-singular problem makes it grow; ``inf`` when a moved
-    input has no answer). Above about 0.3 the first-order bound does not describe the errors.
-    """
-    x = np.asarray(x, dtype=float)
-    f0 = np.asarray(fun(x), dtype=float)
-    if not noise_px > 0:
-        return 0.0
-    _, sv, Vt = np.linalg.svd(np.asarray(J, dtype=float).reshape(3, -1), full_matrices=False)
-    h = step_sigmas * noise_px
-    worst = 0.0
-    for k in range(min(directions, len(sv))):
-        pred = h * sv[k]
-        if not pred > 1e-12:
-            continue
-        for sgn in (1.0, -1.0):
-            try:
-                f = np.asarray(fun(x + sgn * h * Vt[k].reshape(x.shape)), dtype=float)
-            except StudyError:
-                return math.inf
-            ang = math.atan2(float(np.linalg.norm(np.cross(f, f0))), float(f @ f0))
-            worst = max(worst, abs(ang / math.atan(pred) - 1.0))
-    return worst
