@@ -37,7 +37,7 @@ assess_plane_pose`). Every answer outside its own interval without a warning is 
 
 calibrate-images (``calibrate_images``, kind ``chessboard_no_distortion``): the command's defaults (model 4, radial
 distortion k1 k2 estimated, the refinement) on sets of 6 drawn chessboard photographs of a camera without lens
-distortion (:func:`chessboard_set`); few sets (about 2 s each), so its coverage carries a wide binomial error.
+distortion (:func:`chessboard_set`); few sets (about 2 s of CPU each), so its coverage carries a wide binomial error.
 
 Every draw comes from ``numpy.random.default_rng([SEED, study code, kind code, case])``; the seeds are in the
 table. Cost on the project's 2-core machine: about half a minute with the default counts.
@@ -95,7 +95,7 @@ PLANE_KINDS: dict[str, dict] = {"general": {"baseline": (300.0, 700.0), "points"
 LINE_SHORT_BASELINE_MM = (5.0, 80.0)
 #: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose, minimal calibration sets,
 #: calibrate-images sets: about 2 s of CPU each, so few)
-COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400, "minimal": 250, "images": 8}
+COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400, "minimal": 200, "images": 6}
 _CODES = {"calibration": 1, "pose": 2, "lines": 3, "plane": 4, "images": 5}
 
 COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",
