@@ -13,8 +13,8 @@ works; a view's ``image`` (or truth.json's ``file``) is echoed in the per-view o
 
 Output: one JSON object: ``model``, ``kx``, ``ky``, ``u0``, ``v0``, ``K`` (3x3), ``stderr`` and ``ci95`` (95 %
 intervals) per parameter (``null`` for a parameter held fixed: model 1's principal point), ``principal_point`` (how
-it was obtained) and ``principal_point_fixed`` (bool), ``noise_px`` with ``noise_source`` (given, or estimated from
-the residuals) and ``noise_dof``, ``views_used`` (closed form), ``rejected_views`` ``[{"index", "reason"}]`` (views
+it was obtained) and ``principal_point_fixed`` (bool), ``noise_px`` with ``noise_source`` (given; estimated from
+the residuals, floored at 0.01 px; or assumed, 0.5 px, for a minimal set without residuals) and ``noise_dof``, ``views_used`` (closed form), ``rejected_views`` ``[{"index", "reason"}]`` (views
 used by no estimate: copies, views too small, views without a determined vanishing point, ...; with ``image``
 when the input names the view's file), with ``--per-view`` ``views``: for each view with a pose, its ``index``
 (``image``), ``rms_px`` (corner reprojection error), ``R`` and ``t`` (``x_c = R x_w + t``; t in units of the
@@ -65,7 +65,8 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--principal-point", metavar="U0,V0", default=None,
                         help="model 1 only: the known principal point (default: the image centre ((W-1)/2, (H-1)/2))")
     parser.add_argument("--noise-px", type=float, default=None, metavar="S",
-                        help="corner noise per coordinate (px) for the error bars (default: estimated from the residuals)")
+                        help="corner noise per coordinate (px) for the error bars (default: estimated from the residuals; "
+                        "0.5 px assumed for a minimal set)")
     parser.add_argument("--refine", action="store_true",
                         help="maximum-likelihood refinement of the closed form, with standard errors")
     parser.add_argument("--distortion", choices=("none", "k1", "k1k2"), default="none",
@@ -159,6 +160,21 @@ def _intervals(values, stderr, ci, fixed) -> tuple[dict, dict]:
     return se, c95
 
 
+def _noise_source(a) -> str:
+    """``noise_source`` in words: given, estimated from the residuals (and floored), assumed or unknown."""
+    from study.geometry.assessed import NOISE_FLOOR_PX
+
+    if a.noise_source == "estimated":
+        if a.noise_floored:
+            return (f"estimated from the residuals ({a.noise_raw_px:.2g} px), floored at {NOISE_FLOOR_PX:g} px (the "
+                    "error bars use the floor)")
+        return "estimated from the residuals"
+    if a.noise_source == "assumed":
+        return (f"assumed ({a.noise_px:g} px): the views leave no residuals to estimate it (a minimal set); give "
+                "--noise-px")
+    return a.noise_source
+
+
 def run(args: argparse.Namespace) -> int:
     import math
 
@@ -199,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
                  "K": [[kx, 0.0, u0], [0.0, ky, v0], [0.0, 0.0, 1.0]], "stderr": se, "ci95": ci,
                  "principal_point": pp_note, "principal_point_fixed": bool(args.model == 1),
                  "noise_px": a.noise_px if math.isfinite(a.noise_px) else None,
-                 "noise_source": a.noise_source if a.noise_source != "estimated" else "estimated from the residuals",
+                 "noise_source": _noise_source(a),
                  "noise_dof": a.noise_dof if math.isfinite(a.noise_dof) else None,
                  "views_used": a.views_used,
                  "rejected_views": [view(i, reason=r) for i, r in a.rejected_views]}

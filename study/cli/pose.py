@@ -23,7 +23,8 @@ when at least one line is answered.
 
 plane-pose reads ``{"camera1", "camera2", "R12", "points1": [[u, v] x k], "points2": [[u, v] x k]}`` (k >= 3 points
 of a plane, the same points in the same order in both images) and prints ``normal_c1`` (sign of (P0->P1) x
-(P0->P2)) with ``std_deg``, ``bound95_deg``.
+(P0->P2)) with ``std_deg``, ``bound95_deg``, ``points_used`` and ``points_dropped`` (a point whose segment from
+point 0 is degenerate is left out with a warning; the answer comes from the rest).
 
 cuboid-pose reads ``{"camera1", "camera2", "R12", "edges": [{"points1", "points2"} x 3]}`` (edges along the
 cuboid's x, y and z axes, right-handed, each as in line-pose) and prints ``R_c1`` (columns: the cuboid's axes in
@@ -68,7 +69,7 @@ $ study plane-pose - <<'EOF'
  "R12": {R12}, "noise_px": 0.1,
  "points1": [[325.7, 285.2], [486.4, 285.2], [325.7, 482.2]], "points2": [[393.2, 72.9], [573.5, 78.0], [393.2, 261.5]]}}
 EOF
-output: {{"normal_c1": [x,y,z], "std_deg", "bound95_deg", "warnings"}}""",
+output: {{"normal_c1": [x,y,z], "std_deg", "bound95_deg", "points_used", "points_dropped", "warnings"}}""",
     "cuboid-pose": f"""input: {{"camera1": CAM, "camera2": CAM, "R12": 3x3, "edges": [{{"points1": [[u,v],[u,v]],
   "points2": [[u,v],[u,v]]}} x 3]}}  (edges along the cuboid's x, y, z axes, right-handed)
 example (the box of line-pose's example, its three edges from one corner):
@@ -96,7 +97,9 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                             help="null vector by SVD (default) or the paper's normalized least squares (28)-(29)")
     else:
         parser.add_argument("--min-plane-angle", type=float, default=None, metavar="DEG",
-                            help="smallest angle between a line's interpretation planes (default: study.geometry.pose's)")
+                            help="smallest angle between a line's interpretation planes (default: study.geometry.pose's"
+                            + ("; plane-pose: none, nearly singular segments get a small weight instead)"
+                               if name == "plane-pose" else ")"))
 
 
 def _camera(doc: dict, key: str, src: str):
@@ -301,10 +304,11 @@ def _plane_pose(args: argparse.Namespace) -> dict:
     p1 = as_points(field(doc, "points1", src), f"{src}: points1", (None, 2))
     p2 = as_points(field(doc, "points2", src), f"{src}: points2", (None, 2))
     sigma, how = _noise(args, doc, src)
-    ans = _named(lambda: assess_plane_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=_min_angle(args)),
-                 src)
-    return {"normal_c1": ans.normal, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg, "noise_px": sigma,
-            "noise_source": how, "warnings": ans.warnings}
+    ang = None if args.min_plane_angle is None else _min_angle(args)  # default: none (assess_plane_pose)
+    ans = _named(lambda: assess_plane_pose(p1, p2, K1, K2, R12, noise_px=sigma, min_plane_angle_deg=ang), src)
+    return {"normal_c1": ans.normal, "std_deg": ans.std_deg, "bound95_deg": ans.bound95_deg,
+            "points_used": [0] + ans.used, "points_dropped": [{"index": i, "reason": r} for i, r in ans.dropped],
+            "noise_px": sigma, "noise_source": how, "warnings": ans.warnings}
 
 
 def _cuboid_pose(args: argparse.Namespace) -> dict:

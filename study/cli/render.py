@@ -202,29 +202,34 @@ def _detect(args: argparse.Namespace) -> int:
 
 
 def _detect_render(args: argparse.Namespace, path: str, name: str):
-    """A rendered image: corners ordered by the P1 marker."""
-    from study.world.features import detect_rectangle
+    """A rendered image: corners ordered by the P1 marker (warnings: a rival region nearly as large)."""
+    from study.world.features import detect_quad_edges
     from study.world.images import read_png
 
     img = read_png(path)
-    corners = detect_rectangle(img, args.color, marker=not args.no_marker, name=name)
-    return ({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in corners]},
-            (int(img.shape[1]), int(img.shape[0])), [])
+    det = detect_quad_edges(img, args.color, marker=not args.no_marker, name=name)
+    return ({"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det["corners"]]},
+            (int(img.shape[1]), int(img.shape[0])), list(det["warnings"]))
 
 
 def _detect_photo(args: argparse.Namespace, path: str, name: str):
     """detect-rectangle --photo (module doc): one photograph."""
-    from study.world.photo import detect_photo_rectangle, read_photo
+    from study.world.photo import detect_photo_rectangles, read_photo, rival_rectangles
 
     img = read_photo(path, name)
     color = None if args.color is None else [255.0 * c for c in args.color]
-    det = detect_photo_rectangle(img, polarity="dark" if args.dark else "bright", color=color, name=name)
+    dets = detect_photo_rectangles(img, polarity="dark" if args.dark else "bright", color=color, name=name)
+    det = dets[0]
     sides = ("P1P2", "P2P3", "P3P4", "P4P1")
     warns = [f"P{i + 1} lies outside the image: it is the intersection of the fitted sides"
              for i in range(4) if not det.in_image[i]]
     warns += [f"side {sides[i]}: only {100 * f:.0f} % of its length inside the image gave edge points (covered or "
               "weak); its line rests on that part"
               for i, f in enumerate(det.visible_fraction) if f < 0.5]
+    cen = det.corners.mean(0)
+    warns += [f"another quadrilateral of nearly the same size near ({r.corners.mean(0)[0]:.0f}, "
+              f"{r.corners.mean(0)[1]:.0f}) px: took the one near ({cen[0]:.0f}, {cen[1]:.0f}) px; give --color or "
+              "crop the photograph if that is the wrong one" for r in rival_rectangles(dets)[:3]]
     view = {"corners": [[round(float(u), 4), round(float(v), 4)] for u, v in det.corners],
             "in_image": [bool(x) for x in det.in_image],
             "line_rms_px": [round(float(x), 4) for x in det.line_rms],

@@ -15,15 +15,29 @@ Calibration kinds (camera C1 of the paper, 768 x 576; models 3 and 1 on C1 with 
 nearly fronto-parallel), ``near_axis`` (azimuth within 2 deg of an axis: one group of sides nearly parallel in the
 image), ``no_roll`` (the horizon level in every view), ``few_views`` (4-6), ``near_identical`` (2-3 poses, each
 repeated with 0.05 deg of pose jitter), ``copies`` (normal views, some of them given twice with the same corners),
-``tiny`` (rectangles 4-11 px across), ``distant`` (20-40 m away, 15-40 px). Views 4-15 (few_views 4-6), noise
-sigma in {0.05, 0.1, 0.2, 0.5} px. Estimates: closed form model 4 with the noise estimated from the residuals (the
+``tiny`` (rectangles 4-11 px across), ``distant`` (20-40 m away, 15-40 px), ``minimal`` (exactly the views the
+model needs: 4, 3, 1; no residuals, so the command assumes 0.5 px of corner noise, and these sets are drawn at that
+noise: the coverage of the assumed-noise error bars when the assumption holds; the noise-given estimate is the same
+answer and is left out; its own count ``minimal``). Views 4-15 (few_views 4-6), noise sigma in {0.05, 0.1, 0.2,
+0.5} px. Estimates: closed form model 4 with the noise estimated from the residuals (the
 command's default) and with the noise given; the ML refinement (model 4, noise estimated); models 3 and 1 (noise
 estimated; model 1 given the true principal point).
 
 Pose kinds (the two-camera rig ``scenes/pose_two_cameras.toml``, C1 and C2): camera-pose of a 300 x 200 mm
 rectangle (``normal`` tilt 20-50 deg, ``small_tilt`` 2-8 deg, ``small``: a 75 x 50 mm rectangle, 20-30 px across), R_1w, R_12 and t_1 (size
-given) at the given noise; line-pose of random segments (``general``) and of segments within 0.3-3 deg of an
-epipolar plane (``near_epipolar``: interpretation planes nearly coincident, just above the 0.5 deg limit).
+given) at the given noise; line-pose of random segments (``general``), of segments within 0.3-3 deg of an
+epipolar plane (``near_epipolar``: interpretation planes nearly coincident, just above the 0.5 deg limit) and, near
+the singular regime, of random segments seen by two cameras 5-80 mm apart (``short_baseline``: a rig per segment,
+:func:`free_rig`; interpretation planes a fraction of a degree to a few degrees apart).
+
+Plane-pose kinds (:func:`plane_points`: a rig per case, C1 at the origin and C2 converging on a plane patch 1.5-3 m
+away, 3-12 points): ``general`` (baseline 300-700 mm, patch radius 100-400 mm) and ``short_baseline`` (10-60 mm,
+50-300 mm: few points, small plane angles, the near-singular regime of :func:`study.geometry.assessed.
+assess_plane_pose`). Every answer outside its own interval without a warning is counted (``outside_unwarned``).
+
+calibrate-images (``calibrate_images``, kind ``chessboard_no_distortion``): the command's defaults (model 4, radial
+distortion k1 k2 estimated, the refinement) on sets of 6 drawn chessboard photographs of a camera without lens
+distortion (:func:`chessboard_set`); few sets (about 2 s of CPU each), so its coverage carries a wide binomial error.
 
 Every draw comes from ``numpy.random.default_rng([SEED, study code, kind code, case])``; the seeds are in the
 table. Cost on the project's 2-core machine: about half a minute with the default counts.
@@ -36,10 +50,14 @@ import numpy as np
 import pandas as pd
 
 from study.errors import StudyError
-from study.geometry.assessed import assess_calibration, assess_camera_pose, assess_line_pose
-from study.geometry.camera import C1, Intrinsics, project_world, rectangle_corners
+from study.geometry.assessed import (DEFAULT_MINIMAL_NOISE_PX, assess_calibration, assess_camera_pose, assess_line_pose,
+                                     assess_plane_pose)
+from study.geometry.calibration import MIN_VIEWS
+from study.geometry.camera import C1, C2, Intrinsics, look_at, project_world, rectangle_corners
 from study.geometry.so3 import angle_between_deg, angle_deg, cross, exp, rot
 from study.experiments.engine import Engine
+from study.experiments.real import calibrate_images
+from study.world.drawn import chessboard_truth, draw_chessboard
 from study.world.rig import Rig
 from study.world.specs import load_spec
 
@@ -61,19 +79,27 @@ CAL_KINDS: dict[str, dict] = {
     "copies": {"copies": True},
     "tiny": {"ab": (4.0, 3.0), "dist": (2500.0, 4000.0)},
     "distant": {"dist": (20000.0, 40000.0)},
+    "minimal": {"minimal": True},
 }
 CAL_DEFAULT = {"dist": (2500.0, 4000.0), "tilt": (25.0, 55.0), "az": (15.0, 75.0), "roll": (-20.0, 20.0),
                "ab": (300.0, 200.0), "views": (4, 15)}
 POSE_KINDS: dict[str, dict] = {"normal": {"tilt": (20.0, 50.0), "scale": 1.0},
                                "small_tilt": {"tilt": (2.0, 8.0), "scale": 1.0},
                                "small": {"tilt": (20.0, 50.0), "scale": 0.25}}
-LINE_KINDS = ("general", "near_epipolar")
-#: cases per kind (calibration, refinement subset, camera pose, line pose)
-COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000}
-_CODES = {"calibration": 1, "pose": 2, "lines": 3}
+LINE_KINDS = ("general", "near_epipolar", "short_baseline")
+#: plane-pose kinds (two cameras of a free rig, k points on a plane patch about 1.5-3 m away): camera baseline (mm),
+#: points k, patch radius (mm)
+PLANE_KINDS: dict[str, dict] = {"general": {"baseline": (300.0, 700.0), "points": (3, 12), "patch": (100.0, 400.0)},
+                                "short_baseline": {"baseline": (10.0, 60.0), "points": (3, 12), "patch": (50.0, 300.0)}}
+#: camera baseline (mm) of the line-pose kind ``short_baseline`` (interpretation planes within a few degrees)
+LINE_SHORT_BASELINE_MM = (5.0, 80.0)
+#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose, minimal calibration sets,
+#: calibrate-images sets: about 2 s of CPU each, so few)
+COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400, "minimal": 200, "images": 6}
+_CODES = {"calibration": 1, "pose": 2, "lines": 3, "plane": 4, "images": 5}
 
 COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",
-           "warned", "off50", "off50_unwarned", "pp300_unwarned", "seed"]
+           "warned", "off50", "off50_unwarned", "pp300_unwarned", "outside_unwarned", "seed"]
 
 
 # ------------------------------------------------------------------------------------------------ sampling
@@ -109,13 +135,16 @@ def sample_views(rng: np.random.Generator, n: int, K: Intrinsics, a: float, b: f
     raise StudyError(f"coverage: could not place {n} views (distance {dist}, tilt {tilt})")
 
 
-def calibration_case(kind: str, case: int, K: Intrinsics = C1) -> dict:
-    """One seeded calibration scene of ``kind``: corners (n, 4, 2), sigma, the poses; same draws for every model."""
+def calibration_case(kind: str, case: int, K: Intrinsics = C1, model: int = 4) -> dict:
+    """One seeded calibration scene of ``kind``: corners (n, 4, 2), sigma, the poses; same draws for every model
+    (``minimal``: exactly the views ``model`` needs, at the noise the command assumes for them)."""
     p = {**CAL_DEFAULT, **CAL_KINDS[kind]}
     seed = [SEED, _CODES["calibration"], list(CAL_KINDS).index(kind), case]
     rng = np.random.default_rng(seed)
     n = int(rng.integers(p["views"][0], p["views"][1] + 1))
     sigma = float(rng.choice(SIGMAS))
+    if p.get("minimal"):
+        n, sigma = MIN_VIEWS[model], DEFAULT_MINIMAL_NOISE_PX
     a, b = p["ab"]
     if kind == "tiny":
         s = rng.uniform(0.7, 1.8)  # 4-11 px across at 2.5-4 m
@@ -147,7 +176,7 @@ class _Tally:
         if key not in self.rows:
             self.rows[key] = {"estimate": est, "parameter": par, "kind": kind, "cases": 0, "answered": 0,
                               "refused": 0, "with_interval": 0, "covered": 0, "warned": 0, "off50": 0,
-                              "off50_unwarned": 0, "pp300_unwarned": 0, "seed": seed}
+                              "off50_unwarned": 0, "pp300_unwarned": 0, "outside_unwarned": 0, "seed": seed}
         return self.rows[key]
 
     def refused(self, est: str, pars, kind: str, seed: str) -> None:
@@ -164,6 +193,7 @@ class _Tally:
         if covered is not None:
             r["with_interval"] += 1
             r["covered"] += int(covered)
+            r["outside_unwarned"] += int(not covered and not warned)
         r["warned"] += int(warned)
         r["off50"] += int(off50)
         r["off50_unwarned"] += int(off50 and not warned)
@@ -226,8 +256,15 @@ CAL_ESTIMATES = {  # name: (model, noise given, refine, camera)
 
 def calibration_tasks(counts: dict) -> list[tuple[str, int, str]]:
     """``(kind, case, estimate)`` of every calibration case, in the table's order."""
-    return [(kind, case, est) for kind in CAL_KINDS for case in range(counts["calibration"])
-            for est, (_, _, ref, _) in CAL_ESTIMATES.items() if not (ref and case >= counts["refine"])]
+    out = []
+    for kind in CAL_KINDS:
+        minimal = bool(CAL_KINDS[kind].get("minimal"))
+        for case in range(counts["minimal"] if minimal else counts["calibration"]):
+            for est, (_, given, ref, _) in CAL_ESTIMATES.items():
+                # a minimal set's noise given is its assumed noise: the same answer as without it
+                if not (ref and case >= counts["refine"]) and not (minimal and given):
+                    out.append((kind, case, est))
+    return out
 
 
 def calibration_task(task: tuple[str, int, str]) -> _Events:
@@ -235,7 +272,7 @@ def calibration_task(task: tuple[str, int, str]) -> _Events:
     kind, case, est = task
     model, given, ref, K = CAL_ESTIMATES[est]
     ev = _Events()
-    sc = calibration_case(kind, case, K)
+    sc = calibration_case(kind, case, K, model)
     pars = ("kx", "ky", "u0", "v0") if model != 1 else ("kx", "ky")
     try:
         a = assess_calibration(sc["corners"], model, principal_point=(K.u0, K.v0) if model == 1 else None,
@@ -360,6 +397,106 @@ def _lines(rig: Rig, rng: np.random.Generator, n: int, near_epipolar: bool):
     return p1, p2, L
 
 
+def free_rig(rng: np.random.Generator, baseline, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Camera 2 ``(R_2, t_2)`` (x_c2 = R_2 x_c1 + t_2) of a two-camera rig in camera 1's frame: centre at a random
+    offset of length ``baseline`` (mm, uniform in the range; mostly sideways), converging on ``target`` (jittered by
+    50 mm). Camera 1 is C1 at the origin looking along +z, camera 2 is C2."""
+    bl = rng.uniform(*baseline)
+    off = rng.normal(size=3)
+    off[2] *= 0.3
+    off = bl * off / np.linalg.norm(off)
+    return look_at(off, target + rng.normal(0, 50, 3), up=(0.0, -1.0, 0.0))
+
+
+def _in_image(p: np.ndarray, margin: float = 5.0) -> bool:
+    W, H = IMAGE_SIZE
+    return bool(np.all((p[:, 0] > margin) & (p[:, 0] < W - 1 - margin) & (p[:, 1] > margin)
+                       & (p[:, 1] < H - 1 - margin)))
+
+
+def plane_points(rng: np.random.Generator, baseline, points, patch) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                           np.ndarray]:
+    """A seeded plane-pose scene: ``(points1 (k, 2), points2 (k, 2), R_12, n)`` exact, with the true normal ``n`` in
+    camera 1 oriented as :func:`study.geometry.pose.plane_normal_from_points` orients it ((P0->P1) x (P0->P2)).
+    The rig is :func:`free_rig`; the plane passes through a point 1.5-3 m in front of camera 1, tilted 0-60 deg from
+    the line of sight; the k points (``points`` range) lie in a disc of radius ``patch`` (mm, range) on it."""
+    for _ in range(1000):
+        ctr = np.array([rng.uniform(-200, 200), rng.uniform(-150, 150), rng.uniform(1500, 3000)])
+        R2, t2 = free_rig(rng, baseline, ctr)
+        toward = -ctr / np.linalg.norm(ctr)
+        tilt = math.radians(rng.uniform(0.0, 60.0))
+        e1 = cross(toward, [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = cross(toward, e1)
+        az = rng.uniform(0, 2 * math.pi)
+        nrm = math.cos(tilt) * toward + math.sin(tilt) * (math.cos(az) * e1 + math.sin(az) * e2)
+        u = cross(nrm, e1)
+        u /= np.linalg.norm(u)
+        v = cross(nrm, u)
+        k = int(rng.integers(points[0], points[1] + 1))
+        r = rng.uniform(*patch) * np.sqrt(rng.uniform(0, 1, k))
+        th = rng.uniform(0, 2 * math.pi, k)
+        X = ctr + (r * np.cos(th))[:, None] * u + (r * np.sin(th))[:, None] * v
+        p1 = project_world(X, np.eye(3), np.zeros(3), C1)
+        p2 = project_world(X, R2, t2, C2)
+        if (_in_image(p1) and _in_image(p2) and np.all((X @ R2.T + t2)[:, 2] > 0)
+                and np.min(np.linalg.norm(p1[1:] - p1[0], axis=1)) > 5):
+            n = nrm if cross(X[1] - X[0], X[2] - X[0]) @ nrm > 0 else -nrm
+            return p1, p2, R2.T, n
+    raise StudyError("coverage: could not place the plane's points in both cameras")
+
+
+def plane_tasks(counts: dict) -> list[tuple[int, int]]:
+    """``(kind index, case)`` of every plane-pose case, in the table's order."""
+    return [(kc, case) for kc in range(len(PLANE_KINDS)) for case in range(counts["plane"])]
+
+
+def plane_task(task: tuple[int, int]) -> _Events:
+    """The normal of one seeded plane (:func:`plane_points`) through ``assess_plane_pose`` at the given noise."""
+    kc, case = task
+    kind, p = list(PLANE_KINDS.items())[kc]
+    ev = _Events()
+    seed = [SEED, _CODES["plane"], kc, case]
+    rng = np.random.default_rng(seed)
+    sd = "/".join(map(str, seed))
+    p1, p2, R12, n = plane_points(rng, **p)
+    sigma = float(rng.choice(SIGMAS))
+    q1 = p1 + rng.normal(0, sigma, p1.shape)
+    q2 = p2 + rng.normal(0, sigma, p2.shape)
+    try:
+        ans = assess_plane_pose(q1, q2, C1, C2, R12, noise_px=sigma)
+    except StudyError:
+        ev.refused("plane_pose_normal", ("angle",), kind, sd)
+        return ev
+    e = float(angle_between_deg(ans.normal, n))
+    ev.answer("plane_pose_normal", "angle", kind, sd, e <= ans.bound95_deg, bool(ans.warnings), e > OFF_ANGLE_DEG)
+    return ev
+
+
+def _short_baseline_lines(rng: np.random.Generator, n: int):
+    """``n`` segments (about 1.8-2.2 m away) seen by two cameras :data:`LINE_SHORT_BASELINE_MM` apart, each with its
+    own rig (:func:`free_rig`): interpretation planes within a few degrees of each other. Returns the points, the
+    truths and the rigs' R_12 (n, 3, 3)."""
+    out = []
+    for _ in range(100 * n):
+        c = rng.uniform([-150, -100, 1800], [150, 100, 2200])
+        R2, t2 = free_rig(rng, LINE_SHORT_BASELINE_MM, c)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        L = rng.uniform(150, 300)
+        A, B = c - 0.5 * L * d, c + 0.5 * L * d
+        sa, sb = rng.uniform(0.0, 0.3), rng.uniform(0.7, 1.0)
+        X2 = np.stack([A + sa * (B - A), A + sb * (B - A)])
+        p1 = project_world(np.stack([A, B]), np.eye(3), np.zeros(3), C1)
+        p2 = project_world(X2, R2, t2, C2)
+        if (_in_image(p1) and _in_image(p2) and np.all((X2 @ R2.T + t2)[:, 2] > 0)
+                and np.linalg.norm(p1[1] - p1[0]) > 20 and np.linalg.norm(p2[1] - p2[0]) > 20):
+            out.append((p1, p2, d, R2.T))
+            if len(out) == n:
+                break
+    return tuple(np.stack(x) for x in zip(*out))
+
+
 def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
     """Line directions of one kind, line by line (module docstring); ``task = (kind index, lines)``."""
     kc, n_lines = task
@@ -371,6 +508,8 @@ def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
     seed = [SEED, _CODES["lines"], kc]
     rng = np.random.default_rng(seed)
     sd = "/".join(map(str, seed))
+    if kind == "short_baseline":
+        return _short_baseline_line_task(rng, n_lines, kind, sd, ev)
     p1, p2, Lt = _lines(rig, rng, counts["lines"], kind == "near_epipolar")
     sig = rng.choice(SIGMAS, len(p1))
     for s in SIGMAS:
@@ -390,10 +529,81 @@ def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
     return ev
 
 
+def _short_baseline_line_task(rng: np.random.Generator, n_lines: int, kind: str, sd: str, ev: _Events) -> _Events:
+    """Line-pose near its singular regime: a rig per line with a baseline of :data:`LINE_SHORT_BASELINE_MM`."""
+    n = max(1, n_lines // 2)
+    p1, p2, Lt, R12 = _short_baseline_lines(rng, n)
+    sig = rng.choice(SIGMAS, len(p1))
+    for k in range(len(p1)):
+        s = float(sig[k])
+        q1 = p1[k:k + 1] + rng.normal(0, s, (1, 2, 2))
+        q2 = p2[k:k + 1] + rng.normal(0, s, (1, 2, 2))
+        ans = assess_line_pose(q1, q2, C1, C2, R12[k], noise_px=s)
+        if ans.status[0] != "ok":
+            ev.refused("line_pose_direction", ("angle",), kind, sd)
+            continue
+        e = float(angle_between_deg(ans.directions[0], Lt[k]))
+        ev.answer("line_pose_direction", "angle", kind, sd, e <= ans.bound95_deg[0], bool(ans.warnings[0]),
+                  e > OFF_ANGLE_DEG)
+    return ev
+
+
+# ------------------------------------------------------------------------------------------- calibrate-images
+#: the camera of the calibrate-images kind (640 x 480, no lens distortion) and its chessboard views per set
+IMAGES_K = np.array([[530.0, 0.0, 335.0], [0.0, 532.0, 236.0], [0.0, 0.0, 1.0]])
+IMAGES_SIZE = (640, 480)
+IMAGES_PER_SET = 6
+
+
+def chessboard_set(rng: np.random.Generator, n: int = IMAGES_PER_SET) -> list[np.ndarray]:
+    """``n`` drawn photographs (:func:`study.world.drawn.draw_chessboard`, 9 x 6 inner corners, grey noise 1.5,
+    blur 0.7) of a chessboard before the distortion-free camera :data:`IMAGES_K`, rotated up to 35 deg about x and
+    y and 30 deg about z, about 11 squares away, every inner corner at least 25 px inside the image."""
+    out = []
+    W, H = IMAGES_SIZE
+    for _ in range(100 * n):
+        R = exp(np.radians(rng.uniform([-35, -35, -30], [35, 35, 30])))
+        t = rng.uniform([-4.5, -3.0, 10.5], [-3.5, -2.0, 12.5])
+        uv = chessboard_truth(R, t, IMAGES_K, None).reshape(-1, 2)
+        if np.all((uv > 25) & (uv < [W - 26, H - 26])):
+            out.append(draw_chessboard(IMAGES_SIZE, R, t, IMAGES_K, None, seed=int(rng.integers(1 << 31))))
+            if len(out) == n:
+                return out
+    raise StudyError("coverage: could not place the chessboards")
+
+
+def images_task(case: int) -> _Events:
+    """calibrate-images (its defaults: model 4, distortion k1k2, the refinement) on one seeded set of drawn
+    chessboard photographs without lens distortion; the interval is the estimate +- 1.96 standard errors. Warned
+    as the command warns: no refinement, photographs not used, lines dropped, the refinement's own warnings."""
+    ev = _Events()
+    seed = [SEED, _CODES["images"], 0, case]
+    rng = np.random.default_rng(seed)
+    sd = "/".join(map(str, seed))
+    pars = ("kx", "ky", "u0", "v0")
+    imgs = chessboard_set(rng)
+    try:
+        cal = calibrate_images(imgs, [f"board{i}" for i in range(len(imgs))], "chessboard", pattern=(9, 6)).calibration
+    except StudyError:
+        ev.refused("calibrate_images", pars, "chessboard_no_distortion", sd)
+        return ev
+    warned = cal.refined is None or bool(cal.rejected) or bool(cal.dropped_lines) or bool(cal.refined.warnings)
+    truth = np.array([IMAGES_K[0, 0], IMAGES_K[1, 1], IMAGES_K[0, 2], IMAGES_K[1, 2]])
+    vals = np.asarray(cal.intrinsics.array, dtype=float)
+    for j, nm in enumerate(pars):
+        se = (cal.stderr or {}).get(nm)
+        covered = None if se is None or not np.isfinite(se) else bool(abs(vals[j] - truth[j]) <= 1.959964 * se)
+        off = abs(vals[j] / truth[j] - 1.0) > 0.5 if j < 2 else abs(vals[j] - truth[j]) > 0.5 * IMAGES_SIZE[j - 2]
+        ev.answer("calibrate_images", nm, "chessboard_no_distortion", sd, covered, warned, off,
+                  j >= 2 and abs(vals[j] - truth[j]) > 300.0)
+    return ev
+
+
 def _task(task: tuple) -> _Events:
-    """The engine's task function: ``("calibration" | "pose" | "lines", sub-task)``."""
+    """The engine's task function: ``("calibration" | "pose" | "lines" | "plane", sub-task)``."""
     what, sub = task
-    return {"calibration": calibration_task, "pose": pose_task, "lines": line_task}[what](sub)
+    return {"calibration": calibration_task, "pose": pose_task, "lines": line_task, "plane": plane_task,
+            "images": images_task}[what](sub)
 
 
 # ------------------------------------------------------------------------------------------------ the study
@@ -407,7 +617,8 @@ def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> 
     The rig is ``scenes/pose_two_cameras.toml``."""
     counts = {**COUNTS, **(counts or {})}
     tasks = ([("calibration", t) for t in calibration_tasks(counts)] + [("pose", t) for t in pose_tasks(counts)]
-             + [("lines", (kc, counts["lines"])) for kc in range(len(LINE_KINDS))])
+             + [("lines", (kc, counts["lines"])) for kc in range(len(LINE_KINDS))]
+             + [("plane", t) for t in plane_tasks(counts)] + [("images", k) for k in range(counts["images"])])
     eng = Engine(workers=1) if engine is None else engine
     tally = _Tally()
     for ev in eng.map(_task, tasks, desc="coverage"):
@@ -428,6 +639,9 @@ def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> 
         "answers more than 50 % off (kx, ky relative; u0, v0 by half the image; angles by 29 deg) without a warning, "
         f"over every estimate and kind ({int(allr.answered.sum())} parameter answers); target 0")}
     vals["off50_total"] = {"value": int(allr.off50.sum()), "note": "answers more than 50 % off, warned or not"}
+    vals["outside_unwarned_total"] = {"value": int(allr.outside_unwarned.sum()), "note": (
+        "answers outside their own 95 % interval without a warning, over every estimate and kind (about 5 % of the "
+        "answers without a warning are expected there)")}
     vals["pp300_unwarned_total"] = {"value": int(allr.pp300_unwarned.sum()), "note": (
         "principal points more than 300 px off without a warning; target 0")}
     cov = allr.coverage.dropna()
