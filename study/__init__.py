@@ -19,6 +19,11 @@ Layers (subpackages): :mod:`study.geometry` (the estimators, pure numpy), :mod:`
 """
 from __future__ import annotations
 
+from study import signals as _signals
+
+if _signals.is_command_process():  # the ``study`` command: SIGINT/SIGTERM from its first line on (study.signals)
+    _signals.install_early()
+
 import importlib
 from typing import Any
 

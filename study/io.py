@@ -115,8 +115,8 @@ def _depth(x: Any) -> int:
 
 
 def read_json(path: str | os.PathLike) -> Any:
-    """Parse a JSON file (``-``: standard input); a missing, malformed or too deeply nested file raises
-    :class:`InputError` naming it."""
+    """Parse a JSON file (``-``: standard input); a missing, malformed or too deeply nested file, or one with a key
+    given twice in an object, raises :class:`InputError` naming it."""
     name = shown(path)
     if str(path) == "-":
         import sys
@@ -135,8 +135,16 @@ def read_json(path: str | os.PathLike) -> Any:
             raise InputError(f"{name}: is a directory, expected a JSON file") from None
         except (OSError, UnicodeDecodeError) as exc:
             raise InputError(f"{name}: cannot read ({exc.__class__.__name__})") from None
+    def unique(pairs: list[tuple[str, Any]]) -> dict:
+        obj: dict = {}
+        for k, v in pairs:
+            if k in obj:  # json would keep the last silently (a "views" given twice drops the first list)
+                raise InputError(f"{name}: duplicate key {shown(k)!r} in a JSON object (each key may appear once)")
+            obj[k] = v
+        return obj
+
     try:
-        doc = json.loads(text, parse_constant=lambda c: float(c), parse_int=_parse_int)
+        doc = json.loads(text, parse_constant=lambda c: float(c), parse_int=_parse_int, object_pairs_hook=unique)
     except json.JSONDecodeError as exc:
         raise InputError(f"{name}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     except RecursionError:
@@ -225,3 +233,212 @@ def field(obj: Any, key: str, name: str) -> Any:
     if key not in obj:
         raise InputError(f"{name}: missing field '{key}'")
     return obj[key]
+
+
+# ------------------------------------------------------------------------------------------- output folders
+#: The manifest every output folder holds: the files the package wrote there, with their sizes and SHA-256.
+#: Only a folder whose every file it lists (unchanged) may be replaced by a later run.
+MANIFEST = ".study-output.json"
+
+
+def _file_digest(path: Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _tree(root: Path) -> dict[str, Path]:
+    """Every entry below ``root`` (files, folders, links) by its '/'-joined relative path, without following links."""
+    out: dict[str, Path] = {}
+    stack = [root]
+    while stack:
+        d = stack.pop()
+        with os.scandir(d) as it:
+            for e in it:
+                p = Path(e.path)
+                out[p.relative_to(root).as_posix()] = p
+                if e.is_dir(follow_symlinks=False):
+                    stack.append(p)
+    return out
+
+
+class OutputFolder:
+    """An output folder (``--out DIR``) written as a whole: the one mechanism of every command that writes one.
+
+    Construct it early: it checks ``path`` (an empty name, a file, a dangling link, the current folder or one
+    holding it, an unwritable parent, a folder holding anything this package did not write: each an
+    :class:`InputError` naming the flag). ``with folder as tmp:`` yields a fresh temporary folder beside the target
+    (``.NAME.XXXX.tmp``) to write into; a normal exit writes the manifest (:data:`MANIFEST`) into it and renames it
+    onto the target, which then holds exactly the new set (an earlier set is moved aside and deleted in the same
+    step); any exception, SIGINT or SIGTERM (:mod:`study.signals`) before that point discards it, so an interrupted
+    or failed run leaves nothing (missing parent folders it created are removed again). The renames run with the
+    signals held back and under an exclusive lock on the parent folder (``flock``), so two concurrent runs into
+    one folder never mix: the later rename wins, with a complete set. A symbolic link is followed: the link's
+    target is replaced and the link kept.
+    """
+
+    def __init__(self, path: str | os.PathLike, command: str, flag: str = "--out") -> None:
+        if str(path).strip() == "":
+            raise InputError(f"{flag}: expected a directory name, got an empty string")
+        self.given = Path(path)
+        self.command = command
+        self.flag = flag
+        self.name = f"{flag} {shown(path)}"
+        if self.given.is_symlink() and not self.given.exists():
+            raise InputError(f"{self.name}: is a symbolic link to a missing folder ({shown(os.readlink(self.given))})")
+        target = Path(os.path.realpath(self.given))
+        if target.exists() and not target.is_dir():
+            raise InputError(f"{self.name}: exists and is not a directory")
+        if target.parent == target:
+            raise InputError(f"{self.name}: is the root folder; give a new folder for the output")
+        cwd = Path(os.path.realpath(os.getcwd()))
+        if target == cwd or target in cwd.parents:
+            raise InputError(f"{self.name}: is the current folder or holds it, and the output replaces its folder as "
+                             "a whole: give a new or empty folder below it (e.g. --out out)")
+        self.target = target
+        parent = target.parent
+        existing = next(p for p in (parent, *parent.parents) if p.exists())
+        if not existing.is_dir():
+            raise InputError(f"{self.name}: {shown(existing)} is not a directory")
+        if not os.access(existing, os.W_OK | os.X_OK):
+            what = "its parent folder" if existing == parent else shown(existing)
+            raise InputError(f"{self.name}: {what} is not writable (the output is built beside the folder and "
+                             "renamed onto it)")
+        if target.exists():
+            self._check_replaceable()
+        self.tmp: Path | None = None
+        self._made: list[Path] = []
+
+    # -- the checks
+    def _check_replaceable(self) -> None:
+        """Refuse a target holding anything but a complete, unchanged earlier output of this package."""
+        try:
+            entries = _tree(self.target)
+        except OSError as exc:
+            raise InputError(f"{self.name}: cannot list the folder ({exc.strerror or exc})") from None
+        if not entries:
+            return
+        advice = "give a new or empty folder, or move it away"
+        if MANIFEST not in entries or not entries[MANIFEST].is_file():
+            first = sorted(entries)[0]
+            raise InputError(f"{self.name}: holds {shown(first)!r}, not written by study (no {MANIFEST} lists it): "
+                             f"{advice}")
+        try:
+            listed = json.loads(entries[MANIFEST].read_text(encoding="utf-8"))["files"]
+            if not isinstance(listed, dict):
+                raise TypeError
+        except (OSError, ValueError, KeyError, TypeError, UnicodeDecodeError):
+            raise InputError(f"{self.name}: its {MANIFEST} is damaged, so its files cannot be told from yours: "
+                             f"{advice}") from None
+        for rel in sorted(entries):
+            p = entries[rel]
+            if rel == MANIFEST or (p.is_dir() and not p.is_symlink() and any(k.startswith(rel + "/") for k in listed)):
+                continue
+            info = listed.get(rel)
+            if not isinstance(info, dict) or p.is_symlink() or not p.is_file():
+                raise InputError(f"{self.name}: holds {shown(rel)!r}, not written by study: {advice}")
+            try:
+                same = p.stat().st_size == info.get("bytes") and _file_digest(p) == info.get("sha256")
+            except OSError:
+                same = False
+            if not same:
+                raise InputError(f"{self.name}: {shown(rel)!r} was changed after study wrote it: {advice}")
+
+    # -- the life of the temporary folder
+    def __enter__(self) -> Path:
+        import tempfile
+
+        from study import signals
+
+        with signals.blocked():
+            signals.raise_if_received()
+            missing = [p for p in (self.target.parent, *self.target.parent.parents) if not p.exists()]
+            try:
+                for p in reversed(missing):
+                    p.mkdir()
+                    self._made.append(p)
+                self.tmp = Path(tempfile.mkdtemp(dir=self.target.parent, prefix=f".{self.target.name}.",
+                                                 suffix=".tmp"))
+            except OSError as exc:
+                self._discard()
+                raise InputError(f"{self.name}: cannot create the folder ({exc.strerror or exc})") from None
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self.tmp, 0o777 & ~umask)  # mkdtemp makes 0700; the output is an ordinary shared folder
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        from study import signals
+
+        with signals.blocked():
+            if exc_type is None and not signals.received():
+                try:
+                    self._commit()
+                except BaseException:
+                    self._discard()
+                    raise
+                signals.mark_committed()
+                return False
+            self._discard()
+        signals.raise_if_received()  # a signal a library swallowed: the run did not finish
+        return False
+
+    def _discard(self) -> None:
+        import shutil
+
+        if self.tmp is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            self.tmp = None
+        for p in reversed(self._made):
+            try:
+                p.rmdir()
+            except OSError:
+                break
+        self._made = []
+
+    def _write_manifest(self) -> None:
+        from study import __version__
+
+        files = {rel: {"bytes": p.stat().st_size, "sha256": _file_digest(p)}
+                 for rel, p in sorted(_tree(self.tmp).items()) if p.is_file() and not p.is_symlink()}
+        doc = {"written_by": f"study {self.command} {__version__}",
+               "note": "the files study wrote here; a later run may replace this folder only while they are unchanged",
+               "files": files}
+        write_json(self.tmp / MANIFEST, doc)
+
+    def _commit(self) -> None:
+        import fcntl
+        import shutil
+        import tempfile
+
+        self._write_manifest()
+        parent = self.target.parent
+        fd = os.open(parent, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)  # one commit at a time into this parent: concurrent runs never mix
+            if self.target.exists() or self.target.is_symlink():
+                if self.target.is_symlink() or not self.target.is_dir():
+                    raise InputError(f"{self.name}: replaced by something else during the run")
+                self._check_replaceable()  # again: another run may have written here meanwhile
+                old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{self.target.name}.", suffix=".old"))
+                try:
+                    os.replace(self.target, old)  # onto the empty folder just made
+                except OSError:
+                    old.rmdir()
+                    raise
+                try:
+                    os.replace(self.tmp, self.target)
+                except BaseException:
+                    os.replace(old, self.target)
+                    raise
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(self.tmp, self.target)
+            self.tmp = None
+            self._made = []
+        finally:
+            os.close(fd)  # releases the lock

@@ -1,6 +1,6 @@
 """The package's architecture, read from its import graph with ``ast`` (function-local imports included).
 
-Layers, lowest first: the base modules (``study``, ``study.errors``, ``study.io``), ``study.geometry`` (pure
+Layers, lowest first: the base modules (``study``, ``study.errors``, ``study.io``, ``study.signals``), ``study.geometry`` (pure
 estimators), ``study.control`` (the Sec. V law), ``study.world`` (specs, rendering, features, observers, robot),
 ``study.experiments`` (studies and the two experiments), ``study.output`` (figures, values, claims, report),
 ``study.cli`` (the command). A module may import its own layer and the layers below it; ``scripts/`` may import
@@ -16,7 +16,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 RANK = {"base": 0, "geometry": 1, "control": 2, "world": 3, "experiments": 4, "output": 5, "cli": 6}
-BASE = {"study", "study.errors", "study.io"}
+BASE = {"study", "study.errors", "study.io", "study.signals"}
 
 
 def module_name(path: Path) -> str:

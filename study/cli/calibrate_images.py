@@ -13,7 +13,9 @@ refinement did not run or failed: ``refinement`` says why), ``closed_form``, ``d
 With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
 ``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``), ``overlay_NN_NAME.png`` per
 image (measured points, fitted lines drawn back through the distortion, rejected views with the reason) and
-``residuals.png`` (per view reprojection RMS and orthogonality residual). Progress goes to stderr (one line per
+``residuals.png`` (per view reprojection RMS and orthogonality residual), written as a whole
+(:class:`study.io.OutputFolder`: a rerun replaces the old set, concurrent runs never mix, a folder holding files
+this package did not write is refused). Progress goes to stderr (one line per
 image) when stderr is a terminal or with ``--progress``. Bad input (an unreadable image, images of different
 sizes, too few usable views, malformed options) exits with status 2 and one line naming it.
 """
@@ -143,6 +145,9 @@ def _read_known(path: str):
         raise bad from None
     if K is None or np.shape(K) != (3, 3) or not np.all(np.isfinite(K)) or not (K[0, 0] > 0 and K[1, 1] > 0):
         raise InputError(f"--known-distortion {path}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
+    from study.geometry.camera import check_focal_lengths
+
+    check_focal_lengths(K[0, 0], K[1, 1], f"--known-distortion {path}: camera_matrix")
     if d is None or np.size(d) not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
         raise InputError(f"--known-distortion {path}: 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 finite numbers")
     d = np.ravel(d).astype(float)
@@ -185,13 +190,14 @@ def _write_camera_yml(path, K, coeffs, size, rms) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from study.cli.checks import emit, output_dir
+    from study.cli.checks import emit
     from study.errors import InputError
     from study.experiments.real import Distortion, calibrate_images
+    from study.io import OutputFolder
     from study.world.photo import read_photo
 
     _check_options(args)
-    out_dir = output_dir(args.out) if args.out is not None else None
+    folder = OutputFolder(args.out, "calibrate-images") if args.out is not None else None  # checked before the work
     known = None
     if args.known_distortion is not None:
         known = Distortion.known(*_read_known(args.known_distortion))
@@ -249,20 +255,21 @@ def run(args: argparse.Namespace) -> int:
         out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,
                              "lines": cal.plumb.n_lines, "points": cal.plumb.n_points,
                              "centre": [float(x) for x in cal.plumb.centre]}
-    if out_dir is not None:
+    if folder is not None:
         from study.output.figures import save_figure
         from study.output.real_figures import overlay, residual_figure
         from study.world.images import write_png
 
-        _write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
-        files = ["camera.yml"]
-        for i, (img, f) in enumerate(zip(images, res.features)):
-            stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"
-            write_png(out_dir / stem, overlay(img, f, cal, i))
-            files.append(stem)
-        save_figure(residual_figure(cal), out_dir / "residuals", formats=("png",))
-        files.append("residuals.png")
-        out["outputs"] = {"dir": str(out_dir), "files": files}
-        progress(f"wrote {len(files)} files to {out_dir}")
+        with folder as out_dir:  # written as a whole (study.io.OutputFolder): a rerun replaces the old set
+            _write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
+            files = ["camera.yml"]
+            for i, (img, f) in enumerate(zip(images, res.features)):
+                stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"
+                write_png(out_dir / stem, overlay(img, f, cal, i))
+                files.append(stem)
+            save_figure(residual_figure(cal), out_dir / "residuals", formats=("png",))
+            files.append("residuals.png")
+        out["outputs"] = {"dir": str(folder.given), "files": files}
+        progress(f"wrote {len(files)} files to {folder.given}")
     sys.stdout.write(emit(out, "calibrate-images"))
     return 0

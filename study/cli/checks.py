@@ -88,10 +88,10 @@ def check_near_image(c: np.ndarray, size: tuple[int, int], name: str, sizes: flo
                          f"the {W}x{H} image")
 
 
-def output_dir(path: str | os.PathLike, flag: str = "--out", create: bool = True) -> Path:
-    """Create the output folder ``path`` (or accept an existing one); refuse an empty name, a file or an unwritable
-    place. ``create=False``: check only that it can be made (its parent is created and writable), for a command that
-    renames a finished temporary folder onto it."""
+def output_dir(path: str | os.PathLike, flag: str = "--out") -> Path:
+    """Create the folder ``path`` (or accept an existing one) for files added one by one (a cache); refuse an empty
+    name, a file or an unwritable place. A command's ``--out`` is :class:`study.io.OutputFolder` instead (written as
+    a whole, foreign files refused)."""
     from study.io import shown
 
     if str(path).strip() == "":
@@ -100,15 +100,12 @@ def output_dir(path: str | os.PathLike, flag: str = "--out", create: bool = True
     name = shown(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"{flag} {name}: exists and is not a directory")
-    target = out if create or out.exists() else out.absolute().parent
     try:
-        target.mkdir(parents=True, exist_ok=True)
+        out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"{flag} {name}: cannot create the directory ({exc.strerror or exc})") from None
-    if not os.access(target, os.W_OK | os.X_OK):
+    if not os.access(out, os.W_OK | os.X_OK):
         raise InputError(f"{flag} {name}: not writable")
-    if not create and out.exists() and not os.access(out.absolute().parent, os.W_OK | os.X_OK):
-        raise InputError(f"{flag} {name}: its parent folder is not writable (the new views replace the folder)")
     return out
 
 

@@ -17,6 +17,9 @@ left out), and writes
 * with ``--plot``, the run's figures (Fig. 7 of the paper for Experiment 1, Fig. 8 for Experiment 2) as
   ``DIR/*.png`` and ``DIR/*.pdf``.
 
+``DIR`` is written as a whole (:class:`study.io.OutputFolder`): a rerun replaces an earlier run's folder, an
+interrupted run leaves nothing, and a folder holding files this package did not write is refused.
+
 Progress goes to stderr (``--quiet``: none; an error during the run is then the only line); stdout gets one JSON object: the summary's headline (``experiment``, ``converged``,
 ``steps``, the final errors, per method for Experiment 2), ``out``, ``files`` and ``warnings``.
 
@@ -68,9 +71,9 @@ def run(args: argparse.Namespace) -> int:
     import sys
     import time
 
-    from study.cli.checks import emit, output_dir
+    from study.cli.checks import emit
     from study.errors import InputError
-    from study.io import shown
+    from study.io import OutputFolder, shown
 
     global _QUIET
     _QUIET = bool(args.quiet)
@@ -96,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         number = spec.number
     if number is None:
         raise InputError("experiment: give the experiment number (1 or 2) or --spec FILE")
-    out = output_dir(args.out)
+    folder = OutputFolder(args.out, "experiment")  # checked before the run; written as a whole at its end
     if args.observer == "rendered":
         os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
@@ -116,22 +119,23 @@ def run(args: argparse.Namespace) -> int:
     guard_sigint()
     _progress(f"study experiment {number}: {summary['steps']} control steps in {time.perf_counter() - t0:.1f} s")
     files = ["trajectory.csv", "summary.json"]
-    write_run(rows, summary, out / "trajectory.csv", out / "summary.json")
-    if args.plot:
-        import pandas as pd
+    with folder as out:
+        write_run(rows, summary, out / "trajectory.csv", out / "summary.json")
+        if args.plot:
+            import pandas as pd
 
-        from study.experiments.visual_control import load_experiment
-        from study.output.experiment_figures import fig7_figures, fig8_figures
-        from study.output.figures import save_figure
+            from study.experiments.visual_control import load_experiment
+            from study.output.experiment_figures import fig7_figures, fig8_figures
+            from study.output.figures import save_figure
 
-        _progress(f"study experiment {number}: figures ...")
-        df = pd.read_csv(out / "trajectory.csv")
-        sp = spec if spec is not None else load_experiment(number)
-        figs = (fig7_figures if number == 1 else fig8_figures)(df, sp)
-        for stem, fig in figs.items():
-            save_figure(fig, out / stem)
-            files += [f"{stem}.png", f"{stem}.pdf"]
-    _progress(f"study experiment {number}: wrote {', '.join(files)} to {shown(out)}")
+            _progress(f"study experiment {number}: figures ...")
+            df = pd.read_csv(out / "trajectory.csv")
+            sp = spec if spec is not None else load_experiment(number)
+            figs = (fig7_figures if number == 1 else fig8_figures)(df, sp)
+            for stem, fig in figs.items():
+                save_figure(fig, out / stem)
+                files += [f"{stem}.png", f"{stem}.pdf"]
+    _progress(f"study experiment {number}: wrote {', '.join(files)} to {shown(folder.given)}")
     head: dict = {"experiment": number}
     if number == 1:
         head.update({k: summary[k] for k in HEADLINE})
@@ -141,6 +145,6 @@ def run(args: argparse.Namespace) -> int:
             head[m] = {k: summary[m][k] for k in HEADLINE}
     from study.io import finite_or_null
 
-    head.update({"observer": args.observer, "out": str(out), "files": files, "warnings": []})
+    head.update({"observer": args.observer, "out": str(folder.given), "files": files, "warnings": []})
     sys.stdout.write(emit(finite_or_null(head), "experiment"))
     return 0

@@ -5,7 +5,9 @@ Each sub-command lives in its own module, imported only when called, which defin
 (bad input, degenerate geometry, no renderer) or OSError becomes one line on stderr and exit status 2, never a
 traceback (control characters in the message, e.g. a newline in a file name, are escaped); an unexpected exception
 (a bug) is one line too, with exit status 1 (``STUDY_DEBUG=1`` re-raises it). SIGINT (Ctrl-C) at any time, even
-while a library has installed its own handler, exits with status 130 and ``study: interrupted``.
+while a library has installed its own handler, exits with status 130 and ``study: interrupted``; SIGTERM (``kill``,
+``timeout``) with 143 and ``study: terminated``; an interrupted run leaves no file behind (:mod:`study.signals`,
+:class:`study.io.OutputFolder`).
 """
 from __future__ import annotations
 
@@ -74,47 +76,51 @@ def _one_line(exc: BaseException, first_line: bool = False) -> str:
     return line if len(line) <= MAX_MESSAGE else line[:MAX_MESSAGE - 3] + "..."
 
 
-_interrupted = False
-
-
 def _shown(name: object) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(name))
 
 
-def _on_sigint(signum, frame) -> None:  # noqa: ARG001
-    global _interrupted
-    _interrupted = True
-    raise KeyboardInterrupt
-
-
 def guard_sigint() -> None:
-    """(Re-)install the handler that turns SIGINT into KeyboardInterrupt and remembers it; call after importing a
-    library that may have replaced it (the renderer's)."""
-    import signal
+    """(Re-)install the handlers that turn SIGINT and SIGTERM into exceptions and remember them
+    (:func:`study.signals.install`); call after importing a library that may have replaced them (the renderer's)."""
+    from study import signals
 
-    try:
-        signal.signal(signal.SIGINT, _on_sigint)
-    except ValueError:  # not the main thread (tests calling main in a thread)
-        pass
+    signals.install()
 
 
 def interrupted() -> bool:
-    """Whether SIGINT arrived since :func:`main` started (a library may have swallowed the KeyboardInterrupt)."""
-    return _interrupted
+    """Whether SIGINT or SIGTERM arrived since :func:`main` started (a library may have swallowed the exception)."""
+    from study import signals
+
+    return bool(signals.received())
 
 
 def main(argv: list[str] | None = None) -> int:
-    global _interrupted
-    _interrupted = False
-    guard_sigint()
+    from study import signals
+
+    previous = signals.install()
+    signals.reset()
     try:
-        return _main(argv)
-    except KeyboardInterrupt:
-        sys.stderr.write("study: interrupted\n")
-        return 130
+        try:
+            rc = _main(argv)
+            signals.raise_if_received()  # a library swallowed the exception; nothing was committed
+            return rc
+        except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM (study.signals.Terminated)
+            with signals.blocked():
+                status, line = signals.status_line(exc)
+                sys.stderr.write(line)
+                sys.stderr.flush()
+            return status
+    finally:
+        if signals.is_command_process():
+            signals.ignore()  # the status is decided: nothing may turn the exit into a traceback now
+        else:
+            signals.restore(previous)  # an in-process caller (a test) keeps its own handlers
 
 
 def _main(argv: list[str] | None) -> int:
+    from study import signals
+
     parser = build_parser()
     args = parser.parse_args(argv)
     debug = bool(os.environ.get("STUDY_DEBUG"))
@@ -125,18 +131,11 @@ def _main(argv: list[str] | None) -> int:
             warnings.simplefilter("ignore")
         try:
             mod = importlib.import_module(args._module)
-            rc = int(mod.run(args) or 0)
-            if _interrupted:
-                raise KeyboardInterrupt
-            return rc
+            return int(mod.run(args) or 0)
         except StudyError as exc:
-            if _interrupted:
-                raise KeyboardInterrupt from None
+            signals.raise_if_received()
             sys.stderr.write(f"study {args.command}: error: {_one_line(exc)}\n")
             return 2
-        except KeyboardInterrupt:
-            sys.stderr.write("study: interrupted\n")
-            return 130
         except RecursionError:
             sys.stderr.write(f"study {args.command}: error: input nested too deeply\n")
             return 2
@@ -147,8 +146,7 @@ def _main(argv: list[str] | None) -> int:
         except Exception as exc:  # a bug, not bad input: still one line (STUDY_DEBUG=1 for the traceback)
             if debug:
                 raise
-            if _interrupted:
-                raise KeyboardInterrupt from None
+            signals.raise_if_received()
             sys.stderr.write(f"study {args.command}: internal error: {exc.__class__.__name__}: {_one_line(exc, True)} "
                              "(STUDY_DEBUG=1 for the traceback)\n")
             return 1

@@ -5,9 +5,10 @@ render-views reads ``{"image_size": [W, H], "camera": {"kx", "ky", "u0", "v0"}, 
 P1..P4 = [a,b,0], [-a,b,0], [-a,-b,0], [a,-b,0] in the world plane z = 0; ``-`` reads standard input; unknown keys
 are refused), writes ``DIR/view_000.png``, ... and ``DIR/truth.json`` and prints a JSON summary ``{"out", "views",
 "files", "front_facing", "warnings"}``. The views are rendered into a temporary folder renamed onto ``DIR`` at the
-end: an interrupted run leaves nothing, and ``DIR`` then holds exactly the new set. A pose that puts a corner outside
-the image, shows the rectangle edge-on (image area below 1 px^2), or lies outside the renderer's clip planes is bad
-input (exit 2), as is an ``--out`` that is empty, a file, a folder of other files, or cannot be created; a pose that
+end (:class:`study.io.OutputFolder`): an interrupted run leaves nothing, and ``DIR`` then holds exactly the new set
+(a symbolic link is followed). A pose that puts a corner outside the image, shows the rectangle edge-on (image area
+below 1 px^2), or lies outside the renderer's clip planes is bad input (exit 2), as is an ``--out`` that is empty, a
+file, the current folder, a folder holding files this package did not write, or cannot be created; a pose that
 shows the rectangle's back (no P1 marker visible) is flagged ``front_facing: false`` in ``truth.json`` and warned
 about.
 
@@ -105,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     if args.command == "render-views":
         from study.cli.checks import output_dir
         from study.cli.main import guard_sigint
-        from study.io import read_json
+        from study.io import OutputFolder, read_json
         from study.world.views import render_views
 
         name = shown(args.spec)
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
             v = _check_views(spec)
         except InputError as exc:
             raise prefixed(exc) from None
-        out = output_dir(args.out, create=False)
+        out = OutputFolder(args.out, "render-views")
         cache = None if args.no_cache or not args.cache_dir else output_dir(args.cache_dir, "--cache-dir")
         try:
             truth = render_views(spec, out, cache_dir=cache, after_renderer=guard_sigint)
@@ -128,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         front = [bool(w.get("front_facing", True)) for w in truth["views"]]
         warns = [f"view {i} ({w['file']}) shows the rectangle's back: no P1 marker is visible (front_facing false "
                  "in truth.json)" for i, w in enumerate(truth["views"]) if not w.get("front_facing", True)]
-        summary = {"out": str(out), "views": len(truth["views"]), "files": [w["file"] for w in truth["views"]] + ["truth.json"],
+        summary = {"out": str(out.given), "views": len(truth["views"]), "files": [w["file"] for w in truth["views"]] + ["truth.json"],
                    "front_facing": front, "warnings": warns}
         sys.stdout.write(emit(summary, name))
         return 0

@@ -20,6 +20,22 @@ from study.geometry.so3 import cross
 
 ArrayLike = np.ndarray | list | tuple
 
+#: The focal lengths ``kx, ky`` an input may give, in pixels: from 1 px (a field of view near 180 deg over a few
+#: hundred pixels) to 1e7 px (a 10 m lens on 1 um pixels). Outside it (a subnormal 5e-324, a 1e-20 or a 1e30) the
+#: numbers are not a camera and the estimators' linear algebra would not converge.
+FOCAL_RANGE_PX = (1.0, 1e7)
+
+
+def check_focal_lengths(kx: float, ky: float, name: str = "camera") -> None:
+    """Refuse (:class:`InputError`, one line naming ``name``) focal lengths that are not finite numbers within
+    :data:`FOCAL_RANGE_PX`: the check of every camera read from a file (JSON, scene spec, ``camera.yml``)."""
+    lo, hi = FOCAL_RANGE_PX
+    for k, v in (("kx", kx), ("ky", ky)):
+        v = float(v)
+        if not (np.isfinite(v) and lo <= v <= hi):
+            raise InputError(f"{name}.{k}: expected a positive focal length in pixels between {lo:g} and {hi:g} "
+                             f"(a plausible camera), got {v:.6g}")
+
 
 @dataclass(frozen=True)
 class Intrinsics:
@@ -52,7 +68,8 @@ class Intrinsics:
 
     @classmethod
     def from_mapping(cls, d: object, name: str = "camera") -> "Intrinsics":
-        """Read ``{"kx", "ky", "u0", "v0"}``; raise :class:`InputError` naming ``name`` when malformed."""
+        """Read ``{"kx", "ky", "u0", "v0"}``; raise :class:`InputError` naming ``name`` when malformed or when a
+        focal length lies outside :data:`FOCAL_RANGE_PX`."""
         if not isinstance(d, Mapping):
             raise InputError(f"{name}: expected an object with kx, ky, u0, v0")
         missing = [k for k in ("kx", "ky", "u0", "v0") if k not in d]
@@ -64,6 +81,7 @@ class Intrinsics:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise InputError(f"{name}.{k}: expected a number, got {v!r}")
             vals.append(float(v))
+        check_focal_lengths(vals[0], vals[1], name)
         try:
             return cls(*vals)
         except InputError as exc:

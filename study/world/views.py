@@ -8,8 +8,9 @@ Unknown keys are refused (a misspelt ``colour`` would otherwise be ignored); a p
 the renderer's near clip plane or beyond its far clip plane (it would render nothing while the truth says it is in
 the image) is refused; a pose that shows the rectangle's back (its P1 marker is on the front face only) is flagged
 ``"front_facing": false`` in ``truth.json`` and warned about. The views are rendered into a temporary folder beside
-``out_dir`` and renamed into place at the end: an interrupted run leaves nothing, and ``out_dir`` then holds exactly
-the new set (an ``out_dir`` holding anything but an earlier ``render-views`` output is refused, not replaced).
+``out_dir`` and renamed into place at the end (:class:`study.io.OutputFolder`): an interrupted run leaves nothing,
+and ``out_dir`` then holds exactly the new set (an ``out_dir`` holding anything this package did not write is
+refused, not replaced).
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ import numpy as np
 
 from study.errors import InputError
 from study.geometry.camera import Intrinsics, rectangle_corners, world_to_camera
-from study.io import as_points, field, image_size_of, read_json, write_json
+from study.io import OutputFolder, as_points, field, image_size_of, read_json, write_json
 from study.world.images import write_png
 from study.world.primitives import Quad, _rotation
 from study.world.render import ZFAR_MM, ZNEAR_MM, Renderer
@@ -99,63 +100,22 @@ def spec_hash(spec: Any) -> str:
     return hashlib.sha256(f"{RENDER_VERSION}\n{text}".encode()).hexdigest()[:24]
 
 
-def render_views(spec: dict, out_dir: str | os.PathLike, cache_dir: str | os.PathLike | None = None,
+def render_views(spec: dict, out_dir: "str | os.PathLike | OutputFolder", cache_dir: str | os.PathLike | None = None,
                  renderer: Renderer | None = None, after_renderer=None) -> dict:
     """Render ``spec``'s rectangle (P1..P4 = [a,b,0], [-a,b,0], [-a,-b,0], [a,-b,0], white, P1 marked) in
     every pose to ``out_dir/view_000.png ...`` and write ``out_dir/truth.json``; returns the truth.
 
-    Everything is written into a temporary folder beside ``out_dir`` and renamed onto it at the end (module
-    docstring). With ``cache_dir`` (opt-in; nothing is cached by default), renders are cached in
+    ``out_dir`` is written as a whole (:class:`study.io.OutputFolder`, which may be given, already checked): a
+    temporary folder beside it renamed onto it at the end; a folder holding anything this package did not write is
+    refused. With ``cache_dir`` (opt-in; nothing is cached by default), renders are cached in
     ``cache_dir/<spec_hash>/``: a repeated spec is then a file copy. ``after_renderer`` is called once the renderer
-    exists (the CLI re-installs its SIGINT handler there: OpenGL libraries may replace it).
+    exists (the CLI re-installs its signal handlers there: OpenGL libraries may replace them).
     """
-    import tempfile
-
     v = parse_views_spec(spec)
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a directory")
-    if out.is_dir():
-        foreign = [p.name for p in out.iterdir() if not _own_output(p.name)]
-        if foreign:
-            raise InputError(f"--out {out}: holds files that are not a render-views output ({foreign[0]!r}...): give a "
-                             "new or empty folder")
-    n = len(v["R"])
-    names = [f"view_{i:03d}.png" for i in range(n)]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes 0700; the output is an ordinary shared folder
-    try:
-        truth = _render_into(v, spec, tmp, names, cache_dir, renderer, after_renderer)
-        _replace_dir(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return truth
-
-
-def _own_output(name: str) -> bool:
-    import re
-
-    return name == "truth.json" or re.fullmatch(r"view_\d{3,}\.png", name) is not None
-
-
-def _replace_dir(tmp: Path, out: Path) -> None:
-    """Rename ``tmp`` onto ``out`` (an earlier output is moved aside first, then deleted)."""
-    old = None
-    if out.exists():
-        old = out.with_name(f".{out.name}.old-{os.getpid()}")
-        os.replace(out, old)
-    try:
-        os.replace(tmp, out)
-    except BaseException:
-        if old is not None:
-            os.replace(old, out)
-        raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    folder = out_dir if isinstance(out_dir, OutputFolder) else OutputFolder(out_dir, "render-views")
+    names = [f"view_{i:03d}.png" for i in range(len(v["R"]))]
+    with folder as tmp:
+        return _render_into(v, spec, tmp, names, cache_dir, renderer, after_renderer)
 
 
 def _render_into(v: dict, spec: dict, out: Path, names: list[str], cache_dir, renderer, after_renderer) -> dict:

@@ -17,6 +17,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from study.geometry.camera import C1, Intrinsics, project_world, rectangle_corners
+from study.io import MANIFEST
 from study.world.drawn import draw_chessboard, draw_quad
 from study.world.images import write_png
 from study.world.sampling import ViewSampling, sample_rectangle_views
@@ -84,7 +85,7 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     assert (fs.getNode("image_width").real(), fs.getNode("image_height").real()) == (640, 480)
     fs.release()
     files = sorted(os.listdir(out))
-    assert files == sorted(r["outputs"]["files"]) and len([f for f in files if f.startswith("overlay_")]) == 7
+    assert files == sorted(r["outputs"]["files"] + [MANIFEST]) and len([f for f in files if f.startswith("overlay_")]) == 7
     assert cv2.imread(str(out / "residuals.png")) is not None
     assert cv2.imread(str(out / "overlay_01_board0.png")).shape == (480, 640, 3)
 

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
+from study.io import MANIFEST
 from study.world.sampling import ViewSampling, sample_rectangle_views
 
 A, B = 300.0, 200.0
@@ -152,7 +153,7 @@ def test_render_then_detect_within_a_tenth_of_a_pixel(tmp_path):
     _ok(p)
     assert sorted(os.listdir(work)) == ["spec.json"]
     truth = json.loads((tmp_path / "out" / "truth.json").read_text())
-    assert sorted(os.listdir(tmp_path / "out")) == ["truth.json", "view_000.png", "view_001.png"]
+    assert sorted(os.listdir(tmp_path / "out")) == [MANIFEST, "truth.json", "view_000.png", "view_001.png"]
     for i, view in enumerate(truth["views"]):
         exact = project_world(rectangle_corners(A, B), VR[i], VT[i], C1)
         assert np.allclose(view["corners"], exact, atol=1e-6)

@@ -6,10 +6,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +15,7 @@ import pytest
 
 from study.cli import main
 from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
+from study.io import MANIFEST
 from study.world.sampling import ViewSampling, sample_rectangle_views
 
 A, B = 300.0, 200.0
@@ -260,7 +259,7 @@ def test_render_views_replaces_out_exactly_and_flags_back_faces(tmp_path):
     out = tmp_path / "o"
     many = dict(SPEC, poses=SPEC["poses"] * 3)
     p = _render_or_skip(study("render-views", _write(tmp_path, many, "s3.json"), "--out", out))
-    assert p.returncode == 0 and sorted(os.listdir(out)) == ["truth.json", "view_000.png", "view_001.png", "view_002.png"]
+    assert p.returncode == 0 and sorted(os.listdir(out)) == [MANIFEST, "truth.json", "view_000.png", "view_001.png", "view_002.png"]
     d = subprocess.run([STUDY, "detect-rectangle", "-"], input=(out / "view_000.png").read_bytes(), capture_output=True,
                        env=ENV, timeout=120)
     got = np.array(json.loads(d.stdout)["corners"])
@@ -268,7 +267,7 @@ def test_render_views_replaces_out_exactly_and_flags_back_faces(tmp_path):
     back = dict(SPEC, poses=[{"R": np.eye(3).tolist(), "t": [0.0, 0.0, 4000.0]}])
     p = study("render-views", _write(tmp_path, back, "s1.json"), "--out", out)
     res = json.loads(p.stdout)
-    assert p.returncode == 0 and sorted(os.listdir(out)) == ["truth.json", "view_000.png"]
+    assert p.returncode == 0 and sorted(os.listdir(out)) == [MANIFEST, "truth.json", "view_000.png"]
     assert res["front_facing"] == [False] and "back" in res["warnings"][0]
     assert json.loads((out / "truth.json").read_text())["views"][0]["front_facing"] is False
     (out / "notes.txt").write_text("mine")
@@ -276,17 +275,4 @@ def test_render_views_replaces_out_exactly_and_flags_back_faces(tmp_path):
     assert (out / "notes.txt").exists() and not [f for f in os.listdir(tmp_path) if f.endswith(".tmp")]
 
 
-@pytest.mark.render
-@pytest.mark.parametrize("delay", [0.3, 1.5])
-def test_sigint_at_any_time_exits_130_and_leaves_nothing(tmp_path, delay):
-    spec = _write(tmp_path, dict(SPEC, poses=SPEC["poses"] * 400))
-    out = tmp_path / "o"
-    proc = subprocess.Popen([STUDY, "render-views", str(spec), "--out", str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV, start_new_session=True)
-    time.sleep(delay)
-    os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C does: the whole process group
-    so, se = proc.communicate(timeout=120)
-    if proc.returncode == 0:
-        pytest.skip("the render finished before the signal")
-    assert proc.returncode == 130 and se.endswith("study: interrupted\n"), (proc.returncode, se)
-    assert not out.exists() and os.listdir(tmp_path) == ["in.json"]
+# SIGINT and SIGTERM at every state of a run: tests/cli/test_cli_signals.py (they wait for a state, not a time)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
+from study.io import MANIFEST
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -96,7 +97,7 @@ def test_render_views_writes_nothing_outside_out(installed, tmp_path):
     if p.returncode == 2 and "opengl" in p.stderr.lower():
         pytest.skip(p.stderr)
     assert p.returncode == 0, p.stderr
-    assert sorted(os.listdir(tmp_path / "out")) == ["truth.json", "view_000.png"]
+    assert sorted(os.listdir(tmp_path / "out")) == [MANIFEST, "truth.json", "view_000.png"]
     assert sorted(os.listdir(work)) == ["spec.json"]
     after = sorted(p.relative_to(ROOT) for p in cache.rglob("*")) if cache.exists() else []
     assert after == before
