@@ -14,6 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from study import __version__, signals
 from study.errors import InputError
 
 
@@ -352,8 +353,6 @@ class OutputFolder:
     def __enter__(self) -> Path:
         import tempfile
 
-        from study import signals
-
         with signals.blocked():
             signals.raise_if_received()
             missing = [p for p in (self.target.parent, *self.target.parent.parents) if not p.exists()]
@@ -372,8 +371,6 @@ class OutputFolder:
         return self.tmp
 
     def __exit__(self, exc_type, exc, tb) -> bool:
-        from study import signals
-
         with signals.blocked():
             if exc_type is None and not signals.received():
                 try:
@@ -401,8 +398,6 @@ class OutputFolder:
         self._made = []
 
     def _write_manifest(self) -> None:
-        from study import __version__
-
         files = {rel: {"bytes": p.stat().st_size, "sha256": _file_digest(p)}
                  for rel, p in sorted(_tree(self.tmp).items()) if p.is_file() and not p.is_symlink()}
         doc = {"written_by": f"study {self.command} {__version__}",

@@ -1,6 +1,7 @@
 """``import study`` re-exports what a user needs, lazily, with NumPy-style docstrings on every function."""
 from __future__ import annotations
 
+import ast
 import inspect
 import subprocess
 import sys
@@ -38,7 +39,7 @@ def test_import_is_lazy():
     code = ("import sys, study; heavy = [m for m in sys.modules if m.startswith(('study.', 'numpy', 'scipy', "
             "'matplotlib', 'pyrender'))]; print(heavy)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "['study.errors']"
+    assert sorted(ast.literal_eval(out)) == ["study.errors", "study.signals"]  # signals: the command's first line, no numpy
 
 
 def test_unknown_name_is_an_attribute_error():

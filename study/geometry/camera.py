@@ -33,8 +33,8 @@ def check_focal_lengths(kx: float, ky: float, name: str = "camera") -> None:
     for k, v in (("kx", kx), ("ky", ky)):
         v = float(v)
         if not (np.isfinite(v) and lo <= v <= hi):
-            raise InputError(f"{name}.{k}: expected a positive focal length in pixels between {lo:g} and {hi:g} "
-                             f"(a plausible camera), got {v:.6g}")
+            raise InputError(f"{name}: {k} = {v:.6g} is not a plausible focal length (expected a finite, positive "
+                             f"number of pixels between {lo:g} and {hi:g})")
 
 
 @dataclass(frozen=True)

@@ -172,14 +172,14 @@ def _cam(kx=C1.kx, ky=C1.ky):
 
 
 @pytest.mark.parametrize("cmd, doc, where", [
-    ("camera-pose", {"camera1": _cam(ky=5e-324), "corners1": CORNERS}, "camera1.ky"),
-    ("camera-pose", {"camera1": _cam(kx=0.5), "corners1": CORNERS}, "camera1.kx"),
+    ("camera-pose", {"camera1": _cam(ky=5e-324), "corners1": CORNERS}, "camera1: ky"),
+    ("camera-pose", {"camera1": _cam(kx=0.5), "corners1": CORNERS}, "camera1: kx"),
     ("line-pose", {"camera1": _cam(kx=1e-20), "camera2": _cam(), "R12": np.eye(3).tolist(),
-                   "lines": [{"points1": [[52, 247], [221, 194]], "points2": [[400, 242], [566, 186]]}]}, "camera1.kx"),
+                   "lines": [{"points1": [[52, 247], [221, 194]], "points2": [[400, 242], [566, 186]]}]}, "camera1: kx"),
     ("plane-pose", {"camera1": _cam(), "camera2": _cam(ky=1e30), "R12": np.eye(3).tolist(),
                     "points1": [[100, 100], [300, 120], [150, 300]], "points2": [[420, 110], [610, 150], [470, 320]]},
-     "camera2.ky"),
-    ("render-views", dict(SPEC, camera=_cam(kx=2e-308)), "camera.kx"),
+     "camera2: ky"),
+    ("render-views", dict(SPEC, camera=_cam(kx=2e-308)), "camera: kx"),
 ])
 def test_implausible_focal_lengths_are_bad_input(tmp_path, capsys, cmd, doc, where):
     extra = ["--out", tmp_path / "o"] if cmd == "render-views" else []
@@ -201,7 +201,7 @@ def test_the_focal_range_bounds_are_inclusive_and_a_camera_yml_is_checked_too(tm
     fs.release()
     p = subprocess.run([STUDY, "calibrate-images", *map(str, boards[:4]), "--target", "chessboard",
                         "--known-distortion", str(yml)], capture_output=True, text=True, env=ENV, timeout=600)
-    _one_line(p.returncode, p.stderr, "camera_matrix.kx", "focal length")
+    _one_line(p.returncode, p.stderr, "camera_matrix: kx = 1e-20", "focal length")
 
 
 # ------------------------------------------------------------------------------------------ duplicate keys
