@@ -29,7 +29,8 @@ BENCH :=
 # The environment is pinned: requirements.lock holds the exact version and the sha256 hashes of every
 # distribution (the test extras and setuptools included) for Python 3.11 on Linux x86_64, and setup installs
 # exactly that (pip --require-hashes), then the package itself without dependencies. `make lock` regenerates
-# the lock from pyproject.toml after a dependency changes (uv pip compile, installed into .venv on demand).
+# the lock from pyproject.toml after a dependency changes (uv pip compile, installed into .venv on demand), keeping
+# every pin that still fits (uv prefers the versions of the file it rewrites).
 LOCK := requirements.lock
 UV_VERSION := 0.13.15
 $(STAMP): pyproject.toml $(LOCK)
@@ -41,6 +42,7 @@ $(STAMP): pyproject.toml $(LOCK)
 lock:
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@$(PY) -m pip install -q --disable-pip-version-check uv==$(UV_VERSION) 2>&1 | grep -Ev '^(WARNING|  )' || true
+	@cp $(LOCK) $(LOCK).tmp 2>/dev/null || true  # uv keeps the pins of an existing output: only what must change moves
 	@printf 'setuptools>=64\n' | $(VENV)/bin/uv pip compile pyproject.toml - --extra test --generate-hashes \
 		--python-version 3.11 --python-platform x86_64-manylinux_2_28 --no-header --quiet -o $(LOCK).tmp
 	@{ echo "# requirements.lock: exact versions and hashes for Python 3.11, Linux x86_64 (make setup installs it with"; \
