@@ -104,8 +104,12 @@ figures: setup
 	@$(PY) scripts/run_figures.py $$($(MAKE) -n --no-print-directory $(FIGURES) 2>/dev/null | grep -o 'scripts/[A-Za-z0-9_]*\.py')
 	@set -o pipefail; $(MAKE) --no-print-directory $(FIGURES) | { grep -v ' is up to date\.$$' || true; }
 
+# The suite runs on TEST_JOBS pytest-xdist workers (default: one per core), a test module per worker at a time
+# (--dist loadscope: a module's shared fixtures, e.g. drawn photographs, are built once). Every test writes only
+# below its own tmp_path; the render cache is opt-in and per test. TEST_JOBS=0: in this process, one at a time.
+TEST_JOBS ?= $(JOBS)
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q $(if $(filter 0,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadscope)
 
 bench: setup $(BENCH)
 

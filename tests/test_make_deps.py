@@ -5,6 +5,7 @@ The truth the generated rules are checked against is independent of mk/deps.py: 
 """
 from __future__ import annotations
 
+import functools
 import modulefinder
 import os
 import re
@@ -20,7 +21,8 @@ SCRIPTS = sorted((ROOT / "scripts").glob("*.py"))
 MODULE_FILES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "study").rglob("*.py"))
 
 
-def closure_by_modulefinder(script: Path) -> set[str]:
+@functools.lru_cache(maxsize=None)
+def closure_by_modulefinder(script: Path) -> frozenset[str]:
     """Repository-relative paths of the study modules a script imports (directly or not), per modulefinder."""
     finder = modulefinder.ModuleFinder(path=[str(ROOT)])  # study only: other imports are not followed
     finder.run_script(str(script))
@@ -28,7 +30,7 @@ def closure_by_modulefinder(script: Path) -> set[str]:
     for name, mod in finder.modules.items():
         if (name == "study" or name.startswith("study.")) and mod.__file__:
             out.add(Path(mod.__file__).resolve().relative_to(ROOT).as_posix())
-    return out
+    return frozenset(out)
 
 
 def generated_deps(text: str) -> dict[str, set[str]]:
@@ -100,12 +102,16 @@ def test_touching_a_module_reruns_every_script_that_imports_it(tmp_path):
     closures = {f"scripts/{s.name}": closure_by_modulefinder(s) for s in SCRIPTS}
     consumers = _consumers()
     t = 1_000_000_300.0
-    for mod in MODULE_FILES:
+    for k, mod in enumerate(MODULE_FILES):
         t += 10
         os.utime(root / mod, (t, t))
+        if k:  # mk/deps.mk is current (test_committed_deps_mk_is_current): skip its regeneration, 1.3 s CPU each
+            os.utime(root / "mk" / "deps.mk", (t + 5, t + 5))
         run = subprocess.run(["make", "-n", "--no-print-directory", "results", "report"], cwd=root, env=env,
                              capture_output=True, text=True)
         assert run.returncode == 0, run.stderr
+        if not k:  # the first touch: make regenerates mk/deps.mk from the imports before it plans anything
+            assert (root / "mk" / "deps.mk").stat().st_mtime > t, "make did not regenerate mk/deps.mk"
         listed = set(re.findall(r"scripts/\w+\.py", run.stdout)) - {"scripts/check_sysdeps.sh"}
         expected = {s for s, c in closures.items() if mod in c and _has_rule(s)}
         assert expected <= listed, f"touching {mod} skips {sorted(expected - listed)}"
