@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from study import signals
 from study.errors import InputError
 from study.io import MANIFEST, OutputFolder, read_json
 
@@ -115,41 +113,60 @@ def test_a_failed_run_leaves_nothing_not_even_the_parents_it_made(tmp_path):
     assert os.listdir(tmp_path) == []
 
 
-def test_a_signal_a_library_swallows_still_discards_the_run(tmp_path):
+_SWALLOW = r"""
+import os, signal, sys
+from pathlib import Path
+from study import signals
+from study.io import OutputFolder
+signals.install()
+out, sig = Path(sys.argv[1]), signal.Signals[sys.argv[2]]
+folder = OutputFolder(out, "test")
+try:
+    with folder as tmp:
+        (tmp / "x.txt").write_text("1")
+        try:  # a library swallowing Ctrl-C (or the SIGTERM exception)
+            os.kill(os.getpid(), sig)
+            while not signals.received():  # wait for the state: the handler has run
+                pass
+        except KeyboardInterrupt:
+            pass
+        (tmp / "y.txt").write_text("2")  # ... and the work goes on to the end
+    print("committed")
+except KeyboardInterrupt as exc:
+    print(type(exc).__name__, signals.received() == sig)
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signal_a_library_swallows_still_discards_the_run(tmp_path, sig):
     """The cause of the old SIGINT race: the KeyboardInterrupt may land in a library that catches it and goes on;
-    the folder must then not be renamed into place."""
-    previous = signals.install()
-    signals.reset()
-    try:
-        folder = OutputFolder(tmp_path / "o", "test")
-        with pytest.raises(KeyboardInterrupt):
-            with folder as tmp:
-                (tmp / "x.txt").write_text("1")
-                try:  # a library swallowing Ctrl-C
-                    os.kill(os.getpid(), signal.SIGINT)
-                    while not signals.received():  # wait for the state: the handler has run
-                        pass
-                except KeyboardInterrupt:
-                    pass
-                assert signals.received() == signal.SIGINT
-                (tmp / "y.txt").write_text("2")  # ... and the work goes on to the end
-    finally:
-        signals.restore(previous)
-    assert os.listdir(tmp_path) == [] and signal.getsignal(signal.SIGINT) is previous[signal.SIGINT]
+    the folder must then not be renamed into place. (In a child process: the signal goes to that process.)"""
+    p = subprocess.run([sys.executable, "-c", _SWALLOW, str(tmp_path / "o"), sig], capture_output=True, text=True,
+                       timeout=300)
+    want = "KeyboardInterrupt True" if sig == "SIGINT" else "Terminated True"
+    assert (p.returncode, p.stdout.strip(), p.stderr) == (0, want, "")
+    assert os.listdir(tmp_path) == []
+
+
+_LATE = r"""
+import os, signal, sys
+from pathlib import Path
+from study import signals
+from study.io import OutputFolder
+signals.install()
+with OutputFolder(Path(sys.argv[1]), "test") as tmp:
+    (tmp / "a.txt").write_text("1")
+assert signals.committed()
+os.kill(os.getpid(), signal.SIGTERM)  # ignored: the run's work is in place
+while not signals.received():
+    pass
+print("done", signals.received() == signal.SIGTERM)
+"""
 
 
 def test_after_the_rename_a_signal_is_too_late_to_matter(tmp_path):
-    previous = signals.install()
-    signals.reset()
-    try:
-        _write(OutputFolder(tmp_path / "o", "test"), {"a.txt": "1"})
-        assert signals.committed()
-        os.kill(os.getpid(), signal.SIGTERM)  # ignored: the run's work is in place
-        while not signals.received():
-            pass
-        assert signals.received() == signal.SIGTERM
-    finally:
-        signals.restore(previous)
+    p = subprocess.run([sys.executable, "-c", _LATE, str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
+    assert (p.returncode, p.stdout.strip(), p.stderr) == (0, "done True", "")
     assert sorted(os.listdir(tmp_path / "o")) == [MANIFEST, "a.txt"]
 
 

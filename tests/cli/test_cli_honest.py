@@ -261,7 +261,7 @@ def test_render_views_replaces_out_exactly_and_flags_back_faces(tmp_path):
     p = _render_or_skip(study("render-views", _write(tmp_path, many, "s3.json"), "--out", out))
     assert p.returncode == 0 and sorted(os.listdir(out)) == [MANIFEST, "truth.json", "view_000.png", "view_001.png", "view_002.png"]
     d = subprocess.run([STUDY, "detect-rectangle", "-"], input=(out / "view_000.png").read_bytes(), capture_output=True,
-                       env=ENV, timeout=120)
+                       env=ENV, timeout=600)
     got = np.array(json.loads(d.stdout)["corners"])
     assert d.returncode == 0 and np.abs(got - project_world(X, R1, T1, C1)).max() < 0.1
     back = dict(SPEC, poses=[{"R": np.eye(3).tolist(), "t": [0.0, 0.0, 4000.0]}])

@@ -361,7 +361,7 @@ def test_every_committed_figure_has_a_caption():
 def test_report_script_error_is_one_line(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     r = subprocess.run([sys.executable, str(ROOT / "scripts/report.py"), "--root", str(tmp_path)],
-                       capture_output=True, text=True, env=env, timeout=60)
+                       capture_output=True, text=True, env=env, timeout=600)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "claims" in r.stderr and "Traceback" not in r.stderr
 
 

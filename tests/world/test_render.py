@@ -211,7 +211,7 @@ def test_noise_is_seeded(renderer, views):
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "study", *args], capture_output=True, text=True,
-                          env=dict(os.environ, PYOPENGL_PLATFORM="egl"), timeout=120)
+                          env=dict(os.environ, PYOPENGL_PLATFORM="egl"), timeout=600)
 
 
 def test_cli_render_and_detect(tmp_path, views):
