@@ -106,9 +106,13 @@ figures: setup
 
 # The suite runs on TEST_JOBS pytest-xdist workers (default: one per core), a test module per worker at a time
 # (--dist loadscope: a module's shared fixtures, e.g. drawn photographs, are built once). Every test writes only
-# below its own tmp_path; the render cache is opt-in and per test. TEST_JOBS=0: in this process, one at a time.
+# below its own tmp_path; the render cache is opt-in and per test; dask clusters take free ports. The workers
+# already fill the cores, so OpenCV and BLAS get one thread each (as make reproduce gives its studies).
+# TEST_JOBS=0: in this process, one test at a time.
 TEST_JOBS ?= $(JOBS)
 test: setup
+	OPENCV_FOR_THREADS_NUM=$${OPENCV_FOR_THREADS_NUM:-1} OMP_NUM_THREADS=$${OMP_NUM_THREADS:-1} \
+	OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} \
 	$(PY) -m pytest -q $(if $(filter 0,$(TEST_JOBS)),,-n $(TEST_JOBS) --dist loadscope)
 
 bench: setup $(BENCH)

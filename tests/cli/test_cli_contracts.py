@@ -333,8 +333,27 @@ def _materialise(tmp_path, content):
     return _write(tmp_path, content)
 
 
+#: The first case of each command runs as the installed ``study`` process; the others call its ``main`` in this
+#: process (the same code path, 0.6 s CPU less each), with file-descriptor capture, so that a C library's message
+#: on stderr would still count as a second line.
+AS_PROCESS = {next(k for k, v in CASES.items() if v[0] == c) for c in {v[0] for v in CASES.values()}}
+
+
+def _in_process(argv, capfd, monkeypatch):
+    from study.cli import main
+
+    monkeypatch.delenv("STUDY_DEBUG", raising=False)
+    capfd.readouterr()
+    try:
+        rc = main([str(a) for a in argv])
+    except SystemExit as exc:  # argparse's usage errors
+        rc = exc.code
+    out, err = capfd.readouterr()
+    return subprocess.CompletedProcess(argv, rc, out, err)
+
+
 @pytest.mark.parametrize("case", list(CASES))
-def test_hostile_input_exits_2_with_one_line(tmp_path, case):
+def test_hostile_input_exits_2_with_one_line(tmp_path, case, capfd, monkeypatch):
     cmd, content, args, msg = CASES[case]
     (tmp_path / "file").write_text("x")
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
@@ -344,7 +363,7 @@ def test_hostile_input_exits_2_with_one_line(tmp_path, case):
         path = _materialise(tmp_path, content)
         # an argument error names the flag (the message), any other error names the input file
         argv, named = [cmd, path, *args], ([] if msg.startswith("-") else [re.escape(path.name)])
-    p = study(*argv)
+    p = study(*argv) if case in AS_PROCESS else _in_process(argv, capfd, monkeypatch)
     _one_line_error(p, msg, *named)
     assert not (tmp_path / "o").exists() or not os.listdir(tmp_path / "o")
 
