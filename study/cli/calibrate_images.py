@@ -15,7 +15,9 @@ says why), ``noise_px``, ``closed_form``, ``dropped_lines``, with ``--per-view``
 With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
 ``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``), ``overlay_NN_NAME.png`` per
 image (measured points, fitted lines drawn back through the distortion, rejected views with the reason) and
-``residuals.png`` (per view reprojection RMS and orthogonality residual). Progress goes to stderr (one line per
+``residuals.png`` (per view reprojection RMS and orthogonality residual), written as a whole
+(:class:`study.io.OutputFolder`: a rerun replaces the old set, concurrent runs never mix, a folder holding files
+this package did not write is refused). Progress goes to stderr (one line per
 image) when stderr is a terminal or with ``--progress``. Bad input (an unreadable image, images of different
 sizes, too few usable views, malformed options) exits with status 2 and one line naming it.
 """
@@ -170,13 +172,14 @@ def _check_options(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from study.cli.checks import emit, output_dir
+    from study.cli.checks import emit
     from study.errors import InputError
     from study.experiments.real import Distortion, calibrate_images
+    from study.io import OutputFolder
     from study.world.photo import read_photo
 
     _check_options(args)
-    out_dir = output_dir(args.out) if args.out is not None else None
+    folder = OutputFolder(args.out, "calibrate-images") if args.out is not None else None  # checked before the work
     known = None
     if args.known_distortion is not None:
         known = Distortion.known(*_read_known(args.known_distortion))
@@ -238,22 +241,23 @@ def run(args: argparse.Namespace) -> int:
         out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,
                              "lines": cal.plumb.n_lines, "points": cal.plumb.n_points,
                              "centre": [float(x) for x in cal.plumb.centre]}
-    if out_dir is not None:
+    if folder is not None:
         from study.output.figures import save_figure
         from study.output.real_figures import overlay, residual_figure
         from study.world.images import write_png
 
         from study.world.camera_file import write_camera_yml
 
-        write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
-        files = ["camera.yml"]
-        for i, (img, f) in enumerate(zip(images, res.features)):
-            stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"
-            write_png(out_dir / stem, overlay(img, f, cal, i))
-            files.append(stem)
-        save_figure(residual_figure(cal), out_dir / "residuals", formats=("png",))
-        files.append("residuals.png")
-        out["outputs"] = {"dir": str(out_dir), "files": files}
-        progress(f"wrote {len(files)} files to {out_dir}")
+        with folder as out_dir:  # written as a whole (study.io.OutputFolder): a rerun replaces the old set
+            write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
+            files = ["camera.yml"]
+            for i, (img, f) in enumerate(zip(images, res.features)):
+                stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"
+                write_png(out_dir / stem, overlay(img, f, cal, i))
+                files.append(stem)
+            save_figure(residual_figure(cal), out_dir / "residuals", formats=("png",))
+            files.append("residuals.png")
+        out["outputs"] = {"dir": str(folder.given), "files": files}
+        progress(f"wrote {len(files)} files to {folder.given}")
     sys.stdout.write(emit(out, "calibrate-images"))
     return 0

@@ -17,7 +17,7 @@ import numpy as np
 
 import study
 from study.errors import InputError
-from study.geometry.camera import Intrinsics
+from study.geometry.camera import Intrinsics, check_focal_lengths
 from study.io import atomic_write, shown
 
 
@@ -165,6 +165,7 @@ def read_camera_yml(path: str | os.PathLike, name: str | None = None) -> CameraF
         raise bad from None
     if K is None or np.shape(K) != (3, 3) or not np.all(np.isfinite(K)) or not (K[0, 0] > 0 and K[1, 1] > 0):
         raise InputError(f"{label}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
+    check_focal_lengths(K[0, 0], K[1, 1], f"{label}: camera_matrix")
     if d is None or np.size(d) not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
         raise InputError(f"{label}: 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 finite numbers")
     d = np.ravel(d).astype(float)
