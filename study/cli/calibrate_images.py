@@ -72,10 +72,10 @@ def _warnings(cal, refine_requested: bool) -> list[str]:
     dropped lines, and the refinement's own warnings (weakly determined parameters)."""
     n = len(cal.names)
     warns = []
-    if cal.refined is None and refine_requested:
+    if not cal.converged and refine_requested:
         warns.append(f"the refinement failed ({cal.refine_note}): the closed form is given without standard "
                      "errors or warnings about weakly determined parameters")
-    elif cal.refined is None:
+    elif not cal.converged:
         warns.append("--no-refine: the closed form is given without standard errors or warnings about weakly "
                      "determined parameters")
     if cal.rejected:
@@ -85,6 +85,7 @@ def _warnings(cal, refine_requested: bool) -> list[str]:
         warns.append(f"{len(cal.dropped_lines)} lines dropped as not straight (see dropped_lines)")
     if cal.refined is not None:
         warns += [w for w in cal.refined.warnings if w not in warns]
+    warns += [w for w in cal.warnings if w not in warns]
     return warns
 
 
@@ -98,8 +99,14 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="chessboard inner corners per row and column (default 9x6, OpenCV's sample board)")
     parser.add_argument("--model", type=int, choices=(1, 3, 4), default=4,
                         help="1: k, known principal point (19); 3: k, u0, v0 (21)+(19); 4: kx, ky, u0, v0 (default)")
-    parser.add_argument("--distortion", choices=("none", "k1", "k1k2"), default=None,
-                        help="radial distortion estimated from the straightness of the edges (default k1k2)")
+    parser.add_argument("--distortion", choices=("auto", "none", "k1", "k1k2", "k1k2p1p2", "k1k2p1p2k3"), default=None,
+                        help="lens distortion model. chessboard: estimated jointly with the intrinsics and poses on "
+                             "every corner (the plumb-line estimate as the start); auto (default) chooses among none, "
+                             "k1, k1k2, k1k2p1p2, k1k2p1p2k3 by the Bayesian information criterion. rectangle: radial "
+                             "distortion from the straightness of the edges, none, k1 or k1k2 (default k1k2)")
+    parser.add_argument("--square-size", type=float, default=None, metavar="S",
+                        help="chessboard: the printed square's size (any unit): the poses' t in that unit "
+                             "(default: squares)")
     parser.add_argument("--known-distortion", metavar="CAMERA.yml", default=None,
                         help="use the distortion of an OpenCV calibration file (camera_matrix, distortion_coefficients) "
                              "instead of estimating it; the intrinsics are still self-calibrated")
@@ -163,6 +170,15 @@ def _check_options(args: argparse.Namespace) -> None:
         raise InputError(f"--principal-point: only model 1 takes a known principal point; model {args.model} estimates it")
     if args.known_distortion is not None and args.distortion is not None:
         raise InputError("--known-distortion and --distortion: give one of them")
+    if args.target == "rectangle" and args.distortion not in (None, "none", "k1", "k1k2"):
+        raise InputError(f"--distortion {args.distortion}: the rectangle target estimates none, k1 or k1k2")
+    if args.square_size is not None:
+        import math
+
+        if args.target != "chessboard":
+            raise InputError("--square-size: only for --target chessboard")
+        if not (math.isfinite(args.square_size) and args.square_size > 0):
+            raise InputError(f"--square-size: expected a positive number, got {args.square_size!r}")
 
 
 def _write_camera_yml(path, K, coeffs, size, rms) -> None:
@@ -215,36 +231,57 @@ def run(args: argparse.Namespace) -> int:
     pattern = args.pattern or (9, 6)
     color = None if args.color is None else tuple(255.0 * c for c in args.color)
     res = calibrate_images(images, names, args.target, pattern=pattern, model=args.model,
-                           distortion=known if known is not None else (args.distortion or "k1k2"),
+                           distortion=known if known is not None else args.distortion,
                            principal_point=args.principal_point, refine=not args.no_refine,
-                           polarity=args.polarity, color=color, progress=progress)
+                           polarity=args.polarity, color=color, square_size=args.square_size, progress=progress)
     cal = res.calibration
     K = cal.K
     cf = cal.closed_form
-    rms_all = None
-    if cal.refined is not None:
-        rms_all = cal.refined.rms_reprojection_px
-    dist_note = {"plumb-line": f"estimated from straightness ({args.distortion or 'k1k2'}; p1, p2 express the offset "
-                               "of the distortion centre from the principal point)",
-                 "given": f"given ({args.known_distortion}), re-expressed about K", "none": "none"}[cal.distortion.source]
+    rms_all = cal.rms_px
+    if cal.board is not None:
+        dist_note = ({"given": f"given ({args.known_distortion}), held fixed in the joint fit"}.get(cal.distortion.source)
+                     or f"estimated jointly with the intrinsics and poses on every corner ({cal.board.terms}; the "
+                        "plumb-line estimate as the start)")
+    else:
+        dist_note = {"plumb-line": f"estimated from straightness ({args.distortion or 'k1k2'}; p1, p2 express the offset "
+                                   "of the distortion centre from the principal point)",
+                     "given": f"given ({args.known_distortion}), re-expressed about K", "none": "none"}[cal.distortion.source]
     out = {
         "target": args.target, "model": args.model, "image_size": list(cal.image_size),
         "kx": float(K[0]), "ky": float(K[1]), "u0": float(K[2]), "v0": float(K[3]),
         "K": [[float(K[0]), 0.0, float(K[2])], [0.0, float(K[1]), float(K[3])], [0.0, 0.0, 1.0]],
         "distortion": [float(x) for x in cal.coefficients], "distortion_source": dist_note,
         "distortion_fit_px": float(cal.coefficient_fit_px),
-        "method": ("maximum-likelihood refinement of the closed form (Sec. III), after undistortion"
+        "method": ("joint maximum-likelihood fit of the intrinsics, distortion and poses on every chessboard corner, "
+                   "from the closed form (Sec. III)" if cal.board is not None else
+                   "maximum-likelihood refinement of the closed form (Sec. III), after undistortion"
                    if cal.refined is not None else "closed form (Sec. III), after undistortion"),
-        "refinement": "converged" if cal.refined is not None else cal.refine_note,
+        "refinement": "converged" if cal.converged else cal.refine_note,
         "views_used": [cal.names[i] for i in cal.used],
         "rejected_views": [{"image": cal.names[i], "reason": r} for i, r in cal.rejected],
         "per_view_rms_px": {cal.names[i]: float(r) for i, r in sorted(cal.per_view_rms_px.items())},
         "rms_reprojection_px": rms_all,
+        "rms_reprojection": cal.rms_kind,
+        "views": cal.poses(),
+        "t_unit": cal.t_unit,
         "stderr": cal.stderr,
+        "ci95": cal.ci95,
         "closed_form": {"kx": float(cf.kx), "ky": float(cf.ky), "u0": float(cf.u0), "v0": float(cf.v0)},
         "dropped_lines": [{"image": cal.names[i], "line": int(j), "reason": r} for i, j, r in cal.dropped_lines],
         "warnings": _warnings(cal, not args.no_refine),
     }
+    if cal.board is not None:
+        ch = cal.distortion_choice
+        out["distortion_model"] = {
+            "chosen": cal.board.terms,
+            "why": ch.reason if ch is not None else ("given (--known-distortion)" if known is not None
+                                                     else f"--distortion {args.distortion}"),
+            "candidates": [] if ch is None else [
+                {"terms": c, "bic": f.bic, "rms_px": f.rms_px, "kx": f.intrinsics.kx, "ky": f.intrinsics.ky,
+                 "u0": f.intrinsics.u0, "v0": f.intrinsics.v0, "distortion": [float(x) for x in f.distortion]}
+                if not isinstance(f, str) else {"terms": c, "failed": f} for c, f in ch.fits.items()]}
+    if cal.rectangle_aspect is not None:
+        out["rectangle_aspect"] = cal.rectangle_aspect
     if cal.plumb is not None:
         out["plumb_line"] = {"rms_before_px": cal.plumb.rms_before, "rms_after_px": cal.plumb.rms_after,
                              "lines": cal.plumb.n_lines, "points": cal.plumb.n_points,
@@ -255,7 +292,12 @@ def run(args: argparse.Namespace) -> int:
         from study.world.images import write_png
 
         _write_camera_yml(out_dir / "camera.yml", K, cal.coefficients, cal.image_size, rms_all)
-        files = ["camera.yml"]
+        from study.io import write_json
+
+        write_json(out_dir / "poses.json",
+                   {"t_unit": cal.t_unit, "convention": "x_c = R x_w + t", "views": cal.poses(),
+                    **({"rectangle_aspect": cal.rectangle_aspect} if cal.rectangle_aspect is not None else {})})
+        files = ["camera.yml", "poses.json"]
         for i, (img, f) in enumerate(zip(images, res.features)):
             stem = f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png"
             write_png(out_dir / stem, overlay(img, f, cal, i))

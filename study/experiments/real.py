@@ -42,6 +42,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from study.errors import DegenerateGeometryError, FeatureError, InputError, StudyError
+from study.geometry.board import TERMS, BoardCalibration, DistortionChoice, refine_board, select_distortion
 from study.geometry.calibration import CalibrationResult, calibrate, check_model
 from study.geometry.calibration import screen_views as screen_corners
 from study.geometry.camera import Intrinsics, project_world, rectangle_corners
@@ -63,6 +64,12 @@ RESIDUAL_SIGMAS = 5.0
 ASPECT_REL = 0.03
 ASPECT_SIGMAS = 6.0
 DISTORTION_MODELS = ("none", "k1", "k1k2")
+#: Distortion options of a chessboard (the joint fit on every corner, :mod:`study.geometry.board`): "auto"
+#: chooses among :data:`study.geometry.board.TERMS` by the information criterion.
+BOARD_DISTORTION_MODELS = ("auto",) + tuple(TERMS)
+#: Candidates within this BIC of the chosen model are plausible: when their intrinsics differ from the chosen
+#: ones by more than the 95 % interval, a warning says so (the answer depends on the lens model).
+BIC_PLAUSIBLE = 10.0
 
 
 # ---------------------------------------------------------------------------------------------- views
@@ -248,14 +255,84 @@ class RealCalibration:
     screen_residual_deg: np.ndarray
     plumb: PlumbLineResult | None = None
     closed_form_rejected: list[tuple[int, str]] = field(default_factory=list)
+    board: BoardCalibration | None = None
+    distortion_choice: DistortionChoice | None = None
+    square_size: float | None = None
+    warnings: list[str] = field(default_factory=list)
+    refined_views: list[int] = field(default_factory=list)
 
     @property
     def intrinsics(self) -> Intrinsics:
         return Intrinsics(*(float(x) for x in self.K))
 
     @property
-    def stderr(self) -> dict[str, float] | None:
+    def converged(self) -> bool:
+        """Did a maximum-likelihood step (the chessboard's joint fit or the rectangles' refinement) run?"""
+        return self.board is not None or self.refined is not None
+
+    @property
+    def stderr(self) -> dict[str, float | None] | None:
+        """Standard errors of kx, ky, u0, v0 (None for a fixed one) and, for a chessboard, of every estimated
+        distortion term; None without a maximum-likelihood step."""
+        if self.board is not None:
+            return dict(self.board.stderr)
         return None if self.refined is None else {k: self.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+
+    @property
+    def ci95(self) -> dict[str, tuple[float, float] | None] | None:
+        """95 % intervals of the parameters of :attr:`stderr`."""
+        if self.board is not None:
+            return dict(self.board.ci95)
+        if self.refined is None:
+            return None
+        return {k: tuple(float(x) for x in self.refined.ci95[k]) if k in self.refined.ci95 else None
+                for k in ("kx", "ky", "u0", "v0")}
+
+    @property
+    def rms_px(self) -> float | None:
+        """Reprojection RMS on the detected points (:attr:`rms_kind` says which points)."""
+        if self.board is not None:
+            return self.board.rms_px
+        return None if self.refined is None else float(self.refined.rms_reprojection_px)
+
+    @property
+    def rms_kind(self) -> str:
+        if self.board is not None:
+            return ("RMS of the 2-D distance between every detected chessboard corner and its reprojection "
+                    "(OpenCV's calibrateCamera figure)")
+        return "RMS of the 2-D distance between the rectangle's 4 corners (its fitted sides' intersections) and their reprojection"
+
+    def poses(self) -> list[dict]:
+        """Per used view: ``index``, ``image``, ``R`` (3x3, ``x_c = R x_w + t``), ``t`` and ``rms_px``.
+
+        Chessboard: the board frame of :class:`study.world.chessboard.Chessboard` (X along a row, Y along a
+        column, origin at ``grid[0, 0]``), ``t`` in squares, or in the unit of :attr:`square_size` when it is
+        given. Rectangle: the frame of Fig. 1 (origin at the centre), ``t`` in units of the half-side ``a``
+        (the sheet's size is unknown: the pose up to scale; the aspect ``b / a`` with it)."""
+        out = []
+        if self.board is not None:
+            s = 1.0 if self.square_size is None else float(self.square_size)
+            for j, i in enumerate(self.used):
+                out.append({"index": int(i), "image": self.names[i], "R": self.board.R[j].tolist(),
+                            "t": (s * self.board.t[j]).tolist(), "rms_px": float(self.board.per_view_rms_px[j])})
+        elif self.refined is not None:
+            pos = {i: j for j, i in enumerate(self.refined_views)}
+            for i in self.used:
+                j = pos[i]
+                out.append({"index": int(i), "image": self.names[i], "R": self.refined.R[j].tolist(),
+                            "t": self.refined.t[j].tolist(), "rms_px": float(self.per_view_rms_px.get(i, float("nan")))})
+        return out
+
+    @property
+    def rectangle_aspect(self) -> float | None:
+        """The rectangle's ``b / a`` from the refinement (rectangle target), else None."""
+        return None if self.refined is None or self.board is not None else float(self.refined.aspect)
+
+    @property
+    def t_unit(self) -> str:
+        if self.board is not None:
+            return "squares" if self.square_size is None else "square-size units"
+        return "half-side a of the rectangle (up to scale)"
 
 
 def _straightness(views: list[LineView], plumb: PlumbLineResult, owner: list[tuple[int, int]],
@@ -350,7 +427,8 @@ def _refine_with_residual_test(corners: np.ndarray, cal: CalibrationResult, mode
 
 def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, model: int = 4,
                    distortion: str | Distortion = "k1k2", principal_point: Sequence[float] | None = None,
-                   refine: bool = True, screen: bool = True, excluded: Sequence[tuple[int, str]] = ()
+                   refine: bool = True, screen: bool = True, excluded: Sequence[tuple[int, str]] = (),
+                   boards: Sequence[np.ndarray | None] | None = None, square_size: float | None = None
                    ) -> RealCalibration:
     """Intrinsics (and radial distortion) from views of two perpendicular groups of parallels (module doc).
 
@@ -362,8 +440,10 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
         The photographs' size (the plumb-line's start centre; model 1's default principal point).
     model : {1, 3, 4}
         The closed form of Sec. III (and the refinement's parameters).
-    distortion : {"none", "k1", "k1k2"} or Distortion
-        Estimate no distortion, k1, or k1 and k2 (plumb-line, module doc), or use a known map.
+    distortion : {"none", "k1", "k1k2"}, one of BOARD_DISTORTION_MODELS with ``boards``, or Distortion
+        Estimate no distortion, k1, or k1 and k2 (plumb-line, module doc), or use a known map. With
+        ``boards`` the terms are estimated jointly with the intrinsics and poses on every corner (the
+        plumb-line estimate as the start); ``"auto"`` chooses the model by the information criterion.
     principal_point : (2,), optional
         Model 1's known principal point (default: the image centre).
     refine : bool
@@ -372,6 +452,12 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
         Run the leave-one-out screen of the closed form.
     excluded : sequence of (index, reason)
         Views left out from the start (e.g. no feature found), reported with the rejected ones.
+    boards : sequence of (rows, cols, 2) arrays or None, optional
+        Per view the detected chessboard corners (the points of ``views``' lines): the refinement is then the
+        joint maximum-likelihood fit on every corner with the board's square grid known
+        (:func:`study.geometry.board.refine_board`), the closed form of the paper its start.
+    square_size : float, optional
+        The board's square size: the poses' ``t`` in its unit (default: squares).
 
     Returns
     -------
@@ -388,8 +474,13 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     if not views:
         raise InputError("views: none given")
     W, H = image_size
-    if isinstance(distortion, str) and distortion not in DISTORTION_MODELS:
-        raise InputError(f"distortion: expected one of {', '.join(DISTORTION_MODELS)}, got {distortion!r}")
+    allowed = BOARD_DISTORTION_MODELS if boards is not None else DISTORTION_MODELS
+    if isinstance(distortion, str) and distortion not in allowed:
+        raise InputError(f"distortion: expected one of {', '.join(allowed)}, got {distortion!r}")
+    if boards is not None and len(boards) != len(views):
+        raise InputError(f"boards: expected one per view ({len(views)}), got {len(boards)}")
+    if square_size is not None and not (np.isfinite(square_size) and square_size > 0):
+        raise InputError(f"square_size: expected a positive number, got {square_size!r}")
     pp = None
     if model == 1:
         pp = ((W - 1) / 2.0, (H - 1) / 2.0) if principal_point is None else tuple(float(x) for x in principal_point)
@@ -441,6 +532,9 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     corners_c = corners.copy()
     corners_c[screened] = consistent_labels(corners[screened], cal.array)[0]
     ref, note, rms = None, "not run (refine=False)", {}
+    if refine and boards is not None:
+        return _board_calibration(views, boards, image_size, model, cal, cf_used, screened, rejected, dropped, dist,
+                                  distortion, plumb, scr, geometry, cf_rejected, square_size, pp)
     if refine:
         screened = _aspect_screen(corners_c, screened, cal.array, rejected)
         # every screened view, also those the closed form could not use (a group of sides parallel in the
@@ -472,7 +566,101 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
                            refined=ref, refine_note=note, K=np.asarray(K, dtype=float), distortion=dist,
                            coefficients=coeffs, coefficient_fit_px=fit_px, geometry=geometry, used=used,
                            rejected=sorted(rejected), dropped_lines=dropped, per_view_rms_px=rms,
-                           screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected)
+                           screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected,
+                           refined_views=list(rms))
+
+
+def _board_start(views: list[LineView], used: list[int], dist: Distortion, K: np.ndarray) -> np.ndarray:
+    """The distortion map ``dist`` as OpenCV coefficients about ``K`` (the joint fit's start)."""
+    if dist.source == "none" or not np.any(dist.coeffs):
+        return np.zeros(5)
+    pts = np.concatenate([p for i in used for p in views[i].all_lines])
+    return fit_coefficients(pts[::max(1, len(pts) // 4000)], dist.K, dist.coeffs, K, "k1k2p1p2")[0]
+
+
+def _board_warnings(choice: DistortionChoice | None, fit: BoardCalibration) -> list[str]:
+    """Weakly determined parameters and a lens model the answer depends on (beyond its 95 % interval)."""
+    warns = []
+    k = fit.intrinsics.array
+    for name, v in zip(("kx", "ky"), k[:2]):
+        se = fit.stderr.get(name)
+        if se is not None and 1.96 * se > 0.05 * v:
+            warns.append(f"{name} is weakly determined: +- {100 * 1.96 * se / v:.1f} % (95 %); the views need more "
+                         "tilt and variety")
+    for name in ("u0", "v0"):
+        se = fit.stderr.get(name)
+        if se is not None and 1.96 * se > 0.05 * max(k[2], k[3]):
+            warns.append(f"{name} is weakly determined: +- {1.96 * se:.1f} px (95 %)")
+    if choice is not None:
+        near = [c for c, f in choice.fits.items() if isinstance(f, BoardCalibration) and c != fit.terms
+                and f.bic - fit.bic < BIC_PLAUSIBLE]
+        for c in near:
+            o = choice.fits[c].intrinsics.array
+            bad = [f"{nm} {o[j]:.1f} against {k[j]:.1f}" for j, nm in enumerate(("kx", "ky", "u0", "v0"))
+                   if fit.stderr.get(nm) and abs(o[j] - k[j]) > 1.96 * fit.stderr[nm]]
+            if bad:
+                warns.append(f"the intrinsics depend on the lens model beyond their 95 % intervals: distortion model "
+                             f"{c} (almost as likely, BIC {choice.fits[c].bic - fit.bic:+.1f}) gives " + ", ".join(bad)
+                             + "; the error bars do not include this model uncertainty")
+    return warns
+
+
+def _board_calibration(views, boards, image_size, model, cal, cf_used, screened, rejected, dropped, dist, distortion,
+                       plumb, scr, geometry, cf_rejected, square_size, pp) -> RealCalibration:
+    """The chessboard's joint maximum-likelihood fit (:func:`self_calibrate` with ``boards``), with the per-view
+    residual test of the module doc (step 5); the closed form is kept, with the reason, if the fit fails."""
+    W, H = image_size
+    rejected = list(rejected)
+    keep = [i for i in screened if boards[i] is not None]
+    K0 = cal.array.copy()
+    if model == 1:
+        K0[2:] = pp
+    d0 = _board_start(views, keep, dist, K0)
+    grid_shape = np.shape(boards[keep[0]])[:2]
+    X = np.mgrid[0:grid_shape[1], 0:grid_shape[0]].T.reshape(-1, 2).astype(float)
+    need = {1: 2, 3: 3, 4: 4}[model]
+    choice, fit, note = None, None, ""
+    for rnd in range(4):
+        x = np.array([np.asarray(boards[i], dtype=float).reshape(-1, 2) for i in keep])
+        try:
+            if isinstance(distortion, Distortion):
+                fit = refine_board(x, X, K0, model, terms="none", distortion=d0)
+            elif distortion == "auto":
+                choice = select_distortion(x, X, K0, model, distortion=d0)
+                fit = choice.chosen
+            else:
+                fit = refine_board(x, X, K0, model, terms=distortion, distortion=d0)
+        except StudyError as exc:
+            fit, note = None, f"the joint fit failed ({exc}); the closed form is reported"
+            break
+        rms = fit.per_view_rms_px
+        thr = max(RESIDUAL_FLOOR_PX, RESIDUAL_SIGMAS * 1.4826 * float(np.median(rms)))
+        bad = [keep[j] for j in np.flatnonzero(rms > thr)]
+        if not bad or rnd == 3 or len(keep) - len(bad) < need:
+            break
+        for j in np.flatnonzero(rms > thr):
+            rejected.append((keep[j], f"corner reprojection RMS {rms[j]:.2f} px after the joint fit > {thr:.2f} px "
+                                      f"({RESIDUAL_SIGMAS:g} x the views' robust spread): the view disagrees with the rest"))
+        keep = [i for i in keep if i not in bad]
+        K0 = fit.intrinsics.array
+        d0 = fit.distortion
+    if fit is None:
+        used = [i for i in cf_used if i in screened]
+        rejected += [r for r in cf_rejected if r[0] not in {q[0] for q in rejected}]
+        coeffs = _board_start(views, used, dist, cal.array) if dist.source != "none" else np.zeros(5)
+        return RealCalibration(names=[v.name for v in views], image_size=(int(W), int(H)), model=model, closed_form=cal,
+                               refined=None, refine_note=note, K=cal.array.copy(), distortion=dist, coefficients=coeffs,
+                               coefficient_fit_px=0.0, geometry=geometry, used=used, rejected=sorted(rejected),
+                               dropped_lines=dropped, per_view_rms_px={}, screen_residual_deg=scr.residual_deg,
+                               plumb=plumb, closed_form_rejected=cf_rejected, square_size=square_size)
+    return RealCalibration(names=[v.name for v in views], image_size=(int(W), int(H)), model=model, closed_form=cal,
+                           refined=None, refine_note="", K=fit.intrinsics.array.copy(), distortion=dist,
+                           coefficients=fit.distortion.copy(), coefficient_fit_px=0.0, geometry=geometry, used=keep,
+                           rejected=sorted(rejected), dropped_lines=dropped,
+                           per_view_rms_px={i: float(r) for i, r in zip(keep, fit.per_view_rms_px)},
+                           screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected,
+                           board=fit, distortion_choice=choice, square_size=square_size,
+                           warnings=_board_warnings(choice, fit))
 
 
 # ------------------------------------------------------------------------------------------ from images
@@ -540,14 +728,17 @@ class ImageCalibration:
 
 
 def calibrate_images(images: Sequence[np.ndarray], names: Sequence[str], target: str = "rectangle", *,
-                     pattern: tuple[int, int] = (9, 6), model: int = 4, distortion: str | Distortion = "k1k2",
+                     pattern: tuple[int, int] = (9, 6), model: int = 4, distortion: str | Distortion | None = None,
                      principal_point: Sequence[float] | None = None, refine: bool = True, polarity: str = "bright",
-                     color: Sequence[float] | None = None,
+                     color: Sequence[float] | None = None, square_size: float | None = None, border: bool = False,
                      progress: Callable[[str], None] | None = None) -> ImageCalibration:
     """Intrinsics and distortion from photographs of a rectangle or a chessboard (module doc).
 
     ``images``: (H, W) grey or (H, W, 3) RGB arrays, all of one size; ``names`` name them in the result and
-    in messages. ``progress(line)`` is called once per image. An image where the detector finds nothing is
+    in messages. ``distortion``: default ``"auto"`` for a chessboard (the model chosen by the information
+    criterion in the joint fit on every corner), ``"k1k2"`` for a rectangle. ``square_size``: the chessboard's
+    square (the poses' unit); ``border``: also locate the board's printed border (more straight edges for the
+    plumb-line start; the joint fit does not need it). ``progress(line)`` is called once per image. An image where the detector finds nothing is
     a rejected view with the detector's reason; too few views left raise :class:`DegenerateGeometryError`
     naming the images and the reasons.
     """
@@ -559,7 +750,7 @@ def calibrate_images(images: Sequence[np.ndarray], names: Sequence[str], target:
     size = sizes.pop()
     feats = []
     for k, (im, nm) in enumerate(zip(images, names)):
-        f = detect_features(im, nm, target, pattern=pattern, polarity=polarity, color=color)
+        f = detect_features(im, nm, target, pattern=pattern, polarity=polarity, color=color, border=border)
         feats.append(f)
         if progress is not None:
             what = ("no feature: " + f.error) if f.error else (
@@ -569,6 +760,9 @@ def calibrate_images(images: Sequence[np.ndarray], names: Sequence[str], target:
     views, excluded = features_to_views(feats)
     if progress is not None:
         progress(f"calibrating from {len(images) - len(excluded)} views")
+    if distortion is None:
+        distortion = "auto" if target == "chessboard" else "k1k2"
+    boards = [f.board.grid if f.board is not None else None for f in feats] if target == "chessboard" else None
     cal = self_calibrate(views, size, model=model, distortion=distortion, principal_point=principal_point,
-                         refine=refine, excluded=excluded)
+                         refine=refine, excluded=excluded, boards=boards, square_size=square_size)
     return ImageCalibration(features=feats, calibration=cal)

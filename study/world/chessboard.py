@@ -1,7 +1,9 @@
 """Chessboards in photographs: corners, the rows and columns as two groups of parallels, the outer border.
 
-* :func:`find_chessboard`: ``cv2.findChessboardCornersSB`` (default flags, then ``EXHAUSTIVE | ACCURACY``
-  if the default finds nothing), corners as a grid ``(rows, cols, 2)`` in a canonical index order:
+* :func:`find_chessboard`: OpenCV's classic ``cv2.findChessboardCorners`` with ``cv2.cornerSubPix`` (on a
+  photograph larger than :data:`DETECT_MAX_SIDE` the search runs reduced and the corners are refined at full
+  resolution), then ``cv2.findChessboardCornersSB`` (default flags, then ``EXHAUSTIVE | ACCURACY``) if the
+  classic detector finds nothing; corners as a grid ``(rows, cols, 2)`` in a canonical index order:
   ``grid[0, 0]`` is the end of the diagonal with the smaller ``u + v`` (OpenCV's order is otherwise kept,
   so OpenCV's board frame for the same index order is the frame of the rotations compared with it).
   Board frame: X along a row (increasing column index), Y along a column (increasing row index),
@@ -32,11 +34,11 @@ from study.world import photo as pf
 
 @dataclass
 class Chessboard:
-    """``grid`` (rows, cols, 2) corners in the canonical order (module doc); ``flags``: the
-    findChessboardCornersSB flags that found them; ``pattern`` (cols, rows) of inner corners."""
+    """``grid`` (rows, cols, 2) corners in the canonical order (module doc); ``detector``: the OpenCV detector
+    that found them; ``pattern`` (cols, rows) of inner corners."""
 
     grid: np.ndarray
-    flags: int
+    detector: str
     pattern: tuple[int, int]
 
     @property
@@ -52,8 +54,52 @@ class Chessboard:
         return self.grid.reshape(-1, 2)
 
 
+#: Largest image side searched at full resolution by the classic detector; larger photographs are searched
+#: reduced to this size first and the corners refined at full resolution (cornerSubPix).
+DETECT_MAX_SIDE = 1000
+#: cornerSubPix: half window of OpenCV's calibration sample (11), capped at 0.45 of the smallest corner spacing.
+SUBPIX_HALF_WINDOW = 11
+SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.001)
+_CLASSIC_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE
+
+
+def _subpix(g: np.ndarray, c: np.ndarray, pattern: tuple[int, int]) -> np.ndarray:
+    """cornerSubPix at full resolution with a window that cannot reach the next corner."""
+    grid = c.reshape(pattern[1], pattern[0], 2)
+    step = min(float(np.min(np.linalg.norm(np.diff(grid, axis=0), axis=-1))),
+               float(np.min(np.linalg.norm(np.diff(grid, axis=1), axis=-1))))
+    w = int(max(2, min(SUBPIX_HALF_WINDOW, 0.45 * step)))
+    return cv2.cornerSubPix(g, c.astype(np.float32).reshape(-1, 1, 2), (w, w), (-1, -1), SUBPIX_CRITERIA)
+
+
+def _detect(g: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
+    """Corners (m, 1, 2) and the detector that found them: the classic ``findChessboardCorners`` (at reduced
+    resolution for a large photograph, then at full resolution) with ``cornerSubPix``; else
+    ``findChessboardCornersSB`` (default flags, then exhaustive and accurate)."""
+    H, W = g.shape
+    s = DETECT_MAX_SIDE / max(H, W)
+    if s < 1.0:
+        small = cv2.resize(g, (max(16, round(W * s)), max(16, round(H * s))), interpolation=cv2.INTER_AREA)
+        ok, c = cv2.findChessboardCorners(small, pattern, flags=_CLASSIC_FLAGS)
+        if ok:
+            c = c.reshape(-1, 2) * np.array([W / small.shape[1], H / small.shape[0]], dtype=np.float32)
+            c += 0.5 * (np.array([W / small.shape[1], H / small.shape[0]], dtype=np.float32) - 1)  # pixel centres
+            return _subpix(g, c, pattern), "findChessboardCorners (reduced) + cornerSubPix"
+    ok, c = cv2.findChessboardCorners(g, pattern, flags=_CLASSIC_FLAGS)
+    if ok:
+        return _subpix(g, c, pattern), "findChessboardCorners + cornerSubPix"
+    for flags, what in ((0, "findChessboardCornersSB"),
+                        (cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY, "findChessboardCornersSB (exhaustive)")):
+        ok, c = cv2.findChessboardCornersSB(g, pattern, flags=flags)
+        if ok:
+            return c, what
+    return None, ""
+
+
 def find_chessboard(gray: np.ndarray, pattern: tuple[int, int] = (9, 6), name: str = "image") -> Chessboard:
-    """Inner corners of a ``pattern = (cols, rows)`` chessboard with findChessboardCornersSB (module doc).
+    """Inner corners of a ``pattern = (cols, rows)`` chessboard (module doc): OpenCV's classic detector with
+    ``cornerSubPix`` first (fast; it finds boards the sector-based detector misses, e.g. OpenCV's left05), then
+    ``findChessboardCornersSB``.
 
     ``gray``: (H, W) grey or (H, W, 3) RGB image, 0..255. Raises :class:`FeatureError` when no board of that
     pattern is found, :class:`InputError` for a malformed image or pattern.
@@ -67,17 +113,16 @@ def find_chessboard(gray: np.ndarray, pattern: tuple[int, int] = (9, 6), name: s
         g = cv2.cvtColor(np.clip(g[..., :3], 0, 255).astype(np.uint8), cv2.COLOR_RGB2GRAY)
     if g.ndim != 2 or min(g.shape) < 16:
         raise InputError(f"{name}: expected an (H, W) grey or (H, W, 3) colour image, got shape {list(g.shape)}")
-    g = np.clip(g, 0, 255).astype(np.uint8)
-    for flags in (0, cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY):
-        ok, c = cv2.findChessboardCornersSB(g, pattern, flags=flags)
-        if ok:
-            break
-    else:
-        raise FeatureError(f"{name}: findChessboardCornersSB found no {pattern[0]}x{pattern[1]} chessboard")
+    if g.dtype != np.uint8:
+        g = np.clip(g, 0, 255).astype(np.uint8)
+    c, detector = _detect(g, pattern)
+    if c is None:
+        raise FeatureError(f"{name}: neither findChessboardCorners nor findChessboardCornersSB found a "
+                           f"{pattern[0]}x{pattern[1]} chessboard")
     grid = c.reshape(pattern[1], pattern[0], 2).astype(float)
     if grid[0, 0].sum() > grid[-1, -1].sum():
         grid = grid[::-1, ::-1].copy()
-    return Chessboard(grid=grid, flags=int(flags), pattern=pattern)
+    return Chessboard(grid=grid, detector=detector, pattern=pattern)
 
 
 def grid_lines(grid: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:

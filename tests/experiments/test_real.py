@@ -147,7 +147,7 @@ def test_photographs_against_opencv(photos):
     assert all(f.rectangle is not None for f in card.features) and card.calibration.used == list(range(7))
     for res, tol_f, tol_p in ((chess, 2.0, 6.0), (card, 2.0, 8.0)):
         cal = res.calibration
-        assert cal.refined is not None and cal.rejected == []
+        assert cal.converged and cal.rejected == []
         e = errors_vs(cal.K, ref["K"])
         assert abs(e["kx_err_pct"]) < tol_f and abs(e["ky_err_pct"]) < tol_f, e
         assert abs(e["u0_err_px"]) < tol_p and abs(e["v0_err_px"]) < tol_p, e
@@ -174,12 +174,12 @@ def test_the_study_on_a_set_of_photographs_counts_that_set():
     and the card calibration's errors are those of its own OpenCV reference row."""
     from study.experiments.real_study import real_calibration_study
 
-    names = SUBSET[:4] + ["left05"] + SUBSET[4:]  # left05: OpenCV finds no chessboard in it
+    names = SUBSET[:4] + ["left05"] + SUBSET[4:]  # left05: only the classic detector finds its chessboard
     out = real_calibration_study(None, names=names, source="a subset")
     v, calib = out["values"], out["calibration"]
     assert v["photos"]["value"] == 8 and "left01..left03, left06, left05, left08, left12, left14 (a subset)" in \
         v["photos"]["note"]
-    assert v["chessboard_found"]["value"] == 7 and v["card_found"]["value"] == 8
+    assert v["chessboard_found"]["value"] == 8 and v["card_found"]["value"] == 8
     assert set(calib.views_total) == {8} and len(out["detection"]) == 8
     card = calib[(calib.image_set == "card") & (calib.method == "plumb-line k1 k2") & (calib.stage == "refinement")]
     assert card.views_used.iloc[0] == 8 and v["card_views_used_frac"]["value"] == 1.0
