@@ -50,6 +50,8 @@ HELDOUT_PHOTOS = [f"right{i:02d}" for i in range(1, 15) if i != 10]
 REAL_METHODS = ("no distortion", "plumb-line k1", "plumb-line k1 k2", "diagnostic: OpenCV's distortion")
 #: OpenCV flags of the two references: its default model (k1 k2 p1 p2 k3) and k1 k2 only.
 OPENCV_MODELS = {"k1k2p1p2k3": 0, "k1k2": cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST}
+#: The chessboard's calibration of ``study calibrate-images``: the joint fit on every corner, model by BIC.
+JOINT_METHOD = "joint fit on every corner, distortion model by BIC"
 
 
 def image_dir() -> Path:
@@ -80,10 +82,11 @@ def opencv_reference(features: Sequence[ImageFeatures], image_size: tuple[int, i
         raise InputError(f"opencv_reference: {len(fs)} chessboards found, OpenCV needs at least 3")
     O = [f.board.object_points.astype(np.float32) for f in fs]
     Ip = [f.board.image_points.astype(np.float32) for f in fs]
-    rms, K, dist, rvecs, _, sd, _, _ = cv2.calibrateCameraExtended(O, Ip, tuple(image_size), None, None, flags=flags)
+    rms, K, dist, rvecs, _, sd, _, pve = cv2.calibrateCameraExtended(O, Ip, tuple(image_size), None, None, flags=flags)
     return {"K": [float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])],
             "sd": [float(x) for x in np.ravel(sd)[:4]], "dist": [float(x) for x in np.ravel(dist)[:5]],
             "rms_px": float(rms), "names": [f.name for f in fs],
+            "per_view_rms_px": {f.name: float(e) for f, e in zip(fs, np.ravel(pve))},
             "R": {f.name: cv2.Rodrigues(rv)[0] for f, rv in zip(fs, rvecs)}}
 
 
@@ -119,10 +122,36 @@ def detect_photos(directory: str | Path | None = None, names: Sequence[str] = PH
 
 
 def calibrate_features(features: Sequence[ImageFeatures], image_size: tuple[int, int],
-                       distortion: str | Distortion = "k1k2") -> RealCalibration:
-    """Model 4 with the refinement on the views of ``features`` (view index = photograph index)."""
+                       distortion: str | Distortion = "k1k2", joint: bool = False) -> RealCalibration:
+    """Model 4 with the refinement on the views of ``features`` (view index = photograph index); ``joint``: the
+    chessboard's joint fit on every corner (what ``study calibrate-images --target chessboard`` runs)."""
     views, excluded = features_to_views(features)
-    return self_calibrate(views, image_size, model=4, distortion=distortion, excluded=excluded)
+    boards = [f.board.grid if f.board is not None else None for f in features] if joint else None
+    return self_calibrate(views, image_size, model=4, distortion=distortion, excluded=excluded, boards=boards)
+
+
+def opencv_pipeline(directory: str | Path | None, names: Sequence[str], pattern: tuple[int, int] = (9, 6)) -> dict:
+    """OpenCV's own calibration as its sample runs it: ``findChessboardCorners`` + ``cornerSubPix`` (11 x 11) +
+    ``calibrateCamera`` (k1 k2 p1 p2 k3) on the photographs; ``{"K", "dist", "rms_px", "names"}``."""
+    d = Path(directory) if directory is not None else image_dir()
+    O, Ip, used, size = [], [], [], None
+    obj = np.zeros((pattern[0] * pattern[1], 3), np.float32)
+    obj[:, :2] = np.mgrid[0:pattern[0], 0:pattern[1]].T.reshape(-1, 2)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 0.001)
+    for n in names:
+        g = read_photo(d / f"{n}.jpg")
+        g = g if g.ndim == 2 else cv2.cvtColor(g, cv2.COLOR_RGB2GRAY)
+        size = (g.shape[1], g.shape[0])
+        ok, c = cv2.findChessboardCorners(g, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        if ok:
+            O.append(obj)
+            Ip.append(cv2.cornerSubPix(g, c, (11, 11), (-1, -1), crit))
+            used.append(n)
+    if len(O) < 3:
+        raise InputError(f"opencv_pipeline: {len(O)} chessboards found, OpenCV needs at least 3")
+    rms, K, dist, *_ = cv2.calibrateCamera(O, Ip, size, None, None)
+    return {"K": [float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])],
+            "dist": [float(x) for x in np.ravel(dist)[:5]], "rms_px": float(rms), "names": used}
 
 
 def _rows(image_set: str, method: str, cal: RealCalibration, ref: dict, n_total: int) -> list[dict]:
@@ -130,6 +159,8 @@ def _rows(image_set: str, method: str, cal: RealCalibration, ref: dict, n_total:
     stages = [("closed form", cal.closed_form.array, len(cal.closed_form.views_used))]
     if cal.refined is not None:
         stages.append(("refinement", cal.refined.intrinsics.array, len(cal.used)))
+    if cal.board is not None:
+        stages.append(("joint fit", cal.board.intrinsics.array, len(cal.used)))
     for stage, K, n_used in stages:
         e = errors_vs(K, ref["K"])
         row = {"image_set": image_set, "method": method, "stage": stage, "views_used": n_used, "views_total": n_total,
@@ -138,6 +169,15 @@ def _rows(image_set: str, method: str, cal: RealCalibration, ref: dict, n_total:
                "rejected": "; ".join(f"{cal.names[i]}: {r}" for i, r in cal.rejected)}
         if stage == "refinement":
             row.update({f"sd_{k}": cal.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")})
+        if stage == "joint fit":
+            b = cal.board
+            ratio = [b.per_view_rms_px[j] / ref["per_view_rms_px"][cal.names[i]] for j, i in enumerate(cal.used)
+                     if cal.names[i] in ref["per_view_rms_px"]]
+            row.update({f"sd_{k}": b.stderr[k] for k in ("kx", "ky", "u0", "v0")})
+            row.update({"rms_px": b.rms_px, "distortion_model": b.terms, "p1": b.distortion[2], "p2": b.distortion[3],
+                        "k3": b.distortion[4], "view_rms_ratio_min": min(ratio), "view_rms_ratio_max": max(ratio),
+                        "outside_ci95": ", ".join(k for j, k in enumerate(("kx", "ky", "u0", "v0"))
+                                                  if not b.ci95[k][0] <= ref["K"][j] <= b.ci95[k][1])})
         out.append(row)
     return out
 
@@ -180,6 +220,7 @@ def real_calibration_study(directory: str | Path | None = None, engine: Engine |
                              ("diagnostic: OpenCV's distortion", cv_map)):
             if method in methods:
                 runs[image_set, method] = calibrate_features(feats, size, dist)
+    runs["chessboard", JOINT_METHOD] = calibrate_features(boards, size, "auto", joint=True)
     chess_views = features_to_views(boards)[0]
     rows = []
     for key, r in refs.items():
@@ -189,6 +230,12 @@ def real_calibration_study(directory: str | Path | None = None, engine: Engine |
                      "kx": r["K"][0], "ky": r["K"][1], "u0": r["K"][2], "v0": r["K"][3], **e,
                      "k1": r["dist"][0], "k2": r["dist"][1], "rejected": "",
                      **{f"sd_{k}": s for k, s in zip(("kx", "ky", "u0", "v0"), r["sd"])}, "rms_px": r["rms_px"]})
+    pipe = opencv_pipeline(directory, photos)
+    e = errors_vs(pipe["K"], ref["K"])
+    rows.append({"image_set": "chessboard", "method": "OpenCV's pipeline: findChessboardCorners, cornerSubPix 11x11, "
+                 "calibrateCamera", "stage": "reference", "views_used": len(pipe["names"]), "views_total": len(photos),
+                 "kx": pipe["K"][0], "ky": pipe["K"][1], "u0": pipe["K"][2], "v0": pipe["K"][3], **e,
+                 "k1": pipe["dist"][0], "k2": pipe["dist"][1], "rejected": "", "rms_px": pipe["rms_px"]})
     for (image_set, method), cal in runs.items():
         rows += _rows(image_set, method, cal, ref, len(photos))
     calib = pd.DataFrame(rows)
@@ -270,7 +317,20 @@ def _values(calib: pd.DataFrame, det: pd.DataFrame, rot: pd.DataFrame, names: Se
     n = len(names)
     v: dict = {"photos": {"value": n, "note": f"OpenCV's chessboard photographs {_runs(names)} ({source})"},
                "card_found": {"value": int(det.card_found.sum()), "note": "white card found (no pattern used)"},
-               "chessboard_found": {"value": int(det.chessboard_found.sum()), "note": "findChessboardCornersSB"}}
+               "chessboard_found": {"value": int(det.chessboard_found.sum()),
+                                    "note": "findChessboardCorners + cornerSubPix, findChessboardCornersSB as fallback"}}
+    j = calib[(calib.method == JOINT_METHOD) & (calib.stage == "joint fit")]
+    if len(j):
+        j = j.iloc[0]
+        for q in ("kx_err_pct", "ky_err_pct", "u0_err_px", "v0_err_px", "rms_px", "view_rms_ratio_min",
+                  "view_rms_ratio_max"):
+            v[f"chess_joint_{q}"] = {"value": float(j[q]), "note": f"chessboard, {JOINT_METHOD}"}
+        v["chess_joint_max_f_err_pct"] = {"value": float(max(abs(j.kx_err_pct), abs(j.ky_err_pct))),
+                                          "note": f"chessboard, {JOINT_METHOD}: max |kx|, |ky| error vs OpenCV"}
+        v["chess_joint_max_pp_err_px"] = {"value": float(max(abs(j.u0_err_px), abs(j.v0_err_px))),
+                                          "note": f"chessboard, {JOINT_METHOD}: max |u0|, |v0| error vs OpenCV"}
+        v["chess_joint_views_used"] = {"value": int(j.views_used), "note": f"chessboard, {JOINT_METHOD}"}
+        v["chess_joint_model"] = {"value": str(j.distortion_model), "note": "distortion model chosen by BIC"}
     for image_set, tag in (("card", "card"), ("chessboard", "chess")):
         for method, mtag in (("plumb-line k1 k2", "k1k2"), ("no distortion", "raw")):
             for stage, stag in (("closed form", "cf"), ("refinement", "ref")):
