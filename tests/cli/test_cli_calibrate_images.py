@@ -77,7 +77,19 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     assert not any("not used" in w or "did not run" in w for w in r["warnings"]), r["warnings"]
     assert abs(r["distortion"][0] - DIST[0]) < 0.03 and np.allclose(r["K"], [[K[0], 0, K[2]], [0, K[1], K[3]], [0, 0, 1]])
     assert set(r["per_view_rms_px"]) == {b.name for b in boards} and r["rms_reprojection_px"] < 0.5
-    assert set(r["stderr"]) == {"kx", "ky", "u0", "v0"} and r["refinement"] == "converged"
+    assert set(r["stderr"]) >= {"kx", "ky", "u0", "v0", "k1"} and r["refinement"] == "converged"
+    assert set(r["stderr"]) - {"kx", "ky", "u0", "v0"} == set(r["distortion_model"]["chosen"][i:i + 2]
+                                                            for i in range(0, len(r["distortion_model"]["chosen"]), 2))
+    assert "Bayesian information criterion" in r["distortion_model"]["why"]
+    # poses: the truth's (x_c = R x_w + t, t in squares), per view with its RMS on the 54 corners
+    truth = poses(7, 11, ([-4.5, -3.0, 10.5], [-3.5, -2.0, 12.5]))
+    assert [v["image"] for v in r["views"]] == [b.name for b in boards] and r["t_unit"] == "squares"
+    for v, (R, t) in zip(r["views"], truth):
+        # the detector's grid[0, 0] is the board corner nearest the image's top left: compare the origin-free parts
+        Rv = np.array(v["R"])
+        assert np.degrees(np.arccos(np.clip(abs(Rv[:, 2] @ R[:, 2]), -1, 1))) < 1.0  # the board's normal
+        assert v["rms_px"] == pytest.approx(r["per_view_rms_px"][v["image"]])
+    assert strict((out / "poses.json").read_text())["views"] == r["views"]
     fs = cv2.FileStorage(str(out / "camera.yml"), cv2.FILE_STORAGE_READ)
     assert np.allclose(fs.getNode("camera_matrix").mat(), r["K"])
     assert np.allclose(fs.getNode("distortion_coefficients").mat().ravel(), r["distortion"])
@@ -85,6 +97,7 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     fs.release()
     files = sorted(os.listdir(out))
     assert files == sorted(r["outputs"]["files"]) and len([f for f in files if f.startswith("overlay_")]) == 7
+    assert "poses.json" in files
     assert cv2.imread(str(out / "residuals.png")) is not None
     assert cv2.imread(str(out / "overlay_01_board0.png")).shape == (480, 640, 3)
 

@@ -129,7 +129,7 @@ def test_chessboard_corners_lines_and_printed_border():
     c, _, rms = refit(border, cv_undistorter(KB, DB))
     err = np.min(np.linalg.norm(c[:, None] - ideal[None], axis=-1), axis=1)
     assert np.all(rms < 0.2) and np.max(err) < 0.3
-    with pytest.raises(FeatureError, match="no 9x6 chessboard"):
+    with pytest.raises(FeatureError, match="found a 9x6 chessboard"):
         find_chessboard(np.full((120, 160), 128, np.uint8), (9, 6), name="flat.png")
     with pytest.raises(InputError, match="pattern"):
         find_chessboard(img, (2, 6))
