@@ -10,3 +10,12 @@ BENCH += results/bench/detection.csv
 results/bench/detection.csv: $(call py,scripts/bench_detection.py)
 	@echo "bench: detection vs OpenCV pipelines"
 	@OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 nice $(PY) scripts/bench_detection.py
+
+#   results/bench/photos.csv      study calibrate-images on OpenCV's 14 chessboard photographs (chessboard and card
+#                                 targets) vs OpenCV's findChessboardCorners + cornerSubPix + calibrateCamera on the
+#                                 same files, in process and as whole processes (~30 s)
+BENCH += results/bench/photos.csv
+
+results/bench/photos.csv: $(call py,scripts/bench_photos.py)
+	@echo "bench: calibrate-images on photographs vs OpenCV's pipeline"
+	@OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 nice $(PY) scripts/bench_photos.py

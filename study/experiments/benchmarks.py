@@ -10,6 +10,11 @@ against the analytic truth on the same inputs.
   coarse contour quad, a length-weighted total-least-squares line per side, corners as intersections).
 * The refinement's peer (``cv2.calibrateCamera`` on the same views, the metric rectangle given) is measured by
   scripts/bench_calibration.py (results/bench/calibration.csv).
+* :func:`photo_benchmark`: ``calibrate_images`` on OpenCV's 14 chessboard photographs (files read, the chessboard
+  target, and the card's edges) against OpenCV's own pipeline on the same files (``imread``,
+  ``findChessboardCorners`` + ``cornerSubPix`` + ``calibrateCamera``, k1 k2 p1 p2 k3), in process and as whole
+  processes (``study calibrate-images`` against a Python process running the OpenCV pipeline; CPU time of the
+  child processes, interpreter start-up and imports included).
 
 The peers do not order corners: their error is taken after the best of the 24 assignments to the true corners;
 this package's detector is scored in its own P1..P4 order.
@@ -171,4 +176,96 @@ def detection_benchmark(passes: int = 5, calib_spec: str = "scenes/calibration_c
     return df
 
 
-__all__ = ["corner_views", "cv_contour", "cv_lsd", "detection_benchmark"]
+_CV_PIPELINE = """
+import sys, cv2, numpy as np
+cv2.setNumThreads(1)
+obj = np.zeros((54, 3), np.float32); obj[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2)
+O, I, size = [], [], None
+for f in sys.argv[1:]:
+    g = cv2.imread(f, cv2.IMREAD_GRAYSCALE); size = g.shape[::-1]
+    ok, c = cv2.findChessboardCorners(g, (9, 6), flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    if ok:
+        O.append(obj); I.append(cv2.cornerSubPix(g, c, (11, 11), (-1, -1), (3, 30, 0.001)))
+print(cv2.calibrateCamera(O, I, size, None, None)[0])
+"""
+
+
+def opencv_photo_pipeline(paths) -> np.ndarray:
+    """OpenCV's calibration sample on image files: (k1 k2 p1 p2 k3 model) ``[kx, ky, u0, v0]``."""
+    obj = np.zeros((54, 3), np.float32)
+    obj[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2)
+    O, Ip, size = [], [], None
+    for f in paths:
+        g = cv2.imread(str(f), cv2.IMREAD_GRAYSCALE)
+        size = g.shape[::-1]
+        ok, c = cv2.findChessboardCorners(g, (9, 6), flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        if ok:
+            O.append(obj)
+            Ip.append(cv2.cornerSubPix(g, c, (11, 11), (-1, -1), (3, 30, 0.001)))
+    K = cv2.calibrateCamera(O, Ip, size, None, None)[1]
+    return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]])
+
+
+def photo_benchmark(passes: int = 5, process_passes: int = 3, directory=None) -> pd.DataFrame:
+    """CPU seconds of this package's calibration of photographs and of OpenCV's pipeline on the same 14 files
+    (module doc), interleaved pass by pass, one thread. One row per method: the best and the median pass (CPU
+    s), ``speed_vs_opencv`` (OpenCV's best / this method's best: 1 = as fast, above 1 faster) and the answer's
+    ``kx``, ``u0`` (a check that the timed runs did the work)."""
+    import resource
+    import subprocess
+    import sys
+
+    from study.experiments.real import calibrate_images
+    from study.experiments.real_study import PHOTOS, image_dir
+    from study.world.photo import read_photo
+
+    cv2.setNumThreads(1)
+    d = image_dir() if directory is None else directory
+    paths = [str(d / f"{n}.jpg") for n in PHOTOS]
+
+    def ours(target):
+        def run():
+            imgs = [read_photo(p) for p in paths]
+            return calibrate_images(imgs, PHOTOS, target).calibration.K
+        return run
+
+    def proc(cmd):
+        def run():
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": "1"})
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            return (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+        return run
+
+    inproc = {"OpenCV pipeline (in process)": lambda: opencv_photo_pipeline(paths),
+              "study chessboard (in process)": ours("chessboard"),
+              "study card edges (in process)": ours("rectangle")}
+    procs = {"OpenCV pipeline (python process)": proc([sys.executable, "-c", _CV_PIPELINE, *paths]),
+             "study calibrate-images --target chessboard (process)": proc(
+                 [sys.executable, "-m", "study", "calibrate-images", *paths, "--target", "chessboard"])}
+    cpu = {m: [] for m in list(inproc) + list(procs)}
+    K = {}
+    for k in range(max(passes, 1)):
+        for m, fn in inproc.items():
+            c0 = time.process_time()
+            K[m] = fn()
+            cpu[m].append(time.process_time() - c0)
+        if k < process_passes:
+            for m, fn in procs.items():
+                cpu[m].append(fn())
+    rows = []
+    for m, ts in cpu.items():
+        rows.append({"method": m, "photos": len(paths), "passes": len(ts), "cpu_s_best": min(ts),
+                     "cpu_s_median": float(np.median(ts)),
+                     "kx": float(K[m][0]) if m in K else np.nan, "u0": float(K[m][2]) if m in K else np.nan})
+    df = pd.DataFrame(rows)
+    ref_in = df[df.method == "OpenCV pipeline (in process)"].cpu_s_best.iloc[0]
+    ref_pr = df[df.method == "OpenCV pipeline (python process)"].cpu_s_best.iloc[0]
+    df["speed_vs_opencv"] = [(ref_pr if "process)" in m and "in process" not in m else ref_in) / t
+                             for m, t in zip(df.method, df.cpu_s_best)]
+    df["threads"] = os.environ.get("OMP_NUM_THREADS", "")
+    df["load_avg_1min"] = round(os.getloadavg()[0], 2)
+    return df
+
+
+__all__ = ["corner_views", "cv_contour", "cv_lsd", "detection_benchmark", "opencv_photo_pipeline", "photo_benchmark"]

@@ -488,6 +488,8 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     rejected: list[tuple[int, str]] = [(int(i), str(r)) for i, r in excluded]
     dropped: list[tuple[int, int, str]] = []
     plumb = None
+    if refine and boards is not None:
+        return _board_self_calibrate(views, boards, (W, H), model, distortion, pp, rejected, dropped, square_size)
     if isinstance(distortion, Distortion):
         dist = distortion
     elif distortion == "none":
@@ -532,9 +534,6 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     corners_c = corners.copy()
     corners_c[screened] = consistent_labels(corners[screened], cal.array)[0]
     ref, note, rms = None, "not run (refine=False)", {}
-    if refine and boards is not None:
-        return _board_calibration(views, boards, image_size, model, cal, cf_used, screened, rejected, dropped, dist,
-                                  distortion, plumb, scr, geometry, cf_rejected, square_size, pp)
     if refine:
         screened = _aspect_screen(corners_c, screened, cal.array, rejected)
         # every screened view, also those the closed form could not use (a group of sides parallel in the
@@ -605,6 +604,46 @@ def _board_warnings(choice: DistortionChoice | None, fit: BoardCalibration) -> l
     return warns
 
 
+def _board_self_calibrate(views, boards, image_size, model, distortion, pp, rejected, dropped, square_size
+                          ) -> RealCalibration:
+    """:func:`self_calibrate` with ``boards``: the plumb-line ``k1`` (centre at the image centre: only the
+    start), the closed form (12)-(21) on each board's four outer corners after undistortion, then the joint fit
+    (:func:`_board_calibration`). Every view with a board enters the closed form; the joint fit's residual test
+    rejects the views that disagree."""
+    W, H = image_size
+    skip = {r[0] for r in rejected}
+    plumb = None
+    if isinstance(distortion, Distortion):
+        dist = distortion
+    elif distortion == "none":
+        dist = Distortion.none(image_size)
+    else:
+        lines, owner = _plumb_lines(views, skip)
+        if len(lines) < 2:
+            raise DegenerateGeometryError("views: fewer than two straight curves for the plumb-line estimate")
+        plumb = estimate_plumbline(lines, ((W - 1) / 2, (H - 1) / 2), float(max(W, H)), n_coeffs=1, fit_centre=False)
+        _straightness(views, plumb, owner, rejected, dropped)
+        dist = Distortion(K=plumb.camera, coeffs=plumb.coefficients, source="plumb-line")
+    skip = {r[0] for r in rejected}
+    ok = [i for i in range(len(views)) if i not in skip and boards[i] is not None]
+    need = {1: 1, 3: 3, 4: 4}[model]
+    if len(ok) < need:
+        why = "; ".join(f"{views[i].name}: {r}" for i, r in rejected[:3])
+        raise DegenerateGeometryError(f"only {len(ok)} of {len(views)} views usable, model {model} needs at least "
+                                      f"{need}" + (f" ({why}{' ...' if len(rejected) > 3 else ''})" if why else ""))
+    # P1..P4 of the outermost row and column lines (the order quad_from_groups gives a chessboard view)
+    corners = np.zeros((len(views), 4, 2))
+    for i in ok:
+        g = np.asarray(boards[i], dtype=float)
+        corners[i] = dist.undistort(np.array([g[0, -1], g[0, 0], g[-1, 0], g[-1, -1]]))
+    cal = calibrate(corners[ok], model, principal_point=pp)
+    cf_used = [ok[j] for j in cal.views_used]
+    cf_rejected = [(ok[j], r) for j, r in cal.rejected_views]
+    scr = Screen(used=list(ok), rejected=list(rejected), residual_deg=np.full(len(views), np.nan))
+    return _board_calibration(views, boards, image_size, model, cal, cf_used, ok, rejected, dropped, dist, distortion,
+                              plumb, scr, [None] * len(views), cf_rejected, square_size, pp)
+
+
 def _board_calibration(views, boards, image_size, model, cal, cf_used, screened, rejected, dropped, dist, distortion,
                        plumb, scr, geometry, cf_rejected, square_size, pp) -> RealCalibration:
     """The chessboard's joint maximum-likelihood fit (:func:`self_calibrate` with ``boards``), with the per-view
@@ -654,7 +693,9 @@ def _board_calibration(views, boards, image_size, model, cal, cf_used, screened,
                                dropped_lines=dropped, per_view_rms_px={}, screen_residual_deg=scr.residual_deg,
                                plumb=plumb, closed_form_rejected=cf_rejected, square_size=square_size)
     return RealCalibration(names=[v.name for v in views], image_size=(int(W), int(H)), model=model, closed_form=cal,
-                           refined=None, refine_note="", K=fit.intrinsics.array.copy(), distortion=dist,
+                           refined=None, refine_note="", K=fit.intrinsics.array.copy(),
+                           distortion=Distortion(K=fit.intrinsics.array.copy(), coeffs=fit.distortion.copy(),
+                                                 source=dist.source),
                            coefficients=fit.distortion.copy(), coefficient_fit_px=0.0, geometry=geometry, used=keep,
                            rejected=sorted(rejected), dropped_lines=dropped,
                            per_view_rms_px={i: float(r) for i, r in zip(keep, fit.per_view_rms_px)},

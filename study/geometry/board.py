@@ -132,7 +132,7 @@ def _homography(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     A[:, 0::2, 6], A[:, 0::2, 7], A[:, 0::2, 8] = -u * x, -u * y, -u
     A[:, 1::2, 3], A[:, 1::2, 4], A[:, 1::2, 5] = x, y, 1.0
     A[:, 1::2, 6], A[:, 1::2, 7], A[:, 1::2, 8] = -v * x, -v * y, -v
-    h = np.linalg.svd(A)[2][:, -1].reshape(n, 3, 3)
+    h = np.linalg.svd(A, full_matrices=False)[2][:, -1].reshape(n, 3, 3)
     return np.linalg.inv(Tb) @ h @ Ta
 
 
@@ -160,7 +160,7 @@ def board_poses(image_points: object, object_points: object, K: object, distorti
 def _project(X: np.ndarray, R: np.ndarray, t: np.ndarray, k4: np.ndarray, d: np.ndarray, jac: bool = False):
     """Pixels (n, m, 2) and, with ``jac``, the Jacobians w.r.t. the pose (n, m, 2, 6), k4 (n, m, 2, 4) and the
     distortion (n, m, 2, 5)."""
-    Xc = np.einsum("nij,mj->nmi", R[:, :, :2], X) + t[:, None, :]
+    Xc = X @ np.swapaxes(R[:, :, :2], 1, 2) + t[:, None, :]
     z = Xc[..., 2]
     x, y = Xc[..., 0] / z, Xc[..., 1] / z
     k1, k2, p1, p2, k3 = d
@@ -175,23 +175,18 @@ def _project(X: np.ndarray, R: np.ndarray, t: np.ndarray, k4: np.ndarray, d: np.
     a11 = c + 2.0 * x * x * cp + 2.0 * p1 * y + 6.0 * p2 * x
     a12 = 2.0 * x * y * cp + 2.0 * p1 * x + 2.0 * p2 * y
     a22 = c + 2.0 * y * y * cp + 6.0 * p1 * y + 2.0 * p2 * x
-    # d(u, v)/d x_c = diag(kx, ky) A P, P = [[1/z, 0, -x/z], [0, 1/z, -y/z]]
+    # d(u, v)/d x_c = diag(kx, ky) A P, P = [[1/z, 0, -x/z], [0, 1/z, -y/z]]; d x_c/d w = -[R X]x, so the
+    # rotation columns of each row g are (R X) x g
     iz = 1.0 / z
-    P = np.zeros(x.shape + (2, 3))
-    P[..., 0, 0] = iz
-    P[..., 0, 2] = -x * iz
-    P[..., 1, 1] = iz
-    P[..., 1, 2] = -y * iz
-    A = np.stack([np.stack([a11, a12], -1), np.stack([a12, a22], -1)], -2)
-    G = A @ P
-    G[..., 0, :] *= k4[0]
-    G[..., 1, :] *= k4[1]
-    RX = Xc - t[:, None, :]  # R X
-    S = np.zeros(RX.shape + (3,))  # -[R X]x
-    S[..., 0, 1], S[..., 0, 2] = RX[..., 2], -RX[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = -RX[..., 2], RX[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = RX[..., 1], -RX[..., 0]
-    Jp = np.concatenate([G @ S, G], -1)
+    Jp = np.empty(x.shape + (2, 6))
+    for row, (b1, b2, kk) in enumerate(((a11, a12, k4[0]), (a12, a22, k4[1]))):
+        g0, g1 = kk * b1 * iz, kk * b2 * iz
+        g2 = -(g0 * x + g1 * y)
+        X0, X1, X2 = Xc[..., 0] - t[:, None, 0], Xc[..., 1] - t[:, None, 1], Xc[..., 2] - t[:, None, 2]
+        Jp[..., row, 0] = X1 * g2 - X2 * g1
+        Jp[..., row, 1] = X2 * g0 - X0 * g2
+        Jp[..., row, 2] = X0 * g1 - X1 * g0
+        Jp[..., row, 3], Jp[..., row, 4], Jp[..., row, 5] = g0, g1, g2
     Jk = np.zeros(x.shape + (2, 4))
     Jk[..., 0, 0], Jk[..., 1, 1], Jk[..., 0, 2], Jk[..., 1, 3] = xd, yd, 1.0, 1.0
     Jd = np.zeros(x.shape + (2, 5))
@@ -286,26 +281,29 @@ def refine_board(image_points: object, object_points: object, initial: object, m
         Jg = np.concatenate([Jk @ q, Jd[..., free]], -1).reshape(n, 2 * m, g)
         Jp = Jp.reshape(n, 2 * m, 6)
         rr = r.reshape(n, 2 * m)
-        D = np.einsum("nri,nrj->nij", Jp, Jp)
-        B = np.einsum("nri,nrj->nij", Jp, Jg)
-        C = np.einsum("nri,nrj->ij", Jg, Jg)
-        bp = np.einsum("nri,nr->ni", Jp, rr)
-        bg = np.einsum("nri,nr->i", Jg, rr)
+        JpT = np.swapaxes(Jp, 1, 2)
+        D = JpT @ Jp
+        B = JpT @ Jg
+        Jg2 = Jg.reshape(-1, g)
+        C = Jg2.T @ Jg2
+        bp = (JpT @ rr[:, :, None])[..., 0]
+        bg = Jg2.T @ rr.ravel()
         dD, dC = np.einsum("nii->ni", D), np.diag(C).copy()
         while True:
             Dl = D + lam * dD[:, :, None] * np.eye(6)
             Cl = C + lam * np.diag(dC)
             try:
                 Di = np.linalg.inv(Dl)
-                S = Cl - np.einsum("nji,njk,nkl->il", B, Di, B)
-                rhs = bg - np.einsum("nji,njk,nk->i", B, Di, bp)
+                BtDi = np.swapaxes(B, 1, 2) @ Di
+                S = Cl - np.sum(BtDi @ B, axis=0)
+                rhs = bg - np.sum((BtDi @ bp[:, :, None])[..., 0], axis=0)
                 dg = np.linalg.solve(S, rhs)
             except np.linalg.LinAlgError:
                 lam *= 10.0
                 if lam > 1e12:
                     break
                 continue
-            dp = np.einsum("nij,nj->ni", Di, bp - np.einsum("nij,j->ni", B, dg))
+            dp = (Di @ (bp - B @ dg)[:, :, None])[..., 0]
             dk = q @ dg[:q.shape[1]]
             dd = np.zeros(5)
             dd[free] = dg[q.shape[1]:]
@@ -329,11 +327,11 @@ def refine_board(image_points: object, object_points: object, initial: object, m
     _, _, Jp, Jk, Jd = _project(X, R, t, k4, d, jac=True)
     Jg = np.concatenate([Jk @ q, Jd[..., free]], -1).reshape(n, 2 * m, g)
     Jp = Jp.reshape(n, 2 * m, 6)
-    D = np.einsum("nri,nrj->nij", Jp, Jp)
-    B = np.einsum("nri,nrj->nij", Jp, Jg)
-    C = np.einsum("nri,nrj->ij", Jg, Jg)
+    JpT = np.swapaxes(Jp, 1, 2)
+    B = JpT @ Jg
+    C = Jg.reshape(-1, g).T @ Jg.reshape(-1, g)
     try:
-        S = C - np.einsum("nji,njk,nkl->il", B, np.linalg.inv(D), B)
+        S = C - np.sum(np.swapaxes(B, 1, 2) @ np.linalg.inv(JpT @ Jp) @ B, axis=0)
         sc = np.sqrt(np.maximum(np.diag(S), 1e-300))
         Sn = S / np.outer(sc, sc)
         if np.linalg.cond(Sn) > 1e12:
@@ -388,18 +386,26 @@ def select_distortion(image_points: object, object_points: object, initial: obje
     if not candidates:
         raise InputError("candidates: none given")
     fits: dict[str, BoardCalibration | str] = {}
-    R = t = None
     d0 = as_coefficients(distortion)
-    for c in candidates:
+    prev: BoardCalibration | None = None
+    for c in sorted(candidates, key=lambda c: (len(TERMS[c]) == 0, len(TERMS[c]))):
+        # nested models warm-started from the next smaller one (its K, distortion and poses); "none" from the start
+        free = list(TERMS[c])
         dc = np.zeros(5)
-        dc[list(TERMS[c])] = d0[list(TERMS[c])]
+        if prev is not None and set(TERMS[prev.terms]) <= set(free) and free:
+            k0, dc[list(TERMS[prev.terms])], R, t = prev.intrinsics.array, prev.distortion[list(TERMS[prev.terms])], prev.R, prev.t
+        else:
+            k0, R, t = initial, (prev.R if prev is not None else None), (prev.t if prev is not None else None)
+            dc[free] = d0[free]
         try:
-            fit = refine_board(image_points, object_points, initial, model, terms=c, distortion=dc, R=R, t=t)
+            fit = refine_board(image_points, object_points, k0, model, terms=c, distortion=dc, R=R, t=t)
         except DegenerateGeometryError as exc:
             fits[c] = str(exc)
             continue
         fits[c] = fit
-        R, t = fit.R, fit.t
+        if free:
+            prev = fit
+    fits = {c: fits[c] for c in candidates if c in fits}
     ok = {c: f for c, f in fits.items() if isinstance(f, BoardCalibration)}
     if not ok:
         raise DegenerateGeometryError("distortion: no candidate model could be fitted (" +
