@@ -604,6 +604,12 @@ def _board_warnings(choice: DistortionChoice | None, fit: BoardCalibration) -> l
     return warns
 
 
+def _outer_line(view: LineView, j: int) -> bool:
+    """Is line ``j`` of :attr:`LineView.all_lines` the first or last of its group?"""
+    nx, ny = len(view.lines_x), len(view.lines_y)
+    return j in (0, nx - 1, nx, nx + ny - 1)
+
+
 def _board_self_calibrate(views, boards, image_size, model, distortion, pp, rejected, dropped, square_size
                           ) -> RealCalibration:
     """:func:`self_calibrate` with ``boards``: the plumb-line ``k1`` (centre at the image centre: only the
@@ -621,7 +627,12 @@ def _board_self_calibrate(views, boards, image_size, model, distortion, pp, reje
         lines, owner = _plumb_lines(views, skip)
         if len(lines) < 2:
             raise DegenerateGeometryError("views: fewer than two straight curves for the plumb-line estimate")
-        plumb = estimate_plumbline(lines, ((W - 1) / 2, (H - 1) / 2), float(max(W, H)), n_coeffs=1, fit_centre=False)
+        # the start needs no more than each board's outer rows and columns (the most curved, the longest)
+        outer = [j for j, (i, li) in enumerate(owner) if _outer_line(views[i], li)]
+        if len(outer) >= 2:
+            lines, owner = [lines[j] for j in outer], [owner[j] for j in outer]
+        plumb = estimate_plumbline(lines, ((W - 1) / 2, (H - 1) / 2), float(max(W, H)), n_coeffs=1, fit_centre=False,
+                                   reject=False)
         _straightness(views, plumb, owner, rejected, dropped)
         dist = Distortion(K=plumb.camera, coeffs=plumb.coefficients, source="plumb-line")
     skip = {r[0] for r in rejected}
