@@ -122,8 +122,9 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
                         help="one progress line per image on stderr (default: when stderr is a terminal)")
 
 
-def _read_known(path: str):
-    """(K (4,), coefficients (5,)) from an OpenCV calibration file."""
+def _read_known(path: str, flag: str = "--known-distortion", size: bool = False):
+    """(K (4,), coefficients (5,)) from an OpenCV calibration file; with ``size`` also its (image_width,
+    image_height) or None when the file has none. Errors name ``flag``."""
     import os
 
     import cv2
@@ -132,8 +133,8 @@ def _read_known(path: str):
     from study.errors import InputError
 
     if not os.path.isfile(path):
-        raise InputError(f"--known-distortion {path}: no such file")
-    bad = InputError(f"--known-distortion {path}: not an OpenCV calibration file (YAML, XML or JSON with "
+        raise InputError(f"{flag} {path}: no such file")
+    bad = InputError(f"{flag} {path}: not an OpenCV calibration file (YAML, XML or JSON with "
                      "camera_matrix and distortion_coefficients)")
     try:  # OpenCV logs its parse errors on stderr itself: silence it, the one-line error says it
         cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
@@ -145,18 +146,22 @@ def _read_known(path: str):
             raise bad
         K = fs.getNode("camera_matrix").mat()
         d = fs.getNode("distortion_coefficients").mat()
+        wh = (fs.getNode("image_width").real(), fs.getNode("image_height").real())
         fs.release()
     except (cv2.error, SystemError):
         raise bad from None
     if K is None or np.shape(K) != (3, 3) or not np.all(np.isfinite(K)) or not (K[0, 0] > 0 and K[1, 1] > 0):
-        raise InputError(f"--known-distortion {path}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
+        raise InputError(f"{flag} {path}: 'camera_matrix' must be a finite 3x3 matrix with fx, fy > 0")
     if d is None or np.size(d) not in (4, 5, 8, 12, 14) or not np.all(np.isfinite(d)):
-        raise InputError(f"--known-distortion {path}: 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 finite numbers")
+        raise InputError(f"{flag} {path}: 'distortion_coefficients' must hold 4, 5, 8, 12 or 14 finite numbers")
     d = np.ravel(d).astype(float)
     if np.size(d) > 5 and np.any(d[5:] != 0):
-        raise InputError(f"--known-distortion {path}: only k1, k2, p1, p2, k3 are modelled (rational and prism terms must be 0)")
+        raise InputError(f"{flag} {path}: only k1, k2, p1, p2, k3 are modelled (rational and prism terms must be 0)")
     d = np.concatenate([d[:5], np.zeros(max(0, 5 - d.size))])
-    return np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]], dtype=float), d
+    k4 = np.array([K[0, 0], K[1, 1], K[0, 2], K[1, 2]], dtype=float)
+    if size:
+        return k4, d, (tuple(int(x) for x in wh) if all(x > 0 for x in wh) else None)
+    return k4, d
 
 
 def _check_options(args: argparse.Namespace) -> None:

@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "calibrate": ("study.cli.calibrate", "self-calibrate intrinsics from rectangle views (Sec. III)"),
     "calibrate-images": ("study.cli.calibrate_images",
                          "self-calibrate intrinsics and lens distortion from photographs of a rectangle or chessboard"),
+    "undistort": ("study.cli.undistort", "remove the lens distortion of a calibration (camera.yml) from photographs"),
     "camera-pose": ("study.cli.pose", "camera rotations relative to a rectangle and between two cameras (Sec. IV-A)"),
     "line-pose": ("study.cli.pose", "line directions from two cameras without point correspondences (Sec. IV-B)"),
     "render-views": ("study.cli.render", "render rectangle views with exact ground truth"),
