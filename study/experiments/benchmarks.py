@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import itertools
 import os
+import resource
+import subprocess
+import sys
 import time
 from typing import Callable
 
@@ -31,9 +34,12 @@ import numpy as np
 import pandas as pd
 
 from study.errors import StudyError
+from study.experiments.real import calibrate_images
+from study.experiments.real_study import PHOTOS, image_dir
 from study.experiments.render import calibration_views, render_quads, square_pixel
 from study.geometry.camera import project_world, rectangle_corners
 from study.world.features import detect_rectangle
+from study.world.photo import read_photo
 from study.world.primitives import Quad
 from study.world.render import Renderer
 from study.world.specs import load_spec
@@ -211,14 +217,6 @@ def photo_benchmark(passes: int = 5, process_passes: int = 3, directory=None) ->
     (module doc), interleaved pass by pass, one thread. One row per method: the best and the median pass (CPU
     s), ``speed_vs_opencv`` (OpenCV's best / this method's best: 1 = as fast, above 1 faster) and the answer's
     ``kx``, ``u0`` (a check that the timed runs did the work)."""
-    import resource
-    import subprocess
-    import sys
-
-    from study.experiments.real import calibrate_images
-    from study.experiments.real_study import PHOTOS, image_dir
-    from study.world.photo import read_photo
-
     cv2.setNumThreads(1)
     d = image_dir() if directory is None else directory
     paths = [str(d / f"{n}.jpg") for n in PHOTOS]
