@@ -88,5 +88,9 @@ def bilinear(f: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     fu, fv = u - i0, v - j0
     extra = (1,) * (f.ndim - 2)
     fu, fv = fu.reshape(fu.shape + extra), fv.reshape(fv.shape + extra)
-    return ((1 - fu) * (1 - fv) * f[j0, i0] + fu * (1 - fv) * f[j0, i0 + 1]
-            + (1 - fu) * fv * f[j0 + 1, i0] + fu * fv * f[j0 + 1, i0 + 1])
+    # gathers from the flattened image (np.take on one axis: several times faster than 2-D fancy indexing,
+    # the same values)
+    flat = np.asarray(f).reshape((H * W,) + f.shape[2:])
+    k = j0 * W + i0
+    return ((1 - fu) * (1 - fv) * np.take(flat, k, axis=0) + fu * (1 - fv) * np.take(flat, k + 1, axis=0)
+            + (1 - fu) * fv * np.take(flat, k + W, axis=0) + fu * fv * np.take(flat, k + W + 1, axis=0))
