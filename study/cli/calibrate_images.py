@@ -205,6 +205,19 @@ def _write_camera_yml(path, K, coeffs, size, rms) -> None:
     atomic_write(path, _w)
 
 
+def _refused_overlays(out_dir, images, names, feats, why: str) -> None:
+    """Overlays of a refused run: each image with what its detector found (or why nothing) and the refusal."""
+    from study.output.real_figures import caption, overlay
+    from study.world.images import write_png
+
+    for i, (img, f) in enumerate(zip(images, feats)):
+        rgb = overlay(img, f, None, i)
+        seen = f.error or ("chessboard found" if f.board is not None else "rectangle found" if f.rectangle is not None
+                           else "nothing found")
+        caption(rgb, f"{names[i]}: {seen}. Calibration refused: {why}", (255, 0, 0))
+        write_png(out_dir / f"overlay_{i + 1:02d}_{names[i].rsplit('.', 1)[0]}.png", rgb)
+
+
 def run(args: argparse.Namespace) -> int:
     from study.cli.checks import emit, output_dir
     from study.errors import InputError
@@ -235,10 +248,18 @@ def run(args: argparse.Namespace) -> int:
 
     pattern = args.pattern or (9, 6)
     color = None if args.color is None else tuple(255.0 * c for c in args.color)
-    res = calibrate_images(images, names, args.target, pattern=pattern, model=args.model,
-                           distortion=known if known is not None else args.distortion,
-                           principal_point=args.principal_point, refine=not args.no_refine,
-                           polarity=args.polarity, color=color, square_size=args.square_size, progress=progress)
+    from study.errors import StudyError
+
+    try:
+        res = calibrate_images(images, names, args.target, pattern=pattern, model=args.model,
+                               distortion=known if known is not None else args.distortion,
+                               principal_point=args.principal_point, refine=not args.no_refine,
+                               polarity=args.polarity, color=color, square_size=args.square_size, progress=progress)
+    except StudyError as exc:
+        feats = getattr(exc, "features", None)
+        if out_dir is not None and feats is not None:  # the user sees what was found and why it was refused
+            _refused_overlays(out_dir, images, names, feats, str(exc))
+        raise
     cal = res.calibration
     K = cal.K
     cf = cal.closed_form

@@ -815,6 +815,10 @@ def calibrate_images(images: Sequence[np.ndarray], names: Sequence[str], target:
     if distortion is None:
         distortion = "auto" if target == "chessboard" else "k1k2"
     boards = [f.board.grid if f.board is not None else None for f in feats] if target == "chessboard" else None
-    cal = self_calibrate(views, size, model=model, distortion=distortion, principal_point=principal_point,
-                         refine=refine, excluded=excluded, boards=boards, square_size=square_size)
+    try:
+        cal = self_calibrate(views, size, model=model, distortion=distortion, principal_point=principal_point,
+                             refine=refine, excluded=excluded, boards=boards, square_size=square_size)
+    except StudyError as exc:  # a refused run: what the detectors saw goes with the reason (overlays)
+        exc.features = feats
+        raise
     return ImageCalibration(features=feats, calibration=cal)

@@ -139,6 +139,12 @@ def overlay(image: np.ndarray, features: ImageFeatures, cal: RealCalibration | N
                     cv2.circle(rgb, (int(round(q[0])), int(round(q[1]))), 1, _ORANGE, -1)
         for q in features.board.image_points:
             cv2.circle(rgb, (int(round(q[0])), int(round(q[1]))), 3, _GREEN, 1, cv2.LINE_AA)
+    if cal is not None and cal.board is not None and used:  # the joint fit's reprojected corners, blue crosses
+        j = cal.used.index(index)
+        proj = features.board.image_points - cal.board.residuals[j]
+        for q in proj:
+            c = (int(round(q[0])), int(round(q[1])))
+            cv2.drawMarker(rgb, c, _BLUE, cv2.MARKER_CROSS, 5, 1, cv2.LINE_AA)
     geo = cal.geometry[index] if cal is not None and index < len(cal.geometry) else None
     if geo is not None:
         view = features.view()
@@ -153,12 +159,27 @@ def overlay(image: np.ndarray, features: ImageFeatures, cal: RealCalibration | N
                 cv2.putText(rgb, f"P{k + 1}", (int(np.clip(c[0], 5, W - 30)), int(np.clip(c[1], 15, H - 5))),
                             cv2.FONT_HERSHEY_SIMPLEX, 0.45, _ORANGE, 1, cv2.LINE_AA)
     status = "used" if used else ("rejected: " + reason if reason else "not used")
+    if used and index in (cal.per_view_rms_px if cal is not None else {}):
+        status += f" (reprojection RMS {cal.per_view_rms_px[index]:.2f} px)"
     cv2.rectangle(rgb, (0, 0), (W - 1, H - 1), _GREEN if used else _RED, 3)
-    lines_txt = textwrap.wrap(f"{features.name}: {status}", width=max(20, W // 9))[:4]
-    for k, t in enumerate(lines_txt):
-        cv2.putText(rgb, t, (8, 20 + 17 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(rgb, t, (8, 20 + 17 * k), cv2.FONT_HERSHEY_SIMPLEX, 0.45, _GREEN if used else _RED, 1, cv2.LINE_AA)
+    caption(rgb, f"{features.name}: {status}", _GREEN if used else _RED)
     return rgb
+
+
+def caption(rgb: np.ndarray, text: str, color, refused: str = "") -> None:
+    """Write ``text`` (wrapped, at most 6 lines) at the top of ``rgb`` in place: white letters of one stroke
+    width on a dark banner (legible on any photograph; no outline of another width around the letters), a
+    coloured bar on the left saying used (green) or not (red)."""
+    H, W = rgb.shape[:2]
+    font, scale, lh = cv2.FONT_HERSHEY_SIMPLEX, 0.45, 17
+    char_w = cv2.getTextSize("n", font, scale, 1)[0][0]
+    lines_txt = textwrap.wrap(text, width=max(20, (W - 24) // max(char_w, 1)))[:6]
+    h = 8 + lh * len(lines_txt)
+    band = rgb[3:3 + h, 3:W - 3].astype(np.float32)
+    rgb[3:3 + h, 3:W - 3] = (0.25 * band).astype(np.uint8)  # darkened, the photograph still visible
+    rgb[3:3 + h, 3:8] = color
+    for k, t in enumerate(lines_txt):
+        cv2.putText(rgb, t, (12, 3 + lh * (k + 1) - 2), font, scale, (255, 255, 255), 1, cv2.LINE_AA)
 
 
 def cal_bad_lines(cal: RealCalibration, index: int) -> set[int]:

@@ -235,3 +235,16 @@ def test_detect_rectangle_photo_bad_input(tmp_path, args, msg):
     r = study("detect-rectangle", *argv)
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
     assert re.search(re.escape(msg), r.stderr), r.stderr
+
+
+def test_a_refused_run_still_writes_overlays_with_the_reason(boards, tmp_path):
+    """Three photographs for model 4 (four needed): exit 2 with the reason on stderr, and an overlay per image
+    showing what was found with the refusal written on it (no camera.yml)."""
+    out = tmp_path / "refused"
+    p = study("calibrate-images", *boards[:3], "--target", "chessboard", "--out", out)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "needs at least 4" in p.stderr
+    files = sorted(os.listdir(out))
+    assert files == [f"overlay_{i + 1:02d}_board{i}.png" for i in range(3)]
+    img = cv2.imread(str(out / files[0]))[..., ::-1]
+    assert img.shape == (480, 640, 3)
+    assert np.all(img[2, 320] == [230, 40, 40])  # the red frame of a view not used
