@@ -269,7 +269,10 @@ def run(args: argparse.Namespace) -> int:
                      or f"estimated jointly with the intrinsics and poses on every corner ({cal.board.terms}; the "
                         "plumb-line estimate as the start)")
     else:
-        dist_note = {"plumb-line": f"estimated from straightness ({args.distortion or 'k1k2'}; p1, p2 express the offset "
+        terms = args.distortion or "k1k2"
+        dist_note = {"joint": f"estimated jointly with the intrinsics and poses on every edge point ({terms}; the "
+                              "plumb-line estimate from the edges' straightness as the start)",
+                     "plumb-line": f"estimated from straightness ({args.distortion or 'k1k2'}; p1, p2 express the offset "
                                    "of the distortion centre from the principal point)",
                      "given": f"given ({args.known_distortion}), re-expressed about K", "none": "none"}[cal.distortion.source]
     out = {

@@ -49,7 +49,8 @@ from study.geometry.camera import Intrinsics, project_world, rectangle_corners
 from study.geometry.distortion import (PlumbLineResult, as_coefficients, distort, estimate_plumbline, fit_coefficients,
                                        undistort)
 from study.geometry.pose import rotation_from_parallels
-from study.geometry.refine import RefinementResult, refine
+from study.geometry.refine import RefinementResult, ViewEdges, refine
+from study.geometry.uncertainty import t_quantile
 from study.geometry.vanishing import Screen, VanishingPoint, quad_from_groups, screen_views, vanishing_point
 from study.world.chessboard import Chessboard, find_chessboard, outer_border
 from study.world.photo import RectangleDetection, detect_photo_rectangle
@@ -260,6 +261,8 @@ class RealCalibration:
     square_size: float | None = None
     warnings: list[str] = field(default_factory=list)
     refined_views: list[int] = field(default_factory=list)
+    rms_on_edges: bool = False
+    jackknife_stderr: dict[str, float] | None = None
 
     @property
     def intrinsics(self) -> Intrinsics:
@@ -276,7 +279,12 @@ class RealCalibration:
         distortion term; None without a maximum-likelihood step."""
         if self.board is not None:
             return dict(self.board.stderr)
-        return None if self.refined is None else {k: self.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+        if self.refined is None:
+            return None
+        se = {k: self.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+        if self.jackknife_stderr is not None:
+            se = {k: max(v, self.jackknife_stderr[k]) for k, v in se.items()}
+        return se
 
     @property
     def ci95(self) -> dict[str, tuple[float, float] | None] | None:
@@ -285,6 +293,10 @@ class RealCalibration:
             return dict(self.board.ci95)
         if self.refined is None:
             return None
+        if self.jackknife_stderr is not None:  # Student's t on the views' n - 1 degrees of freedom
+            q = t_quantile(0.975, max(len(self.used) - 1, 1))
+            se = self.stderr
+            return {k: (float(v - q * se[k]), float(v + q * se[k])) for k, v in zip(("kx", "ky", "u0", "v0"), self.K)}
         return {k: tuple(float(x) for x in self.refined.ci95[k]) if k in self.refined.ci95 else None
                 for k in ("kx", "ky", "u0", "v0")}
 
@@ -293,6 +305,9 @@ class RealCalibration:
         """Reprojection RMS on the detected points (:attr:`rms_kind` says which points)."""
         if self.board is not None:
             return self.board.rms_px
+        if self.refined is not None and self.rms_on_edges:
+            v = np.array(list(self.per_view_rms_px.values()))
+            return float(np.sqrt(np.mean(v ** 2)))  # views weighted alike
         return None if self.refined is None else float(self.refined.rms_reprojection_px)
 
     @property
@@ -300,6 +315,9 @@ class RealCalibration:
         if self.board is not None:
             return ("RMS of the 2-D distance between every detected chessboard corner and its reprojection "
                     "(OpenCV's calibrateCamera figure)")
+        if self.rms_on_edges:
+            return ("RMS distance of the detected edge points to the reprojected (distorted) sides of the rectangle "
+                    "(per view; overall: the views' RMS)")
         return "RMS of the 2-D distance between the rectangle's 4 corners (its fitted sides' intersections) and their reprojection"
 
     def poses(self) -> list[dict]:
@@ -390,32 +408,117 @@ def per_view_rms(corners: np.ndarray, ref: RefinementResult) -> np.ndarray:
     return np.sqrt(np.mean(np.sum((uv - corners[ref.views_used]) ** 2, -1), -1))
 
 
-def refine_views(corners: np.ndarray, initial: CalibrationResult, model: int) -> RefinementResult:
-    """The maximum-likelihood refinement of the (undistorted) rectangles, Sec. III's closed form as the start.
+def refine_views(corners: np.ndarray, initial: CalibrationResult | np.ndarray, model: int,
+                 joint: "_Joint | None" = None, keep: Sequence[int] = ()) -> RefinementResult:
+    """The maximum-likelihood refinement of the rectangles, Sec. III's closed form as the start: on the
+    undistorted corners with the distortion fixed, or with ``joint`` the lens terms estimated jointly with the
+    intrinsics and poses from the measured corners and every edge point (their distances to the imaged,
+    distorted sides; :func:`study.geometry.refine.refine` with ``edge_points``), the plumb-line map as the
+    start of the measured corners. ``keep``: the views' indices (for ``joint``)."""
+    if joint is None:
+        return refine(corners, initial, model=model, max_change=MAX_REFINE_CHANGE)
+    obs = np.array([joint.dist.distort(c) for c in corners])
+    return refine(obs, initial, model=model, distortion=joint.terms, edge_points=[joint.edges[i] for i in keep],
+                  max_change=MAX_REFINE_CHANGE, reject_outliers=False)
 
-    This is where a joint estimate of the distortion belongs once :func:`study.geometry.refine.refine` has a
-    ``distortion=`` option (pass the measured points and the plumb-line map as its start)."""
-    return refine(corners, initial, model=model, max_change=MAX_REFINE_CHANGE)
+
+@dataclass
+class _Joint:
+    """The rectangle's joint fit: the start map ``dist``, the terms estimated and per view its sides' edge points
+    in the corners' labelling (:class:`study.geometry.refine.ViewEdges`)."""
+
+    dist: Distortion
+    terms: str
+    edges: dict
+
+
+def edge_rms(ref: RefinementResult, edges: Sequence[ViewEdges]) -> np.ndarray:
+    """Per refined view, the RMS distance (px) of its edge points to the imaged (distorted) sides of the refined
+    rectangle: the reprojection error of what was measured (``edges`` in the order of ``ref.views_used``)."""
+    X = rectangle_corners(1.0, ref.aspect)
+    k = ref.intrinsics.array
+    s = np.linspace(-0.1, 1.1, 481)
+    out = []
+    for j, e in enumerate(edges):
+        r2, cnt = 0.0, 0
+        for side, pts in enumerate(e.sides):
+            if pts is None or len(pts) == 0:
+                continue
+            a, b = X[side], X[(side + 1) % 4]
+            W = a[None] + s[:, None] * (b - a)[None]
+            uv = project_world(W, ref.R[j], ref.t[j], ref.intrinsics)
+            if np.any(ref.distortion):
+                uv = distort(uv, k, ref.distortion)
+            d2 = np.sum((pts[:, None, :] - uv[None]) ** 2, -1)
+            n = np.clip(np.argmin(d2, axis=1), 1, len(s) - 2)
+            t = uv[n + 1] - uv[n - 1]
+            t /= np.linalg.norm(t, axis=1, keepdims=True)
+            q = pts - uv[n]
+            r2 += float(np.sum((q[:, 0] * t[:, 1] - q[:, 1] * t[:, 0]) ** 2))
+            cnt += len(pts)
+        out.append(np.sqrt(r2 / max(cnt, 1)))
+    return np.array(out)
+
+
+#: Jackknife standard errors above this multiple of the first-order ones are reported with a warning.
+JACKKNIFE_RATIO = 2.0
+
+
+def _jackknife(corners: np.ndarray, cal: CalibrationResult, model: int, joint: _Joint, used: list[int],
+               ref: RefinementResult) -> tuple[dict[str, float] | None, list[str]]:
+    """Jackknife standard errors of kx, ky, u0, v0 over the views (each view left out once, the joint fit
+    repeated): what the views' disagreement says, beside the first-order error bars of the edge noise. A sheet's
+    systematic errors (not flat, rounded corners, an edge found on the print) vary from view to view, so they
+    show here and not in the first-order bars; when the jackknife exceeds them :data:`JACKKNIFE_RATIO` times a
+    warning says so (the reported error bars are the larger of the two)."""
+    n = len(used)
+    if n < 5:
+        return None, []
+    th = []
+    for k in range(n):
+        keep = used[:k] + used[k + 1:]
+        try:
+            th.append(refine_views(corners[keep], cal, model, joint, keep).intrinsics.array)
+        except StudyError:
+            return None, ["the jackknife over views failed (a view left out makes the fit fail): the error bars are "
+                          "first-order only and do not show the views' disagreement"]
+    th = np.array(th)
+    se = np.sqrt((n - 1) / n * np.sum((th - th.mean(0)) ** 2, 0))
+    names = ("kx", "ky", "u0", "v0")
+    jk = dict(zip(names, (float(x) for x in se)))
+    ratio = max(jk[k] / max(ref.stderr[k], 1e-12) for k in names if ref.stderr.get(k))
+    warns = []
+    if ratio > JACKKNIFE_RATIO:
+        warns.append(f"the views disagree more than the edge points' noise explains (jackknife over views up to "
+                     f"{ratio:.1f} x the first-order error bars: kx +- {1.96 * jk['kx']:.1f}, u0 +- {1.96 * jk['u0']:.1f}, "
+                     f"v0 +- {1.96 * jk['v0']:.1f} px): systematic errors of the sheet (not flat, rounded corners, "
+                     "edges of the print) dominate; the error bars given are the jackknife's and may still be too small")
+    return jk, warns
 
 
 def _refine_with_residual_test(corners: np.ndarray, cal: CalibrationResult, model: int, used: list[int],
-                               rejected: list[tuple[int, str]], pp) -> tuple[RefinementResult | None, str, dict[int, float]]:
+                               rejected: list[tuple[int, str]], pp, joint: _Joint | None = None
+                               ) -> tuple[RefinementResult | None, str, dict[int, float]]:
     """Refinement of the kept views with the per-view residual test (module doc, step 5); appends the views the
-    test rejects to ``rejected``. Returns (refinement or None, why it is None, {view: RMS px})."""
+    test rejects to ``rejected``. Returns (refinement or None, why it is None, {view: RMS px}): the corners'
+    RMS, or with ``joint`` the edge points' (:func:`edge_rms`)."""
     keep = list(used)
     need = {1: 2, 3: 4, 4: 5}[model]
+    what = "edge-point" if joint is not None else "corner"
     for rnd in range(4):
         try:
-            ref = refine_views(corners[keep], cal, model)
+            ref = refine_views(corners[keep], cal, model, joint, keep)
         except StudyError as exc:
             return None, f"refinement failed ({exc}); the closed form is reported", {}
-        rms = dict(zip((keep[j] for j in ref.views_used), per_view_rms(corners[keep], ref).tolist()))
+        idx = [keep[j] for j in ref.views_used]
+        per = edge_rms(ref, [joint.edges[i] for i in idx]) if joint is not None else per_view_rms(corners[keep], ref)
+        rms = dict(zip(idx, per.tolist()))
         thr = max(RESIDUAL_FLOOR_PX, RESIDUAL_SIGMAS * 1.4826 * float(np.median(list(rms.values()))))
         bad = [i for i, r in rms.items() if r > thr]
         if not bad or rnd == 3 or len(keep) - len(bad) < need:
             return ref, "", rms
         for i in bad:
-            rejected.append((i, f"corner reprojection RMS {rms[i]:.2f} px after the refinement > {thr:.2f} px "
+            rejected.append((i, f"{what} reprojection RMS {rms[i]:.2f} px after the refinement > {thr:.2f} px "
                                 f"({RESIDUAL_SIGMAS:g} x the views' robust spread): the view disagrees with the rest"))
         keep = [i for i in keep if i not in bad]
         try:
@@ -532,13 +635,23 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     cf_used = [used[j] for j in cal.views_used]
     screened = list(used)
     corners_c = corners.copy()
-    corners_c[screened] = consistent_labels(corners[screened], cal.array)[0]
+    corners_c[screened], shifted = consistent_labels(corners[screened], cal.array)
     ref, note, rms = None, "not run (refine=False)", {}
+    joint = None
+    if refine and dist.source == "plumb-line" and all(len(views[i].lines_x) == 2 and len(views[i].lines_y) == 2
+                                                      and not views[i].bad_lines for i in screened):
+        # rectangles: the lens terms with the intrinsics and poses, on every edge point (module doc, step 5)
+        edges = {}
+        for i, sh in zip(screened, shifted):
+            v = views[i]
+            e = [v.lines_x[0], v.lines_y[0], v.lines_x[1], v.lines_y[1]]  # P1P2, P2P3, P3P4, P4P1
+            edges[i] = ViewEdges(sides=e[1:] + e[:1] if sh else e)
+        joint = _Joint(dist=dist, terms=distortion, edges=edges)
     if refine:
         screened = _aspect_screen(corners_c, screened, cal.array, rejected)
         # every screened view, also those the closed form could not use (a group of sides parallel in the
         # image): the likelihood needs no vanishing point
-        ref, note, rms = _refine_with_residual_test(corners_c, cal, model, screened, rejected, pp)
+        ref, note, rms = _refine_with_residual_test(corners_c, cal, model, screened, rejected, pp, joint)
     if ref is not None:
         used = [i for i in screened if i in rms]
         gone = {r[0] for r in rejected}
@@ -555,8 +668,13 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
                 used = cf_used
         rejected += cf_rejected
         K = cal.array
+    jk, jk_warn = None, []
     if dist.source == "none":
         coeffs, fit_px = np.zeros(5), 0.0
+    elif joint is not None and ref is not None:
+        coeffs, fit_px = ref.distortion.copy(), 0.0
+        dist = Distortion(K=np.asarray(K, dtype=float).copy(), coeffs=coeffs.copy(), source="joint")
+        jk, jk_warn = _jackknife(corners_c, cal, model, joint, used, ref)
     else:
         pts = np.concatenate([p for i in used for p in views[i].all_lines])
         terms = "k1p1p2" if isinstance(distortion, str) and distortion == "k1" else "k1k2p1p2"
@@ -566,7 +684,8 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
                            coefficients=coeffs, coefficient_fit_px=fit_px, geometry=geometry, used=used,
                            rejected=sorted(rejected), dropped_lines=dropped, per_view_rms_px=rms,
                            screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected,
-                           refined_views=list(rms))
+                           refined_views=list(rms), rms_on_edges=joint is not None and ref is not None,
+                           jackknife_stderr=jk, warnings=jk_warn)
 
 
 def _board_start(views: list[LineView], used: list[int], dist: Distortion, K: np.ndarray) -> np.ndarray:

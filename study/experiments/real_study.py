@@ -168,7 +168,12 @@ def _rows(image_set: str, method: str, cal: RealCalibration, ref: dict, n_total:
                "k1": cal.coefficients[0], "k2": cal.coefficients[1],
                "rejected": "; ".join(f"{cal.names[i]}: {r}" for i, r in cal.rejected)}
         if stage == "refinement":
-            row.update({f"sd_{k}": cal.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")})
+            ci = cal.ci95
+            row.update({f"sd_{k}": cal.stderr[k] for k in ("kx", "ky", "u0", "v0")})
+            row.update({"rms_px": cal.rms_px if cal.rms_on_edges else np.nan,
+                        "outside_ci95": ", ".join(k for j, k in enumerate(("kx", "ky", "u0", "v0"))
+                                                  if not ci[k][0] <= ref["K"][j] <= ci[k][1]),
+                        "warned": "; ".join(cal.warnings)})
         if stage == "joint fit":
             b = cal.board
             ratio = [b.per_view_rms_px[j] / ref["per_view_rms_px"][cal.names[i]] for j, i in enumerate(cal.used)
