@@ -152,6 +152,13 @@ def test_photographs_against_opencv(photos):
         assert abs(e["kx_err_pct"]) < tol_f and abs(e["ky_err_pct"]) < tol_f, e
         assert abs(e["u0_err_px"]) < tol_p and abs(e["v0_err_px"]) < tol_p, e
         assert cal.plumb.rms_before > 0.6 and cal.plumb.rms_after < 0.35  # the edges straightened
+        # an answer outside its own 95 % interval of OpenCV's calibration is never silent
+        outside = [k for j, k in enumerate(("kx", "ky", "u0", "v0")) if not cal.ci95[k][0] <= ref["K"][j] <= cal.ci95[k][1]]
+        assert not outside or cal.warnings, (outside, cal.ci95)
+    # the card: RMS on its edge points, the lens refined with the intrinsics, jackknife bars over the views
+    cc = card.calibration
+    assert cc.rms_on_edges and 0.1 < cc.rms_px < 0.5 and cc.distortion.source == "joint"
+    assert all(cc.stderr[k] >= cc.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")) and cc.jackknife_stderr
     for res in (card, chess):  # without undistortion both miss: ky -5.6 %, -6.9 %; v0 -40, -49 px
         views, excluded = features_to_views(res.features)
         e = errors_vs(self_calibrate(views, SIZE, distortion="none", refine=False, excluded=excluded).K, ref["K"])
