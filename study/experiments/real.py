@@ -460,6 +460,18 @@ def edge_rms(ref: RefinementResult, edges: Sequence[ViewEdges]) -> np.ndarray:
     return np.array(out)
 
 
+def _consistency_warnings(rejected: list[tuple[int, str]]) -> list[str]:
+    """A sentence when views were left out because their rectangle is not the others' (aspect) or does not fit
+    them (residual): the detector may have taken another outline (a printed board's squares) for the sheet."""
+    asp = [i for i, r in rejected if "not the same rectangle" in r]
+    res = [i for i, r in rejected if "disagrees with the rest" in r]
+    if not asp and not res:
+        return []
+    parts = ([f"{len(asp)} with another aspect b/a"] if asp else []) + ([f"{len(res)} with a poor fit"] if res else [])
+    return [f"the views do not all show the same rectangle ({', '.join(parts)}; see rejected_views): check the "
+            "overlays that the sheet's outline, not a printed pattern on it, was found"]
+
+
 #: Jackknife standard errors above this multiple of the first-order ones are reported with a warning.
 JACKKNIFE_RATIO = 2.0
 
@@ -685,7 +697,7 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
                            rejected=sorted(rejected), dropped_lines=dropped, per_view_rms_px=rms,
                            screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected,
                            refined_views=list(rms), rms_on_edges=joint is not None and ref is not None,
-                           jackknife_stderr=jk, warnings=jk_warn)
+                           jackknife_stderr=jk, warnings=_consistency_warnings(rejected) + jk_warn)
 
 
 def _board_start(views: list[LineView], used: list[int], dist: Distortion, K: np.ndarray) -> np.ndarray:

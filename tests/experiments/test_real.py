@@ -78,6 +78,7 @@ def test_views_that_disagree_are_rejected_with_reasons():
     assert [i for i, _ in sc.rejected] == [9] and "aspect b/a = 1.00" in sc.rejected[0][1]
     assert 9 not in sc.per_view_rms_px and max(sc.per_view_rms_px.values()) < 0.3
     assert np.all(np.abs(sc.K[:2] / K_TRUE[:2] - 1) < 0.006)
+    assert any("do not all show the same rectangle (1 with another aspect" in w for w in sc.warnings)
 
 
 def test_a_bent_side_rejects_a_sheet_and_a_crooked_row_is_dropped():
