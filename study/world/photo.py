@@ -71,6 +71,10 @@ STEP_S, STEP_D = 1.0, 0.5
 HW2, GATE = 2.5, 1.5
 #: Largest angle between gradient and side normal at an accepted edge point.
 MAX_ANGLE_DEG = 20.0
+#: The edge strength (grey levels per px) of the second try when no candidate survives at ``min_contrast``: a
+#: white sheet on a white wall or light desk (25 grey levels apart, slightly blurred, gives about 8 per px).
+#: Still about 7 standard deviations of the derivative's noise for 1.5 grey levels of pixel noise.
+LOW_CONTRAST = 3.0
 
 
 # ------------------------------------------------------------------------------------------------ helpers
@@ -624,25 +628,34 @@ def detect_photo_rectangles(image: np.ndarray, *, polarity: str = "bright", colo
     n_cands = 0
     # the components' hulls first; their outlines only when no hull survives (clutter as bright as the sheet
     # touching a side makes the hull bulge over it; the outline keeps the side's visible pieces)
-    for outline in (False, True):
-        cands: list[np.ndarray] = []
-        for m in masks:
-            cands += _hull_quads(m, min_area_frac * H * W, grad.box, outline)
-        cands = _dedupe(cands)
-        if seed is not None:
-            cands = [q for q in cands if _contains(q, np.asarray(seed, float))]
-        n_cands += len(cands)
+    # the components' hulls first; their outlines only when no hull survives (clutter as bright as the sheet
+    # touching a side makes the hull bulge over it; the outline keeps the side's visible pieces); then the same at
+    # LOW_CONTRAST (a white sheet on a white wall or a light desk: its edges are a few grey levels per px)
+    low = min(min_contrast, LOW_CONTRAST)
+    passes = [(min_contrast, False), (min_contrast, True)] + ([(low, False), (low, True)] if low < min_contrast else [])
+    quads: dict[bool, list[np.ndarray]] = {}
+    for contrast, outline in passes:
+        if found:
+            break
+        if outline not in quads:
+            cands: list[np.ndarray] = []
+            for m in masks:
+                cands += _hull_quads(m, min_area_frac * H * W, grad.box, outline)
+            cands = _dedupe(cands)
+            if seed is not None:
+                cands = [q for q in cands if _contains(q, np.asarray(seed, float))]
+            quads[outline] = cands
+            n_cands += len(cands)
+        cands = quads[outline]
         for q in cands:
             try:
-                det = refine_quad(grad, q, polarity=polarity, c_in=col, min_contrast=min_contrast, name=name)
+                det = refine_quad(grad, q, polarity=polarity, c_in=col, min_contrast=contrast, name=name)
             except FeatureError as exc:
                 why.append(str(exc))
                 continue
             if seed is not None and not _contains(det.corners, np.asarray(seed, float)):
                 continue
             found.append(det)
-        if found:
-            break
     if not n_cands:
         raise FeatureError(f"{name}: no quadrilateral region found")
     if not found:

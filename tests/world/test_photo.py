@@ -133,3 +133,37 @@ def test_chessboard_corners_lines_and_printed_border():
         find_chessboard(np.full((120, 160), 128, np.uint8), (9, 6), name="flat.png")
     with pytest.raises(InputError, match="pattern"):
         find_chessboard(img, (2, 6))
+
+
+def test_a_sheet_with_a_printed_board_on_a_light_wall():
+    """The sheet's outline (not the printed board's) is found when the wall is only 25 grey levels darker than
+    the sheet (drawn through a lens, blur, noise, JPEG): the second, low-contrast pass (LOW_CONTRAST) finds it;
+    at the default contrast alone none of these views had an outline."""
+    from scipy.spatial.transform import Rotation
+
+    from study.world.photo import detect_photo_rectangle
+
+    KM_ = np.array([[530.0, 0, 335.0], [0, 532.0, 236.0], [0, 0, 1]])
+    D_ = np.array([-0.28, 0.10, 0, 0, 0])
+    rng = np.random.default_rng(3)
+    m, n, sheet_ok, board_hit = 1.5, 0, 0, 0
+    while n < 6:
+        R = Rotation.from_euler("xyz", rng.uniform([-30, -30, -20], [30, 30, 20]), degrees=True).as_matrix()
+        t = np.array([rng.uniform(-4.5, -3.5), rng.uniform(-3, -2), rng.uniform(13, 15.0)])
+        rv = cv2.Rodrigues(R)[0]
+        sheet = cv2.projectPoints(np.array([[-1 - m, -1 - m, 0], [9 + m, -1 - m, 0], [9 + m, 6 + m, 0], [-1 - m, 6 + m, 0]]),
+                                  rv, t, KM_, D_)[0].reshape(-1, 2)
+        board = cv2.projectPoints(np.array([[-1.0, -1, 0], [9, -1, 0], [9, 6, 0], [-1, 6, 0]]), rv, t, KM_, D_)[0].reshape(-1, 2)
+        if sheet.min() < 10 or sheet[:, 0].max() > 630 or sheet[:, 1].max() > 470:
+            continue
+        img = draw_chessboard((640, 480), R, t, KM_, D_, margin=m, background=200.0, seed=n, jpeg=90)
+        n += 1
+        try:
+            c = detect_photo_rectangle(img).corners
+        except FeatureError:
+            continue
+        # the corners are the intersections of the lines fitted to the bent sides: a few px from the true corners,
+        # 1.5 squares (~40 px) from the board's
+        sheet_ok += np.max(np.min(np.linalg.norm(c[:, None] - sheet[None], axis=-1), axis=1)) < 10
+        board_hit += np.max(np.min(np.linalg.norm(c[:, None] - board[None], axis=-1), axis=1)) < 10
+    assert sheet_ok >= 5 and board_hit == 0, (sheet_ok, board_hit)
