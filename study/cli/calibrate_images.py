@@ -4,15 +4,21 @@ The paper's self-calibration (Sec. III) on real photographs (:mod:`study.experim
 four edges (a white sheet, a board or box face; no pattern or size needed) or a chessboard's rows and columns
 in every image, radial distortion from the straightness of those edges and lines (plumb-line; OpenCV's
 model), the closed form (12)-(21) after undistortion, a robust screen of the views and the maximum-likelihood
-refinement. Prints one JSON object: ``image_size``, ``kx, ky, u0, v0``, ``K`` (3x3), ``distortion``
-(OpenCV's k1, k2, p1, p2, k3 about K), ``views_used`` (image file names), ``rejected_views``
-(``[{"image", "reason"}]``), ``per_view_rms_px``, ``rms_reprojection_px``, ``stderr`` (null when the
-refinement did not run or failed: ``refinement`` says why), ``closed_form``, ``dropped_lines`` and ``warnings``
-(sentences: no refinement, photographs not used, lines dropped, weakly determined parameters; empty when none).
+refinement, the lens terms estimated jointly with the intrinsics and poses (a chessboard: on every corner, the
+distortion model chosen by the Bayesian information criterion, ``distortion_model``; a rectangle: on every edge
+point, with jackknife error bars over the views). Prints one JSON object: ``image_size``, ``kx, ky, u0, v0``,
+``K`` (3x3), ``distortion`` (OpenCV's k1, k2, p1, p2, k3 about K), ``views_used`` (image file names),
+``rejected_views`` (``[{"image", "reason"}]``), ``views`` (per used photograph ``index``, ``image``, ``R``, ``t``
+(``t_unit``) and ``rms_px``), ``per_view_rms_px``, ``rms_reprojection_px`` on the detected points
+(``rms_reprojection`` says which), ``stderr`` and ``ci95`` (null when the refinement did not run or failed:
+``refinement`` says why), ``closed_form``, ``dropped_lines`` and ``warnings`` (sentences: no refinement,
+photographs not used, lines dropped, weakly determined parameters, a lens model the answer depends on, views
+that disagree; empty when none).
 
 With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
-``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``), ``overlay_NN_NAME.png`` per
-image (measured points, fitted lines drawn back through the distortion, rejected views with the reason) and
+``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``), ``poses.json`` (the
+``views``), ``overlay_NN_NAME.png`` per image (measured points, fitted lines drawn back through the distortion or
+the reprojected corners, rejected views with the reason; a refused run writes these too, with the refusal) and
 ``residuals.png`` (per view reprojection RMS and orthogonality residual). Progress goes to stderr (one line per
 image) when stderr is a terminal or with ``--progress``. Bad input (an unreadable image, images of different
 sizes, too few usable views, malformed options) exits with status 2 and one line naming it.
@@ -63,8 +69,9 @@ EPILOG = """input: photographs of one camera (PNG, JPEG, ...), each showing the 
 example: study calibrate-images left*.jpg --target chessboard --pattern 9x6 --out cam/
          study calibrate-images sheet_*.jpg --target rectangle --model 4
 output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "views_used",
-  "rejected_views" [{"image", "reason"}], "per_view_rms_px", "rms_reprojection_px", "stderr", "closed_form",
-  "dropped_lines", "warnings"}; with --out: DIR/camera.yml (cv2.FileStorage), overlays, residuals.png"""
+  "rejected_views" [{"image", "reason"}], "views" [{"index", "image", "R", "t", "rms_px"}], "per_view_rms_px",
+  "rms_reprojection_px", "stderr", "ci95", "distortion_model", "closed_form", "dropped_lines", "warnings"};
+  with --out: DIR/camera.yml (cv2.FileStorage), poses.json, overlays, residuals.png"""
 
 
 def _warnings(cal, refine_requested: bool) -> list[str]:
