@@ -43,13 +43,15 @@ from typing import Callable, Sequence
 import numpy as np
 
 from study.errors import DegenerateGeometryError, FeatureError, InputError, StudyError
+from study.geometry.board import TERMS, BoardCalibration, DistortionChoice, refine_board, select_distortion
 from study.geometry.calibration import CalibrationResult, calibrate, check_model
 from study.geometry.calibration import screen_views as screen_corners
 from study.geometry.camera import Intrinsics, project_world, rectangle_corners
 from study.geometry.distortion import (PlumbLineResult, as_coefficients, distort, estimate_plumbline, fit_coefficients,
                                        undistort)
 from study.geometry.pose import rotation_from_parallels
-from study.geometry.refine import RefinementResult, refine
+from study.geometry.refine import RefinementResult, ViewEdges, refine
+from study.geometry.uncertainty import t_quantile
 from study.geometry.vanishing import Screen, VanishingPoint, quad_from_groups, screen_views, vanishing_point
 from study.world.chessboard import Chessboard, find_chessboard, outer_border
 from study.world.photo import RectangleDetection, detect_photo_rectangle, read_photo
@@ -64,6 +66,12 @@ RESIDUAL_SIGMAS = 5.0
 ASPECT_REL = 0.03
 ASPECT_SIGMAS = 6.0
 DISTORTION_MODELS = ("none", "k1", "k1k2")
+#: Distortion options of a chessboard (the joint fit on every corner, :mod:`study.geometry.board`): "auto"
+#: chooses among :data:`study.geometry.board.TERMS` by the information criterion.
+BOARD_DISTORTION_MODELS = ("auto",) + tuple(TERMS)
+#: Candidates within this BIC of the chosen model are plausible: when their intrinsics differ from the chosen
+#: ones by more than the 95 % interval, a warning says so (the answer depends on the lens model).
+BIC_PLAUSIBLE = 10.0
 
 
 # ---------------------------------------------------------------------------------------------- views
@@ -249,14 +257,101 @@ class RealCalibration:
     screen_residual_deg: np.ndarray
     plumb: PlumbLineResult | None = None
     closed_form_rejected: list[tuple[int, str]] = field(default_factory=list)
+    board: BoardCalibration | None = None
+    distortion_choice: DistortionChoice | None = None
+    square_size: float | None = None
+    warnings: list[str] = field(default_factory=list)
+    refined_views: list[int] = field(default_factory=list)
+    rms_on_edges: bool = False
+    jackknife_stderr: dict[str, float] | None = None
 
     @property
     def intrinsics(self) -> Intrinsics:
         return Intrinsics(*(float(x) for x in self.K))
 
     @property
-    def stderr(self) -> dict[str, float] | None:
-        return None if self.refined is None else {k: self.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+    def converged(self) -> bool:
+        """Did a maximum-likelihood step (the chessboard's joint fit or the rectangles' refinement) run?"""
+        return self.board is not None or self.refined is not None
+
+    @property
+    def stderr(self) -> dict[str, float | None] | None:
+        """Standard errors of kx, ky, u0, v0 (None for a fixed one) and, for a chessboard, of every estimated
+        distortion term; None without a maximum-likelihood step."""
+        if self.board is not None:
+            return dict(self.board.stderr)
+        if self.refined is None:
+            return None
+        se = {k: self.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")}
+        if self.jackknife_stderr is not None:
+            se = {k: max(v, self.jackknife_stderr[k]) for k, v in se.items()}
+        return se
+
+    @property
+    def ci95(self) -> dict[str, tuple[float, float] | None] | None:
+        """95 % intervals of the parameters of :attr:`stderr`."""
+        if self.board is not None:
+            return dict(self.board.ci95)
+        if self.refined is None:
+            return None
+        if self.jackknife_stderr is not None:  # Student's t on the views' n - 1 degrees of freedom
+            q = t_quantile(0.975, max(len(self.used) - 1, 1))
+            se = self.stderr
+            return {k: (float(v - q * se[k]), float(v + q * se[k])) for k, v in zip(("kx", "ky", "u0", "v0"), self.K)}
+        return {k: tuple(float(x) for x in self.refined.ci95[k]) if k in self.refined.ci95 else None
+                for k in ("kx", "ky", "u0", "v0")}
+
+    @property
+    def rms_px(self) -> float | None:
+        """Reprojection RMS on the detected points (:attr:`rms_kind` says which points)."""
+        if self.board is not None:
+            return self.board.rms_px
+        if self.refined is not None and self.rms_on_edges:
+            v = np.array(list(self.per_view_rms_px.values()))
+            return float(np.sqrt(np.mean(v ** 2)))  # views weighted alike
+        return None if self.refined is None else float(self.refined.rms_reprojection_px)
+
+    @property
+    def rms_kind(self) -> str:
+        if self.board is not None:
+            return ("RMS of the 2-D distance between every detected chessboard corner and its reprojection "
+                    "(OpenCV's calibrateCamera figure)")
+        if self.rms_on_edges:
+            return ("RMS distance of the detected edge points to the reprojected (distorted) sides of the rectangle "
+                    "(per view; overall: the views' RMS)")
+        return "RMS of the 2-D distance between the rectangle's 4 corners (its fitted sides' intersections) and their reprojection"
+
+    def poses(self) -> list[dict]:
+        """Per used view: ``index``, ``image``, ``R`` (3x3, ``x_c = R x_w + t``), ``t`` and ``rms_px``.
+
+        Chessboard: the board frame of :class:`study.world.chessboard.Chessboard` (X along a row, Y along a
+        column, origin at ``grid[0, 0]``), ``t`` in squares, or in the unit of :attr:`square_size` when it is
+        given. Rectangle: the frame of Fig. 1 (origin at the centre), ``t`` in units of the half-side ``a``
+        (the sheet's size is unknown: the pose up to scale; the aspect ``b / a`` with it)."""
+        out = []
+        if self.board is not None:
+            s = 1.0 if self.square_size is None else float(self.square_size)
+            for j, i in enumerate(self.used):
+                out.append({"index": int(i), "image": self.names[i], "R": self.board.R[j].tolist(),
+                            "t": (s * self.board.t[j]).tolist(), "rms_px": float(self.board.per_view_rms_px[j])})
+        elif self.refined is not None:
+            pos = {i: j for j, i in enumerate(self.refined_views)}
+            for i in self.used:
+                j = pos[i]
+                out.append({"index": int(i), "image": self.names[i], "R": self.refined.R[j].tolist(),
+                            "t": self.refined.t[j].tolist(), "rms_px": float(self.per_view_rms_px.get(i, float("nan")))})
+        return out
+
+    @property
+    def rectangle_aspect(self) -> float | None:
+        """The rectangle's ``b / a`` from the refinement (rectangle target), else None."""
+        return None if self.refined is None or self.board is not None else float(self.refined.aspect)
+
+    @property
+    def t_unit(self) -> str:
+        if self.board is not None:
+            return "squares" if self.square_size is None else "square-size units"
+        return "half-side a of the rectangle (up to scale)"
 
 
 def _straightness(views: list[LineView], plumb: PlumbLineResult, owner: list[tuple[int, int]],
@@ -314,32 +409,129 @@ def per_view_rms(corners: np.ndarray, ref: RefinementResult) -> np.ndarray:
     return np.sqrt(np.mean(np.sum((uv - corners[ref.views_used]) ** 2, -1), -1))
 
 
-def refine_views(corners: np.ndarray, initial: CalibrationResult, model: int) -> RefinementResult:
-    """The maximum-likelihood refinement of the (undistorted) rectangles, Sec. III's closed form as the start.
+def refine_views(corners: np.ndarray, initial: CalibrationResult | np.ndarray, model: int,
+                 joint: "_Joint | None" = None, keep: Sequence[int] = ()) -> RefinementResult:
+    """The maximum-likelihood refinement of the rectangles, Sec. III's closed form as the start: on the
+    undistorted corners with the distortion fixed, or with ``joint`` the lens terms estimated jointly with the
+    intrinsics and poses from the measured corners and every edge point (their distances to the imaged,
+    distorted sides; :func:`study.geometry.refine.refine` with ``edge_points``), the plumb-line map as the
+    start of the measured corners. ``keep``: the views' indices (for ``joint``)."""
+    if joint is None:
+        return refine(corners, initial, model=model, max_change=MAX_REFINE_CHANGE)
+    obs = np.array([joint.dist.distort(c) for c in corners])
+    return refine(obs, initial, model=model, distortion=joint.terms, edge_points=[joint.edges[i] for i in keep],
+                  max_change=MAX_REFINE_CHANGE, reject_outliers=False)
 
-    This is where a joint estimate of the distortion belongs once :func:`study.geometry.refine.refine` has a
-    ``distortion=`` option (pass the measured points and the plumb-line map as its start)."""
-    return refine(corners, initial, model=model, max_change=MAX_REFINE_CHANGE)
+
+@dataclass
+class _Joint:
+    """The rectangle's joint fit: the start map ``dist``, the terms estimated and per view its sides' edge points
+    in the corners' labelling (:class:`study.geometry.refine.ViewEdges`)."""
+
+    dist: Distortion
+    terms: str
+    edges: dict
+
+
+def edge_rms(ref: RefinementResult, edges: Sequence[ViewEdges]) -> np.ndarray:
+    """Per refined view, the RMS distance (px) of its edge points to the imaged (distorted) sides of the refined
+    rectangle: the reprojection error of what was measured (``edges`` in the order of ``ref.views_used``)."""
+    X = rectangle_corners(1.0, ref.aspect)
+    k = ref.intrinsics.array
+    s = np.linspace(-0.1, 1.1, 481)
+    out = []
+    for j, e in enumerate(edges):
+        r2, cnt = 0.0, 0
+        for side, pts in enumerate(e.sides):
+            if pts is None or len(pts) == 0:
+                continue
+            a, b = X[side], X[(side + 1) % 4]
+            W = a[None] + s[:, None] * (b - a)[None]
+            uv = project_world(W, ref.R[j], ref.t[j], ref.intrinsics)
+            if np.any(ref.distortion):
+                uv = distort(uv, k, ref.distortion)
+            d2 = np.sum((pts[:, None, :] - uv[None]) ** 2, -1)
+            n = np.clip(np.argmin(d2, axis=1), 1, len(s) - 2)
+            t = uv[n + 1] - uv[n - 1]
+            t /= np.linalg.norm(t, axis=1, keepdims=True)
+            q = pts - uv[n]
+            r2 += float(np.sum((q[:, 0] * t[:, 1] - q[:, 1] * t[:, 0]) ** 2))
+            cnt += len(pts)
+        out.append(np.sqrt(r2 / max(cnt, 1)))
+    return np.array(out)
+
+
+def _consistency_warnings(rejected: list[tuple[int, str]]) -> list[str]:
+    """A sentence when views were left out because their rectangle is not the others' (aspect) or does not fit
+    them (residual): the detector may have taken another outline (a printed board's squares) for the sheet."""
+    asp = [i for i, r in rejected if "not the same rectangle" in r]
+    res = [i for i, r in rejected if "disagrees with the rest" in r]
+    if not asp and not res:
+        return []
+    parts = ([f"{len(asp)} with another aspect b/a"] if asp else []) + ([f"{len(res)} with a poor fit"] if res else [])
+    return [f"the views do not all show the same rectangle ({', '.join(parts)}; see rejected_views): check the "
+            "overlays that the sheet's outline, not a printed pattern on it, was found"]
+
+
+#: Jackknife standard errors above this multiple of the first-order ones are reported with a warning.
+JACKKNIFE_RATIO = 2.0
+
+
+def _jackknife(corners: np.ndarray, cal: CalibrationResult, model: int, joint: _Joint, used: list[int],
+               ref: RefinementResult) -> tuple[dict[str, float] | None, list[str]]:
+    """Jackknife standard errors of kx, ky, u0, v0 over the views (each view left out once, the joint fit
+    repeated): what the views' disagreement says, beside the first-order error bars of the edge noise. A sheet's
+    systematic errors (not flat, rounded corners, an edge found on the print) vary from view to view, so they
+    show here and not in the first-order bars; when the jackknife exceeds them :data:`JACKKNIFE_RATIO` times a
+    warning says so (the reported error bars are the larger of the two)."""
+    n = len(used)
+    if n < 5:
+        return None, []
+    th = []
+    for k in range(n):
+        keep = used[:k] + used[k + 1:]
+        try:
+            th.append(refine_views(corners[keep], cal, model, joint, keep).intrinsics.array)
+        except StudyError:
+            return None, ["the jackknife over views failed (a view left out makes the fit fail): the error bars are "
+                          "first-order only and do not show the views' disagreement"]
+    th = np.array(th)
+    se = np.sqrt((n - 1) / n * np.sum((th - th.mean(0)) ** 2, 0))
+    names = ("kx", "ky", "u0", "v0")
+    jk = dict(zip(names, (float(x) for x in se)))
+    ratio = max(jk[k] / max(ref.stderr[k], 1e-12) for k in names if ref.stderr.get(k))
+    warns = []
+    if ratio > JACKKNIFE_RATIO:
+        warns.append(f"the views disagree more than the edge points' noise explains (jackknife over views up to "
+                     f"{ratio:.1f} x the first-order error bars: kx +- {1.96 * jk['kx']:.1f}, u0 +- {1.96 * jk['u0']:.1f}, "
+                     f"v0 +- {1.96 * jk['v0']:.1f} px): systematic errors of the sheet (not flat, rounded corners, "
+                     "edges of the print) dominate; the error bars given are the jackknife's and may still be too small")
+    return jk, warns
 
 
 def _refine_with_residual_test(corners: np.ndarray, cal: CalibrationResult, model: int, used: list[int],
-                               rejected: list[tuple[int, str]], pp) -> tuple[RefinementResult | None, str, dict[int, float]]:
+                               rejected: list[tuple[int, str]], pp, joint: _Joint | None = None
+                               ) -> tuple[RefinementResult | None, str, dict[int, float]]:
     """Refinement of the kept views with the per-view residual test (module doc, step 5); appends the views the
-    test rejects to ``rejected``. Returns (refinement or None, why it is None, {view: RMS px})."""
+    test rejects to ``rejected``. Returns (refinement or None, why it is None, {view: RMS px}): the corners'
+    RMS, or with ``joint`` the edge points' (:func:`edge_rms`)."""
     keep = list(used)
     need = {1: 2, 3: 4, 4: 5}[model]
+    what = "edge-point" if joint is not None else "corner"
     for rnd in range(4):
         try:
-            ref = refine_views(corners[keep], cal, model)
+            ref = refine_views(corners[keep], cal, model, joint, keep)
         except StudyError as exc:
             return None, f"refinement failed ({exc}); the closed form is reported", {}
-        rms = dict(zip((keep[j] for j in ref.views_used), per_view_rms(corners[keep], ref).tolist()))
+        idx = [keep[j] for j in ref.views_used]
+        per = edge_rms(ref, [joint.edges[i] for i in idx]) if joint is not None else per_view_rms(corners[keep], ref)
+        rms = dict(zip(idx, per.tolist()))
         thr = max(RESIDUAL_FLOOR_PX, RESIDUAL_SIGMAS * 1.4826 * float(np.median(list(rms.values()))))
         bad = [i for i, r in rms.items() if r > thr]
         if not bad or rnd == 3 or len(keep) - len(bad) < need:
             return ref, "", rms
         for i in bad:
-            rejected.append((i, f"corner reprojection RMS {rms[i]:.2f} px after the refinement > {thr:.2f} px "
+            rejected.append((i, f"{what} reprojection RMS {rms[i]:.2f} px after the refinement > {thr:.2f} px "
                                 f"({RESIDUAL_SIGMAS:g} x the views' robust spread): the view disagrees with the rest"))
         keep = [i for i in keep if i not in bad]
         try:
@@ -351,7 +543,8 @@ def _refine_with_residual_test(corners: np.ndarray, cal: CalibrationResult, mode
 
 def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, model: int = 4,
                    distortion: str | Distortion = "k1k2", principal_point: Sequence[float] | None = None,
-                   refine: bool = True, screen: bool = True, excluded: Sequence[tuple[int, str]] = ()
+                   refine: bool = True, screen: bool = True, excluded: Sequence[tuple[int, str]] = (),
+                   boards: Sequence[np.ndarray | None] | None = None, square_size: float | None = None
                    ) -> RealCalibration:
     """Intrinsics (and radial distortion) from views of two perpendicular groups of parallels (module doc).
 
@@ -363,8 +556,10 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
         The photographs' size (the plumb-line's start centre; model 1's default principal point).
     model : {1, 3, 4}
         The closed form of Sec. III (and the refinement's parameters).
-    distortion : {"none", "k1", "k1k2"} or Distortion
-        Estimate no distortion, k1, or k1 and k2 (plumb-line, module doc), or use a known map.
+    distortion : {"none", "k1", "k1k2"}, one of BOARD_DISTORTION_MODELS with ``boards``, or Distortion
+        Estimate no distortion, k1, or k1 and k2 (plumb-line, module doc), or use a known map. With
+        ``boards`` the terms are estimated jointly with the intrinsics and poses on every corner (the
+        plumb-line estimate as the start); ``"auto"`` chooses the model by the information criterion.
     principal_point : (2,), optional
         Model 1's known principal point (default: the image centre).
     refine : bool
@@ -373,6 +568,12 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
         Run the leave-one-out screen of the closed form.
     excluded : sequence of (index, reason)
         Views left out from the start (e.g. no feature found), reported with the rejected ones.
+    boards : sequence of (rows, cols, 2) arrays or None, optional
+        Per view the detected chessboard corners (the points of ``views``' lines): the refinement is then the
+        joint maximum-likelihood fit on every corner with the board's square grid known
+        (:func:`study.geometry.board.refine_board`), the closed form of the paper its start.
+    square_size : float, optional
+        The board's square size: the poses' ``t`` in its unit (default: squares).
 
     Returns
     -------
@@ -389,8 +590,13 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     if not views:
         raise InputError("views: none given")
     W, H = image_size
-    if isinstance(distortion, str) and distortion not in DISTORTION_MODELS:
-        raise InputError(f"distortion: expected one of {', '.join(DISTORTION_MODELS)}, got {distortion!r}")
+    allowed = BOARD_DISTORTION_MODELS if boards is not None else DISTORTION_MODELS
+    if isinstance(distortion, str) and distortion not in allowed:
+        raise InputError(f"distortion: expected one of {', '.join(allowed)}, got {distortion!r}")
+    if boards is not None and len(boards) != len(views):
+        raise InputError(f"boards: expected one per view ({len(views)}), got {len(boards)}")
+    if square_size is not None and not (np.isfinite(square_size) and square_size > 0):
+        raise InputError(f"square_size: expected a positive number, got {square_size!r}")
     pp = None
     if model == 1:
         pp = ((W - 1) / 2.0, (H - 1) / 2.0) if principal_point is None else tuple(float(x) for x in principal_point)
@@ -398,6 +604,8 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     rejected: list[tuple[int, str]] = [(int(i), str(r)) for i, r in excluded]
     dropped: list[tuple[int, int, str]] = []
     plumb = None
+    if refine and boards is not None:
+        return _board_self_calibrate(views, boards, (W, H), model, distortion, pp, rejected, dropped, square_size)
     if isinstance(distortion, Distortion):
         dist = distortion
     elif distortion == "none":
@@ -440,13 +648,23 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
     cf_used = [used[j] for j in cal.views_used]
     screened = list(used)
     corners_c = corners.copy()
-    corners_c[screened] = consistent_labels(corners[screened], cal.array)[0]
+    corners_c[screened], shifted = consistent_labels(corners[screened], cal.array)
     ref, note, rms = None, "not run (refine=False)", {}
+    joint = None
+    if refine and dist.source == "plumb-line" and all(len(views[i].lines_x) == 2 and len(views[i].lines_y) == 2
+                                                      and not views[i].bad_lines for i in screened):
+        # rectangles: the lens terms with the intrinsics and poses, on every edge point (module doc, step 5)
+        edges = {}
+        for i, sh in zip(screened, shifted):
+            v = views[i]
+            e = [v.lines_x[0], v.lines_y[0], v.lines_x[1], v.lines_y[1]]  # P1P2, P2P3, P3P4, P4P1
+            edges[i] = ViewEdges(sides=e[1:] + e[:1] if sh else e)
+        joint = _Joint(dist=dist, terms=distortion, edges=edges)
     if refine:
         screened = _aspect_screen(corners_c, screened, cal.array, rejected)
         # every screened view, also those the closed form could not use (a group of sides parallel in the
         # image): the likelihood needs no vanishing point
-        ref, note, rms = _refine_with_residual_test(corners_c, cal, model, screened, rejected, pp)
+        ref, note, rms = _refine_with_residual_test(corners_c, cal, model, screened, rejected, pp, joint)
     if ref is not None:
         used = [i for i in screened if i in rms]
         gone = {r[0] for r in rejected}
@@ -463,8 +681,13 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
                 used = cf_used
         rejected += cf_rejected
         K = cal.array
+    jk, jk_warn = None, []
     if dist.source == "none":
         coeffs, fit_px = np.zeros(5), 0.0
+    elif joint is not None and ref is not None:
+        coeffs, fit_px = ref.distortion.copy(), 0.0
+        dist = Distortion(K=np.asarray(K, dtype=float).copy(), coeffs=coeffs.copy(), source="joint")
+        jk, jk_warn = _jackknife(corners_c, cal, model, joint, used, ref)
     else:
         pts = np.concatenate([p for i in used for p in views[i].all_lines])
         terms = "k1p1p2" if isinstance(distortion, str) and distortion == "k1" else "k1k2p1p2"
@@ -473,7 +696,155 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
                            refined=ref, refine_note=note, K=np.asarray(K, dtype=float), distortion=dist,
                            coefficients=coeffs, coefficient_fit_px=fit_px, geometry=geometry, used=used,
                            rejected=sorted(rejected), dropped_lines=dropped, per_view_rms_px=rms,
-                           screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected)
+                           screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected,
+                           refined_views=list(rms), rms_on_edges=joint is not None and ref is not None,
+                           jackknife_stderr=jk, warnings=_consistency_warnings(rejected) + jk_warn)
+
+
+def _board_start(views: list[LineView], used: list[int], dist: Distortion, K: np.ndarray) -> np.ndarray:
+    """The distortion map ``dist`` as OpenCV coefficients about ``K`` (the joint fit's start)."""
+    if dist.source == "none" or not np.any(dist.coeffs):
+        return np.zeros(5)
+    pts = np.concatenate([p for i in used for p in views[i].all_lines])
+    return fit_coefficients(pts[::max(1, len(pts) // 4000)], dist.K, dist.coeffs, K, "k1k2p1p2")[0]
+
+
+def _board_warnings(choice: DistortionChoice | None, fit: BoardCalibration) -> list[str]:
+    """Weakly determined parameters and a lens model the answer depends on (beyond its 95 % interval)."""
+    warns = []
+    k = fit.intrinsics.array
+    for name, v in zip(("kx", "ky"), k[:2]):
+        se = fit.stderr.get(name)
+        if se is not None and 1.96 * se > 0.05 * v:
+            warns.append(f"{name} is weakly determined: +- {100 * 1.96 * se / v:.1f} % (95 %); the views need more "
+                         "tilt and variety")
+    for name in ("u0", "v0"):
+        se = fit.stderr.get(name)
+        if se is not None and 1.96 * se > 0.05 * max(k[2], k[3]):
+            warns.append(f"{name} is weakly determined: +- {1.96 * se:.1f} px (95 %)")
+    if choice is not None:
+        near = [c for c, f in choice.fits.items() if isinstance(f, BoardCalibration) and c != fit.terms
+                and f.bic - fit.bic < BIC_PLAUSIBLE]
+        for c in near:
+            o = choice.fits[c].intrinsics.array
+            bad = [f"{nm} {o[j]:.1f} against {k[j]:.1f}" for j, nm in enumerate(("kx", "ky", "u0", "v0"))
+                   if fit.stderr.get(nm) and abs(o[j] - k[j]) > 1.96 * fit.stderr[nm]]
+            if bad:
+                warns.append(f"the intrinsics depend on the lens model beyond their 95 % intervals: distortion model "
+                             f"{c} (almost as likely, BIC {choice.fits[c].bic - fit.bic:+.1f}) gives " + ", ".join(bad)
+                             + "; the error bars do not include this model uncertainty")
+    return warns
+
+
+def _outer_line(view: LineView, j: int) -> bool:
+    """Is line ``j`` of :attr:`LineView.all_lines` the first or last of its group?"""
+    nx, ny = len(view.lines_x), len(view.lines_y)
+    return j in (0, nx - 1, nx, nx + ny - 1)
+
+
+def _board_self_calibrate(views, boards, image_size, model, distortion, pp, rejected, dropped, square_size
+                          ) -> RealCalibration:
+    """:func:`self_calibrate` with ``boards``: the plumb-line ``k1`` (centre at the image centre: only the
+    start), the closed form (12)-(21) on each board's four outer corners after undistortion, then the joint fit
+    (:func:`_board_calibration`). Every view with a board enters the closed form; the joint fit's residual test
+    rejects the views that disagree."""
+    W, H = image_size
+    skip = {r[0] for r in rejected}
+    plumb = None
+    if isinstance(distortion, Distortion):
+        dist = distortion
+    elif distortion == "none":
+        dist = Distortion.none(image_size)
+    else:
+        lines, owner = _plumb_lines(views, skip)
+        if len(lines) < 2:
+            raise DegenerateGeometryError("views: fewer than two straight curves for the plumb-line estimate")
+        # the start needs no more than each board's outer rows and columns (the most curved, the longest)
+        outer = [j for j, (i, li) in enumerate(owner) if _outer_line(views[i], li)]
+        if len(outer) >= 2:
+            lines, owner = [lines[j] for j in outer], [owner[j] for j in outer]
+        plumb = estimate_plumbline(lines, ((W - 1) / 2, (H - 1) / 2), float(max(W, H)), n_coeffs=1, fit_centre=False,
+                                   reject=False)
+        _straightness(views, plumb, owner, rejected, dropped)
+        dist = Distortion(K=plumb.camera, coeffs=plumb.coefficients, source="plumb-line")
+    skip = {r[0] for r in rejected}
+    ok = [i for i in range(len(views)) if i not in skip and boards[i] is not None]
+    need = {1: 1, 3: 3, 4: 4}[model]
+    if len(ok) < need:
+        why = "; ".join(f"{views[i].name}: {r}" for i, r in rejected[:3])
+        raise DegenerateGeometryError(f"only {len(ok)} of {len(views)} views usable, model {model} needs at least "
+                                      f"{need}" + (f" ({why}{' ...' if len(rejected) > 3 else ''})" if why else ""))
+    # P1..P4 of the outermost row and column lines (the order quad_from_groups gives a chessboard view)
+    corners = np.zeros((len(views), 4, 2))
+    for i in ok:
+        g = np.asarray(boards[i], dtype=float)
+        corners[i] = dist.undistort(np.array([g[0, -1], g[0, 0], g[-1, 0], g[-1, -1]]))
+    cal = calibrate(corners[ok], model, principal_point=pp)
+    cf_used = [ok[j] for j in cal.views_used]
+    cf_rejected = [(ok[j], r) for j, r in cal.rejected_views]
+    scr = Screen(used=list(ok), rejected=list(rejected), residual_deg=np.full(len(views), np.nan))
+    return _board_calibration(views, boards, image_size, model, cal, cf_used, ok, rejected, dropped, dist, distortion,
+                              plumb, scr, [None] * len(views), cf_rejected, square_size, pp)
+
+
+def _board_calibration(views, boards, image_size, model, cal, cf_used, screened, rejected, dropped, dist, distortion,
+                       plumb, scr, geometry, cf_rejected, square_size, pp) -> RealCalibration:
+    """The chessboard's joint maximum-likelihood fit (:func:`self_calibrate` with ``boards``), with the per-view
+    residual test of the module doc (step 5); the closed form is kept, with the reason, if the fit fails."""
+    W, H = image_size
+    rejected = list(rejected)
+    keep = [i for i in screened if boards[i] is not None]
+    K0 = cal.array.copy()
+    if model == 1:
+        K0[2:] = pp
+    d0 = _board_start(views, keep, dist, K0)
+    grid_shape = np.shape(boards[keep[0]])[:2]
+    X = np.mgrid[0:grid_shape[1], 0:grid_shape[0]].T.reshape(-1, 2).astype(float)
+    need = {1: 2, 3: 3, 4: 4}[model]
+    choice, fit, note = None, None, ""
+    for rnd in range(4):
+        x = np.array([np.asarray(boards[i], dtype=float).reshape(-1, 2) for i in keep])
+        try:
+            if isinstance(distortion, Distortion):
+                fit = refine_board(x, X, K0, model, terms="none", distortion=d0)
+            elif distortion == "auto":
+                choice = select_distortion(x, X, K0, model, distortion=d0)
+                fit = choice.chosen
+            else:
+                fit = refine_board(x, X, K0, model, terms=distortion, distortion=d0)
+        except StudyError as exc:
+            fit, note = None, f"the joint fit failed ({exc}); the closed form is reported"
+            break
+        rms = fit.per_view_rms_px
+        thr = max(RESIDUAL_FLOOR_PX, RESIDUAL_SIGMAS * 1.4826 * float(np.median(rms)))
+        bad = [keep[j] for j in np.flatnonzero(rms > thr)]
+        if not bad or rnd == 3 or len(keep) - len(bad) < need:
+            break
+        for j in np.flatnonzero(rms > thr):
+            rejected.append((keep[j], f"corner reprojection RMS {rms[j]:.2f} px after the joint fit > {thr:.2f} px "
+                                      f"({RESIDUAL_SIGMAS:g} x the views' robust spread): the view disagrees with the rest"))
+        keep = [i for i in keep if i not in bad]
+        K0 = fit.intrinsics.array
+        d0 = fit.distortion
+    if fit is None:
+        used = [i for i in cf_used if i in screened]
+        rejected += [r for r in cf_rejected if r[0] not in {q[0] for q in rejected}]
+        coeffs = _board_start(views, used, dist, cal.array) if dist.source != "none" else np.zeros(5)
+        return RealCalibration(names=[v.name for v in views], image_size=(int(W), int(H)), model=model, closed_form=cal,
+                               refined=None, refine_note=note, K=cal.array.copy(), distortion=dist, coefficients=coeffs,
+                               coefficient_fit_px=0.0, geometry=geometry, used=used, rejected=sorted(rejected),
+                               dropped_lines=dropped, per_view_rms_px={}, screen_residual_deg=scr.residual_deg,
+                               plumb=plumb, closed_form_rejected=cf_rejected, square_size=square_size)
+    return RealCalibration(names=[v.name for v in views], image_size=(int(W), int(H)), model=model, closed_form=cal,
+                           refined=None, refine_note="", K=fit.intrinsics.array.copy(),
+                           distortion=Distortion(K=fit.intrinsics.array.copy(), coeffs=fit.distortion.copy(),
+                                                 source=dist.source),
+                           coefficients=fit.distortion.copy(), coefficient_fit_px=0.0, geometry=geometry, used=keep,
+                           rejected=sorted(rejected), dropped_lines=dropped,
+                           per_view_rms_px={i: float(r) for i, r in zip(keep, fit.per_view_rms_px)},
+                           screen_residual_deg=scr.residual_deg, plumb=plumb, closed_form_rejected=cf_rejected,
+                           board=fit, distortion_choice=choice, square_size=square_size,
+                           warnings=_board_warnings(choice, fit))
 
 
 # ------------------------------------------------------------------------------------------ from images
@@ -542,9 +913,9 @@ class ImageCalibration:
 
 def calibrate_images(images: Sequence[np.ndarray | str | os.PathLike], names: Sequence[str] | None = None,
                      target: str = "rectangle", *,
-                     pattern: tuple[int, int] = (9, 6), model: int = 4, distortion: str | Distortion = "k1k2",
+                     pattern: tuple[int, int] = (9, 6), model: int = 4, distortion: str | Distortion | None = None,
                      principal_point: Sequence[float] | None = None, refine: bool = True, polarity: str = "bright",
-                     color: Sequence[float] | None = None,
+                     color: Sequence[float] | None = None, square_size: float | None = None, border: bool = False,
                      progress: Callable[[str], None] | None = None) -> ImageCalibration:
     """Intrinsics and distortion from photographs of a rectangle or a chessboard (module doc): ``study
     calibrate-images``.
@@ -564,9 +935,11 @@ def calibrate_images(images: Sequence[np.ndarray | str | os.PathLike], names: Se
         The chessboard's inner corners.
     model : {1, 3, 4}
         The intrinsics model of :func:`study.geometry.calibration.calibrate`.
-    distortion : {"none", "k1", "k1k2"} or Distortion
-        Radial distortion estimated from the straightness of the edges and lines (plumb-line), or a known one
-        (:meth:`Distortion.known`, e.g. from :func:`study.world.camera_file.read_camera_yml`).
+    distortion : {"auto", "none", "k1", "k1k2"} or Distortion, optional
+        The lens model: default ``"auto"`` for a chessboard (the model chosen by the information criterion in the
+        joint fit on every corner), ``"k1k2"`` for a rectangle (estimated with the intrinsics from the edges'
+        straightness), or a known one (:meth:`Distortion.known`, e.g. from
+        :func:`study.world.camera_file.read_camera_yml`).
     principal_point : (u0, v0), optional
         Model 1's known principal point (default: the image centre).
     refine : bool
@@ -575,6 +948,11 @@ def calibrate_images(images: Sequence[np.ndarray | str | os.PathLike], names: Se
         Rectangle target: brighter or darker than its surroundings.
     color : (r, g, b) in 0..255, optional
         Rectangle target: its colour.
+    square_size : float, optional
+        The chessboard's square, the unit of the poses' t (default: squares).
+    border : bool
+        Also locate the board's printed border (more straight edges for the plumb-line start; the joint fit does
+        not need it).
     progress : callable, optional
         Called with one line per image.
 
@@ -597,7 +975,7 @@ def calibrate_images(images: Sequence[np.ndarray | str | os.PathLike], names: Se
     ...                                        "left0[1-6].jpg")))
     >>> cal = calibrate_images(photos, target="chessboard", model=1).calibration
     >>> [cal.names[i] for i in cal.used][:2], bool(500 < cal.K[0] < 600)
-    (['left01.jpg', 'left03.jpg'], True)
+    (['left01.jpg', 'left02.jpg'], True)
     """
     if names is None:
         names = [os.path.basename(os.fspath(im)) if isinstance(im, (str, os.PathLike)) else f"image_{k}"
@@ -611,7 +989,7 @@ def calibrate_images(images: Sequence[np.ndarray | str | os.PathLike], names: Se
     size = sizes.pop()
     feats = []
     for k, (im, nm) in enumerate(zip(images, names)):
-        f = detect_features(im, nm, target, pattern=pattern, polarity=polarity, color=color)
+        f = detect_features(im, nm, target, pattern=pattern, polarity=polarity, color=color, border=border)
         feats.append(f)
         if progress is not None:
             what = ("no feature: " + f.error) if f.error else (
@@ -621,6 +999,13 @@ def calibrate_images(images: Sequence[np.ndarray | str | os.PathLike], names: Se
     views, excluded = features_to_views(feats)
     if progress is not None:
         progress(f"calibrating from {len(images) - len(excluded)} views")
-    cal = self_calibrate(views, size, model=model, distortion=distortion, principal_point=principal_point,
-                         refine=refine, excluded=excluded)
+    if distortion is None:
+        distortion = "auto" if target == "chessboard" else "k1k2"
+    boards = [f.board.grid if f.board is not None else None for f in feats] if target == "chessboard" else None
+    try:
+        cal = self_calibrate(views, size, model=model, distortion=distortion, principal_point=principal_point,
+                             refine=refine, excluded=excluded, boards=boards, square_size=square_size)
+    except StudyError as exc:  # a refused run: what the detectors saw goes with the reason (overlays)
+        exc.features = feats
+        raise
     return ImageCalibration(features=feats, calibration=cal)

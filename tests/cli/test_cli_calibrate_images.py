@@ -79,8 +79,19 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     assert abs(r["distortion"][0] - DIST[0]) < 0.03 and np.allclose(r["K"], [[K[0], 0, K[2]], [0, K[1], K[3]], [0, 0, 1]])
     assert [(v["index"], v["image"]) for v in r["views"]] == list(enumerate(b.name for b in boards))
     assert r["rms_reprojection_px"] < 0.5 and all(0 < v["rms_px"] < 1 for v in r["views"])
-    assert set(r["stderr"]) == {"kx", "ky", "u0", "v0"} and r["refinement"] == "converged"
+    assert set(r["stderr"]) >= {"kx", "ky", "u0", "v0", "k1"} and r["refinement"] == "converged"
     assert all(r["ci95"][k][0] < r[k] < r["ci95"][k][1] for k in ("kx", "ky", "u0", "v0"))
+    assert set(r["stderr"]) - {"kx", "ky", "u0", "v0"} == set(r["distortion_model"]["chosen"][i:i + 2]
+                                                            for i in range(0, len(r["distortion_model"]["chosen"]), 2))
+    assert "Bayesian information criterion" in r["distortion_model"]["why"]
+    # poses: the truth's (x_c = R x_w + t, t in squares), per view with its RMS on the 54 corners
+    truth = poses(7, 11, ([-4.5, -3.0, 10.5], [-3.5, -2.0, 12.5]))
+    assert r["t_unit"] == "squares"
+    for v, (R, t) in zip(r["views"], truth):
+        # the detector's grid[0, 0] is the board corner nearest the image's top left: compare the origin-free parts
+        Rv = np.array(v["R"])
+        assert np.degrees(np.arccos(np.clip(abs(Rv[:, 2] @ R[:, 2]), -1, 1))) < 1.0  # the board's normal
+    assert strict((out / "poses.json").read_text())["views"] == r["views"]
     fs = cv2.FileStorage(str(out / "camera.yml"), cv2.FILE_STORAGE_READ)
     assert np.allclose(fs.getNode("camera_matrix").mat(), r["K"])
     assert np.allclose(fs.getNode("distortion_coefficients").mat().ravel(), r["distortion"])
@@ -88,6 +99,7 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     fs.release()
     files = sorted(os.listdir(out))
     assert files == sorted(r["outputs"]["files"] + [MANIFEST]) and len([f for f in files if f.startswith("overlay_")]) == 7
+    assert "poses.json" in files
     assert cv2.imread(str(out / "residuals.png")) is not None
     assert cv2.imread(str(out / "overlay_01_board0.png")).shape == (480, 640, 3)
 
@@ -227,3 +239,16 @@ def test_detect_rectangle_photo_bad_input(tmp_path, args, msg):
     r = study("detect-rectangle", *argv)
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
     assert re.search(re.escape(msg), r.stderr), r.stderr
+
+
+def test_a_refused_run_still_writes_overlays_with_the_reason(boards, tmp_path):
+    """Three photographs for model 4 (four needed): exit 2 with the reason on stderr, and an overlay per image
+    showing what was found with the refusal written on it (no camera.yml)."""
+    out = tmp_path / "refused"
+    p = study("calibrate-images", *boards[:3], "--target", "chessboard", "--out", out)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "needs at least 4" in p.stderr
+    files = sorted(os.listdir(out))
+    assert files == sorted([f"overlay_{i + 1:02d}_board{i}.png" for i in range(3)] + [MANIFEST])
+    img = cv2.imread(str(out / files[0 if files[0] != MANIFEST else 1]))[..., ::-1]
+    assert img.shape == (480, 640, 3)
+    assert np.all(img[2, 320] == [230, 40, 40])  # the red frame of a view not used
