@@ -18,8 +18,8 @@ print(f"{len(cal.used)} of {len(photos)} photographs used; rejected:", [cal.name
 for name, value in zip(("kx", "ky", "u0", "v0"), cal.K):
     print(f"{name} = {value:6.1f} +- {cal.stderr[name]:.1f} px")
 print("distortion k1, k2, p1, p2, k3 =", [round(float(k), 4) for k in cal.coefficients])
-for warning in cal.refined.warnings:
+print(f"reprojection RMS {cal.rms_px:.3f} px ({cal.rms_kind})")
+for warning in cal.warnings:
     print("warning:", warning)
-path = study.write_camera_yml(out / "camera.yml", cal.K, cal.coefficients, cal.image_size,
-                              rms_px=cal.refined.rms_reprojection_px)
+path = study.write_camera_yml(out / "camera.yml", cal.K, cal.coefficients, cal.image_size, rms_px=cal.rms_px)
 print("wrote", path, "(cv2.FileStorage reads it; study.read_camera_yml too)")

@@ -36,8 +36,14 @@ results/figures/fig9_end_scenes.png: $(call py,scripts/fig9_end_scenes.py) resul
 # both methods): 20,000 analytic runs, about 5 min of wall time on 2 dask workers (about 510 s of CPU). Not part
 # of `make reproduce` (too long for every run): `make robustness-10k` writes the committed table, which
 # `make clean-results` and `make runtime` keep; study/output/derived.py reads it into the robust10k_* values.
+# Only `make robustness-10k` reruns it when its code changed: in every other run the committed table has no
+# prerequisites (it is up to date as it stands), so `make reproduce` never starts the 10,000-seed sweep.
 ROBUSTNESS_10K := results/tables/robustness_10k.csv
+ifneq ($(filter robustness-10k,$(MAKECMDGOALS)),)
 $(ROBUSTNESS_10K): $(call py,scripts/robustness.py)
+else
+$(ROBUSTNESS_10K):
+endif
 	@echo "study: robustness, 10,000 seeds of Experiment 2 at 0.2 px (about 5 min on 2 workers)"
 	@nice $(PY) scripts/robustness.py --experiment 2 --axis noise --level 0.2 --seeds 10000 --workers 2 --out $@
 

@@ -310,7 +310,14 @@ class OutputFolder:
             raise InputError(f"{self.name}: {what} is not writable (the output is built beside the folder and "
                              "renamed onto it)")
         if target.exists():
-            self._check_replaceable()
+            import fcntl
+
+            fd = os.open(parent, os.O_RDONLY)
+            try:  # shared with other checks, exclusive of a commit (which swaps the folder): a consistent view
+                fcntl.flock(fd, fcntl.LOCK_SH)
+                self._check_replaceable()
+            finally:
+                os.close(fd)
         self.tmp: Path | None = None
         self._made: list[Path] = []
 

@@ -136,6 +136,7 @@ def _consumers() -> set[str]:
 
 def _has_rule(script: str) -> bool:
     """Scripts that `make results report` runs (the report reads the CI references too; benchmarks are
-    `make bench`'s; scripts/verify.py writes nothing: `make verify` and the end of `make reproduce` run it)."""
+    `make bench`'s; scripts/verify.py writes nothing: `make verify` and the end of `make reproduce` run it;
+    scripts/dispatch_probe.py is `make portability`'s, whose table depends on the machine)."""
     name = Path(script).name
-    return not name.startswith(("bench_", "run_figures", "verify"))
+    return not name.startswith(("bench_", "run_figures", "verify", "dispatch_probe"))

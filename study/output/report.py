@@ -657,7 +657,7 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
     parts.append(f"| **total** | **{len(paper_js)}** |\n")
     bc = Counter(j.verdict for j in beyond_js)
     parts.append(f"Beyond the paper (not counted above): {len(beyond_js)} additions of ours; {bc.get(REPRODUCED, 0)} meet "
-                 f"our threshold, {bc.get(DIFFERS, 0)} do not, {bc.get(SHOWN, 0)} shown without one"
+                 f"our threshold, {bc.get(DIFFERS, 0)} {'does' if bc.get(DIFFERS, 0) == 1 else 'do'} not, {bc.get(SHOWN, 0)} shown without one"
                  + (f", {bc.get(MISSING, 0)} missing" if bc.get(MISSING) else "") + ".\n")
     diffs = [j for j in paper_js if j.verdict == DIFFERS]
     parts.append(f"### Every difference ({len(diffs)})\n")

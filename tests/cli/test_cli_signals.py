@@ -112,7 +112,7 @@ def test_a_signal_after_the_folder_is_in_place_changes_nothing(tmp_path):
         os.killpg(proc.pid, signal.SIGINT)
     so, se = proc.communicate(timeout=600)
     _render_or_skip(proc, se)
-    assert proc.returncode == 0 and se == "" and json.loads(so)["views"] == 3, (proc.returncode, se)
+    assert proc.returncode == 0 and se == "" and len(json.loads(so)["views"]) == 3, (proc.returncode, se)
     assert sorted(os.listdir(out)) == [MANIFEST, "truth.json", "view_000.png", "view_001.png", "view_002.png"]
     assert sorted(os.listdir(tmp_path)) == ["in.json", "o"]
 

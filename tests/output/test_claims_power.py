@@ -18,11 +18,6 @@ CLAIMS = load_claims(ROOT / "paper/claims.toml")
 VALUES = read_values(ROOT / "results/values")
 NUMERIC = [c for c in CLAIMS
            if (j := judge(c, VALUES)).verdict == REPRODUCED and any(_is_number(x) for x in _flatten(j.reproduced))]
-#: claims of the other ledger branch (ledger-a owns their rows, LEDGER-FORMAT.md): their `power` reasons or stricter
-#: tolerances come with that branch; the lead empties this list when merging both
-AWAITING_OTHER_BRANCH = {"vi_b_rough", "vii_a_gain_tuning", "vii_a_reached", "vii_a_orientation_smooth",
-                         "vii_a_direction_noise", "vii_a_distance_varied", "vii_a_not_a_line", "vii_b_similar",
-                         "vii_b_correlated_equations", "vii_b_cure_moving_camera", "viii_line_matching_robust"}
 
 
 def test_there_are_numeric_reproduced_claims():
@@ -38,8 +33,6 @@ def test_a_plausible_defect_flips_the_verdict_or_the_claim_says_why_not(claim):
         # the stated reason must be true: the verdict does survive (else the tolerance is tight and the note stale)
         assert verdict == REPRODUCED, f"{claim.id}: {what} flips to {verdict}; drop its 'power' note"
         return
-    if verdict != DIFFERS and claim.id in AWAITING_OTHER_BRANCH:
-        pytest.skip(f"{claim.id}: survives {what}; its row belongs to the other ledger branch")
     assert verdict == DIFFERS, (f"{claim.id}: {what} still gives {verdict}: tighten the tolerance or say why in "
                                 f"'power'")
 
