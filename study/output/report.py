@@ -382,7 +382,7 @@ def claim_rows(js: list[Judgement], inp: ReportInputs, beyond: bool = False,
     threshold), the reproduced value, the tolerance and its basis, the margin, the verdict. Everything long is in
     :func:`claim_details`."""
     values = values or {}
-    head = ("| id | the paper says | " + ("threshold" if beyond else "paper") +
+    head = (("| id | what we add | " if beyond else "| id | the paper says | ") + ("threshold" if beyond else "paper") +
             " | reproduced | tolerance (basis) | margin | verdict |")
     out = [head, "|---|---|---|---|---|---|---|"]
     for j in js:
@@ -404,7 +404,8 @@ def claim_details(js: list[Judgement], inp: ReportInputs, values: dict[str, Any]
     out = []
     for j in js:
         c = j.claim
-        items = [f"**Where:** {_location(j)}", f"**The paper:** “{_para(c.text)}”"]
+        items = [f"**Where:** {_location(j)}", (f"**Our addition:** {_para(c.text)}" if c.kind == "beyond"
+                                                 else f"**The paper:** “{_para(c.text)}”")]
         if c.also:
             items.append("**Also:** " + "; ".join(_para(a) for a in c.also))
         if c.reading:
@@ -684,9 +685,11 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
     parts.append("## Claims\n")
     parts.append(claims_markdown(paper_js, inp, values))
     parts.append("## Beyond the paper\n")
-    parts.append("Our own additions: refined estimates, bounds, rendered end-to-end chains and robustness sweeps, each "
-                 "judged against a threshold of ours (the *threshold* column) and not counted with the paper's "
-                 "statements.\n")
+    parts.append("Our own additions: refined estimates, bounds, rendered end-to-end chains, real photographs, OpenCV as "
+                 "a peer and calibrated error bars, each judged against a threshold of ours (the *threshold* column) "
+                 "and not counted with the paper's statements. None of them is a statement of the paper: where one "
+                 "touches a sentence of the paper, that sentence is judged once, in the ledger above, and the "
+                 "addition's reading names it.\n")
     parts += claim_rows(beyond_js, inp, beyond=True, values=values) if beyond_js else ["_(none)_"]
     parts.append("")
     parts += claim_details(beyond_js, inp, values)
