@@ -69,9 +69,10 @@ results: setup $(RESULTS) $(FIGURES)
 
 # The CPU dispatch of the studies, pinned (README, "Reproducible on any machine"). On a CPU with AVX2 and FMA
 # (x86-64-v3, every x86 CPU since about 2015) every study runs the code paths of x86-64-v3 whatever more the CPU
-# has: OpenBLAS's Haswell kernels (the only dispatch that moved a result in `make portability`: its kernels differ
-# in blocking and FMA use between CPUs), numpy and OpenCV without their AVX-512 paths (numpy's AVX-512 float64
-# sin/cos/exp/log are other algorithms), BLAS on one thread. A value already in the environment wins (some
+# has: OpenBLAS's Haswell kernels and OpenCV without its AVX-512 paths (OpenBLAS's kernel and OpenCV's dispatch
+# moved results in `make portability`; numpy's SIMD level, llvmpipe's width and BLAS threads did not), numpy
+# without its AVX-512 paths (other float64 algorithms for some functions; untested here: no AVX-512 on this
+# machine), BLAS on one thread. A value already in the environment wins (some
 # machines set OPENBLAS_CORETYPE to work around an OpenBLAS bug). The tests are not pinned: they compare with
 # references within tolerances. Cost: none measurable on these small problems (the studies' time is Python).
 HAVE_X86_V3 := $(shell grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo && echo yes)
