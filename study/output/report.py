@@ -319,19 +319,31 @@ def _evidence_links(j: Judgement, inp: ReportInputs) -> str:
     return "; ".join(out) if out else "—"
 
 
-def _tolerance_text(j: Judgement) -> str:
+def _tolerance_amount(j: Judgement, short: bool = False) -> str:
+    """The bound and amount of a claim's tolerance, e.g. "≤ paper ±10 %" (a claim with a tolerance)."""
+    c = j.claim
+    ref = "baseline" if c.baseline else "paper"
+    cmp = c.compare if isinstance(c.compare, str) else ("per element: " + ", ".join(c.compare))
+    bound = {"at_most": f"≤ {ref}", "at_least": f"≥ {ref}"}.get(cmp, cmp if cmp.startswith("per") else (ref if c.baseline else ""))
+    amount = c.tolerance.describe(short=short)
+    if bound:
+        amount = bound if amount == "exact" else f"{bound} {amount}"
+    return amount
+
+
+def _no_tolerance_cell(j: Judgement) -> str | None:
+    """The cell of a claim without a tolerance to describe ("—" or "exact"), else None."""
     c = j.claim
     if c.kind in ("by construction", "not reproducible"):
         return "—"
     if c.tolerance is None:
         return "exact" if c.source and c.kind != "beyond" else "—"
-    ref = "baseline" if c.baseline else "paper"
-    cmp = c.compare if isinstance(c.compare, str) else ("per element: " + ", ".join(c.compare))
-    bound = {"at_most": f"≤ {ref}", "at_least": f"≥ {ref}"}.get(cmp, cmp if cmp.startswith("per") else (ref if c.baseline else ""))
-    amount = c.tolerance.describe()
-    if bound:
-        amount = bound if amount == "exact" else f"{bound} {amount}"
-    return f"{amount}: {c.tolerance.reason}"
+    return None
+
+
+def _tolerance_text(j: Judgement) -> str:
+    cell = _no_tolerance_cell(j)
+    return cell if cell is not None else f"{_tolerance_amount(j)}: {j.claim.tolerance.reason}"
 
 
 def _quote(c) -> str:
@@ -354,18 +366,8 @@ def _short(text: str, n: int = SHORT_QUOTE) -> str:
 
 def _tolerance_cell(j: Judgement) -> str:
     """The tolerance in a few words: bound, amount and basis (the reason is in the claim's details)."""
-    c = j.claim
-    if c.kind in ("by construction", "not reproducible"):
-        return "—"
-    if c.tolerance is None:
-        return "exact" if c.source and c.kind != "beyond" else "—"
-    ref = "baseline" if c.baseline else "paper"
-    cmp = c.compare if isinstance(c.compare, str) else "per element: " + ", ".join(c.compare)
-    bound = {"at_most": f"≤ {ref}", "at_least": f"≥ {ref}"}.get(cmp, cmp if cmp.startswith("per") else (ref if c.baseline else ""))
-    amount = c.tolerance.describe(short=True)
-    if bound:
-        amount = bound if amount == "exact" else f"{bound} {amount}"
-    return f"{amount} ({c.tolerance.basis})"
+    cell = _no_tolerance_cell(j)
+    return cell if cell is not None else f"{_tolerance_amount(j, short=True)} ({j.claim.tolerance.basis})"
 
 
 def _margin_cell(j: Judgement, values: dict[str, Any]) -> str:
