@@ -77,7 +77,8 @@ results: setup $(RESULTS) $(FIGURES)
 # references within tolerances. Cost: none measurable on these small problems (the studies' time is Python).
 HAVE_X86_V3 := $(shell grep -qw avx2 /proc/cpuinfo 2>/dev/null && grep -qw fma /proc/cpuinfo && echo yes)
 HAVE_AVX512 := $(shell grep -qw avx512f /proc/cpuinfo 2>/dev/null && echo yes)
-PINNED_GOALS := reproduce studies results references runtime portability $(RESULTS) $(FIGURES)
+PINNED_GOALS := reproduce studies results references runtime portability robustness-10k $(ROBUSTNESS_10K) \
+	$(RESULTS) $(FIGURES)
 ifeq ($(HAVE_X86_V3),yes)
 $(PINNED_GOALS): export OPENBLAS_CORETYPE := $(or $(OPENBLAS_CORETYPE),Haswell)
 $(PINNED_GOALS): export NPY_DISABLE_CPU_FEATURES := $(or $(NPY_DISABLE_CPU_FEATURES),X86_V4 AVX512_ICL AVX512_SPR)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import resource
+import signal
 import subprocess
 import sys
 import time
@@ -18,7 +19,10 @@ import time
 
 def main() -> int:
     start = time.time()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the line's own processes; make decides
     rc = subprocess.call(["/bin/bash", *sys.argv[1:]])
+    if rc < 0:  # the line's shell was killed by a signal: the status a shell reports for that
+        rc = 128 - rc
     wall = time.time() - start
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     log = os.environ.get("STUDY_TIMING_LOG")

@@ -27,7 +27,6 @@ mostly covered.
 from __future__ import annotations
 
 import argparse
-import json
 
 from study.errors import InputError
 
@@ -176,13 +175,13 @@ def _detect(args: argparse.Namespace) -> int:
         image = path.replace("\\", "/").rsplit("/", 1)[-1] if path != "-" else "-"
         try:
             view, size, w = (_detect_photo if args.photo else _detect_render)(args, path, name)
-        except FeatureError as exc:  # nothing found in this image: one of many is a rejected view
+            if not all(math.isfinite(float(x)) for x in np.ravel(view["corners"])):
+                raise FeatureError(f"{name}: the detected corners are not finite")
+        except FeatureError as exc:  # nothing (usable) found in this image: one of many is a rejected view
             if len(args.images) == 1:
                 raise
             rejected.append({"index": k, "image": image, "reason": str(exc)})
             continue
-        if not all(math.isfinite(float(x)) for x in np.ravel(view["corners"])):
-            raise FeatureError(f"{name}: the detected corners are not finite")
         views.append({"index": k, "image": image, **view})
         sizes.append(size)
         warns += [f"view {k} ({image}): {x}" for x in w]

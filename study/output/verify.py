@@ -28,6 +28,7 @@ import fnmatch
 import io
 import json
 import math
+import os
 import re
 import subprocess
 import tempfile
@@ -49,7 +50,8 @@ SPEC = "results/verify.toml"
 
 SAME, WITHIN, BEYOND, MISSING, NEW = "same", "within", "beyond", "missing", "new"
 
-_NUMBER = re.compile(r"(?<![A-Za-z_])[-+−]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+#: a number in text; digits inside a name ("robust10k", "fig7a", "left01") are part of the name, not numbers
+_NUMBER = re.compile(r"(?<![A-Za-z_\d.])[-+−]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 
 
 @dataclass(frozen=True)
@@ -246,6 +248,9 @@ def compare_csv(path: str, old: str, new: str, spec: Spec) -> Change:
         change.fail(f"{len(a) - 1} rows -> {len(b) - 1} rows")
         return change
     for r, (ra, rb) in enumerate(zip(a[1:], b[1:]), start=1):
+        if len(ra) != len(rb):
+            change.fail(f"row {r}: {len(ra)} cells -> {len(rb)}")
+            continue
         for c, (x, y) in enumerate(zip(ra, rb)):
             if x == y:
                 continue
@@ -314,7 +319,7 @@ def compare_png(path: str, old: bytes, new: bytes, spec: Spec) -> Change:
     if ia.shape != ib.shape:
         change.fail(f"size {ia.shape[1]}x{ia.shape[0]} -> {ib.shape[1]}x{ib.shape[0]}")
         return change
-    d = np.abs(ia.astype(np.int16) - ib.astype(np.int16))
+    d = np.abs(ia.astype(np.int32) - ib.astype(np.int32))
     d = d.max(axis=2) if d.ndim == 3 else d
     frac = float(np.count_nonzero(d > spec.figure_levels)) / d.size
     if frac > change.rel:
@@ -429,6 +434,7 @@ def compare_file(path: str, old: bytes, new: bytes, spec: Spec) -> Change:
         return compare_json(path, a, b, spec)
     change = Change()
     if a != b:
+        change.differs = True  # a difference of line ends or a trailing newline alone is a change too
         la, lb = a.splitlines(), b.splitlines()
         if len(la) != len(lb):
             change.fail(f"{len(la)} lines -> {len(lb)} lines ({_first_difference(a, b)})")
@@ -455,7 +461,17 @@ def verify(root: str | Path = ".", ref: str = "HEAD", spec: Spec | None = None,
     spec = spec or load_spec(root / SPEC)
     old_files = committed_files(root, ref)
     new_files = present_files(root)
-    wanted = set(paths) if paths is not None else None
+    wanted = None
+    if paths is not None:
+        known = set(old_files) | set(new_files)
+        wanted = set()
+        for p in paths:  # a path relative to the root ("results/tables/x.csv") or to the current folder
+            q = os.path.normpath(p)
+            wanted.add(q if q in known else os.path.relpath(os.path.abspath(p), os.path.abspath(root)))
+        unknown = sorted(wanted - known)
+        if unknown:
+            raise InputError(f"verify: {unknown[0]}: not a result (neither committed at {ref} nor produced under "
+                             f"{', '.join(COMPARED)})")
     out = []
     for p in sorted(set(old_files) | set(new_files)):
         if wanted is not None and p not in wanted:

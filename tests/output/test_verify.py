@@ -249,3 +249,30 @@ def test_a_ten_percent_move_of_any_committed_number_fails_except_where_the_spec_
                 assert not tol.ok(x, x * 1.1), f"{rel}: {name} = {x} moved by 10 % passes ({tol.reason[:60]})"
                 checked += 1
     assert checked > 10000
+
+
+def test_a_row_that_gains_a_cell_and_a_changed_line_end_are_changes(repo: Path):
+    path = repo / "results/tables/pose_relative_rotation.csv"
+    lines = path.read_text().splitlines()
+    lines[2] += ",1"
+    path.write_text("\n".join(lines) + "\n")
+    assert _status(verify(repo), "results/tables/pose_relative_rotation.csv") == BEYOND
+    report = repo / "paper/REPORT.md"
+    report.write_text(report.read_text().replace("\n", "\r\n", 3))
+    assert _status(verify(repo), "paper/REPORT.md") != SAME
+
+
+def test_digits_inside_names_are_words_not_numbers():
+    ch = Change()
+    compare_text("the table robustness_10k.csv and fig7a", "the table robustness_11k.csv and fig7a", "line 1", ch)
+    assert ch.n_beyond == 1 and "text changed" in ch.beyond[0]
+    ch = Change()
+    compare_text("left01.jpg at 0.57 mm", "left01.jpg at 0.58 mm", "line 1", ch)
+    assert ch.differs and not ch.n_beyond
+
+
+def test_a_path_that_is_no_result_is_refused(repo: Path):
+    with pytest.raises(InputError, match="not a result"):
+        verify(repo, paths=["results/tables/no_such_table.csv"])
+    v = verify(repo, paths=["results/tables/robustness.csv"])
+    assert [f.path for f in v.files] == ["results/tables/robustness.csv"] and v.ok
