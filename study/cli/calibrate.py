@@ -241,7 +241,7 @@ def run(args: argparse.Namespace) -> int:
     if math.isfinite(a.aspect_stderr):
         out["rectangle_aspect_stderr"] = float(a.aspect_stderr)
     if args.per_view:
-        out["t_units"] = "half-side a of the rectangle (no metric size is known)"
+        out["t_unit"] = "half-side a of the rectangle (up to scale)"
         out["views"] = [view(i, rms_px=float(a.per_view_rms_px[k]), R=np.asarray(a.R[k]).tolist(),
                              t=np.asarray(a.t[k]).tolist()) for k, i in enumerate(a.pose_views)]
     out["warnings"] = a.warnings

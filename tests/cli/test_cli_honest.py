@@ -74,7 +74,7 @@ def test_calibrate_prints_error_bars_poses_and_warnings(tmp_path, capsys):
     assert res["rectangle_aspect"] == pytest.approx(B / A, rel=0.02)
     assert [v["index"] for v in res["views"]] == res["views_used"] == list(range(len(c)))
     assert all(v["rms_px"] >= 0 for v in res["views"])
-    assert "half-side a" in res["t_units"]
+    assert "half-side a" in res["t_unit"]
     for v, Rv, tv in zip(res["views"], R, t):
         assert np.degrees(np.arccos(np.clip((np.trace(np.array(v["R"]) @ Rv.T) - 1) / 2, -1, 1))) < 3.0
         assert np.linalg.norm(np.array(v["t"]) - tv / A) < 0.02 * np.linalg.norm(tv / A)
