@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
             seen.add(stem)
             und = cv2.undistort(img, K, d)
             write_png(out_dir / name, und if und.ndim == 3 else np.repeat(und[..., None], 3, axis=2))
-            rows.append({"index": i, "image": path, "output": name})
+            rows.append({"index": i, "image": path.replace("\\", "/").rsplit("/", 1)[-1], "output": name})
             files.append(name)
     out = {"camera": args.camera, "K": K.tolist(), "distortion": [float(x) for x in d], "images": rows,
            "outputs": {"dir": str(folder.given), "files": files}}

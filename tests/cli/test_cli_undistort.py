@@ -53,7 +53,7 @@ def test_same_pixels_as_cv2_undistort_and_straight_rows(scene, tmp_path):
     p = study("undistort", d / "camera.yml", d / "board.png", "--out", tmp_path / "o")
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
-    assert r["images"] == [{"index": 0, "image": str(d / "board.png"), "output": "board_undistorted.png"}]
+    assert r["images"] == [{"index": 0, "image": "board.png", "output": "board_undistorted.png"}]  # as every command
     got = read_png(tmp_path / "o" / "board_undistorted.png")
     src = read_png(d / "board.png")
     want = cv2.undistort(src, KM, DIST)
