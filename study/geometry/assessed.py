@@ -904,8 +904,13 @@ def assess_cuboid_pose(edges1: np.ndarray, edges2: np.ndarray, K1, K2, R12: np.n
 
     x = np.concatenate([e1, e2])
     d = dirs(x)
-    R = fun(x)
+    R = cuboid_rotation(d[0], d[1], d[2])
     std, b95 = _angles(numeric_cov(fun, x, noise_px, "rotation"))
+    if not math.isfinite(b95):
+        raise DegenerateGeometryError("edges: the rotation's uncertainty is not finite (degenerate input)")
+    if b95 > ROTATION_REFUSE_DEG:  # as camera-pose: an answer the input does not determine is refused
+        raise DegenerateGeometryError(f"edges: the cuboid's rotation is not determined: its 95 % error bound is "
+                                      f"{b95:.0f} deg at {noise_px:g} px of point noise")
     warns = [f"the rotation is determined only to +- {b95:.1f} deg (95 %)"] if b95 > ANGLE_WARN_DEG else []
     return AssessedCuboid(np.asarray(R, dtype=float), np.asarray(d, dtype=float), std, b95, float(noise_px), warns)
 

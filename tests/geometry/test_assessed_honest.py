@@ -206,3 +206,21 @@ def test_line_pose_refuses_the_near_singular_regime():
     assert not np.any((e[:, 0] > 20.0) & ~e[:, 2].astype(bool))
     assert np.mean(e[:, 0] <= e[:, 1]) >= 0.88
     assert LINE_MIN_SNR == 5.0
+
+
+def test_cuboid_pose_is_refused_where_the_edges_do_not_determine_it():
+    """A cuboid's rotation is refused, not answered with a warning, when its 95 % bound exceeds
+    ROTATION_REFUSE_DEG (as camera-pose's); at a small noise it is answered and holds the truth."""
+    from study.errors import DegenerateGeometryError
+    from study.geometry.assessed import ROTATION_REFUSE_DEG, assess_cuboid_pose
+    from study.geometry.camera import Intrinsics, project
+
+    K = Intrinsics(2499.9, 2364.1, 367.4, 285.2)
+    O = np.array([-100.0, 50.0, 3000.0])
+    axes = np.array([[0.8, 0.0, 0.6], [0.0, 1.0, 0.0], [-0.6, 0.0, 0.8]])
+    ends = np.stack([np.stack([O, O + 300 * a]) for a in axes])
+    e1, e2 = project(ends, K), project(ends - [400.0, 300.0, 0], K)
+    ans = assess_cuboid_pose(e1, e2, K, K, np.eye(3), noise_px=0.1)
+    assert np.allclose(ans.R, axes.T, atol=1e-6) and ans.bound95_deg < ROTATION_REFUSE_DEG
+    with pytest.raises(DegenerateGeometryError, match="not determined"):
+        assess_cuboid_pose(e1, e2, K, K, np.eye(3), noise_px=200.0)
