@@ -559,6 +559,21 @@ def one_line_reason(j: Judgement, values: dict[str, Any] | None = None) -> str:
     return cut.rstrip(".;") if len(cut) <= 240 else cut[:237].rstrip() + "..."
 
 
+def _check_movable(claim: Claim) -> None:
+    """Refuse a claim whose verdict no value changes (the flip and power tests move reproduced values)."""
+    if claim.fixed or not claim.source:
+        raise InputError(f"claim {claim.id!r}: a fixed verdict ({claim.kind}) has no value to move")
+
+
+def _reproduced_and_reference(claim: Claim, values: dict[str, Any]) -> tuple[Any, Any]:
+    """The claim's reproduced value and its reference (paper or baseline); an absent one is an error."""
+    reproduced, _, absent = _reproduced(claim, values)
+    ref, absent_base = _reference(claim, values)
+    if absent or absent_base:
+        raise InputError(f"claim {claim.id!r}: no value for {absent or absent_base}")
+    return reproduced, ref
+
+
 def flipped_values(claim: Claim, values: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     """Copies of ``values`` in which one element of the claim's reproduced value lies just outside its tolerance.
 
@@ -568,15 +583,11 @@ def flipped_values(claim: Claim, values: dict[str, Any]) -> list[tuple[str, dict
     ``[(description, values), ...]``. Raises :class:`InputError` when the value just outside lies outside the
     claim's physically possible ``range``: the tolerance admits every possible value, so the check cannot fail.
     """
-    if claim.fixed or not claim.source:
-        raise InputError(f"claim {claim.id!r}: a fixed verdict ({claim.kind}) has no value to move")
+    _check_movable(claim)
     eff, _, err = _effective(claim, values)
     if err:
         raise InputError(f"claim {claim.id!r}: {err}")
-    reproduced, _, absent = _reproduced(claim, values)
-    ref, absent_base = _reference(claim, values)
-    if absent or absent_base:
-        raise InputError(f"claim {claim.id!r}: no value for {absent or absent_base}")
+    reproduced, ref = _reproduced_and_reference(claim, values)
     tol = eff.tolerance or Tolerance()
     out = []
     refs = _flatten(ref)
@@ -715,12 +726,8 @@ def defect_values(claim: Claim, values: dict[str, Any]) -> tuple[str, dict[str, 
     kept inside the claim's ``range``. Bools and strings are left alone. Returns ``(description, values)``; the
     power test (``tests/output/test_claims_power.py``) asserts the verdict then flips, or that the claim's
     ``power`` says why it does not."""
-    if claim.fixed or not claim.source:
-        raise InputError(f"claim {claim.id!r}: a fixed verdict ({claim.kind}) has no value to move")
-    reproduced, _, absent = _reproduced(claim, values)
-    ref, absent_base = _reference(claim, values)
-    if absent or absent_base:
-        raise InputError(f"claim {claim.id!r}: no value for {absent or absent_base}")
+    _check_movable(claim)
+    reproduced, ref = _reproduced_and_reference(claim, values)
     tol = claim.tolerance or Tolerance()
     sds = tol.sd if isinstance(tol.sd, tuple) else (tol.sd,) * len(_flatten(ref))
     v2 = copy.deepcopy(values)

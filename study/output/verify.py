@@ -371,15 +371,16 @@ def verdicts(claims_path: Path, values_dir: Path) -> dict[str, str]:
     return {j.claim.id: j.verdict for j in judge_all(load_claims(claims_path), read_values(values_dir))}
 
 
-def verdict_changes(root: Path, ref: str) -> list[tuple[str, str, str]]:
+def verdict_changes(root: Path, ref: str, old_files: list[str] | None = None) -> list[tuple[str, str, str]]:
     """``(claim id, committed verdict, new verdict)`` for every claim whose verdict changed. The claims file is
-    the working tree's in both (a change of the claims themselves is not a change of the results)."""
+    the working tree's in both (a change of the claims themselves is not a change of the results). ``old_files``:
+    the committed result files, when the caller has listed them already."""
     claims = root / "paper" / "claims.toml"
     if not claims.exists():
         return []
     with tempfile.TemporaryDirectory() as tmp:
         old_dir = Path(tmp)
-        for p in committed_files(root, ref):
+        for p in (committed_files(root, ref) if old_files is None else old_files):
             if p.startswith("results/values/") and p.endswith(".json"):
                 (old_dir / Path(p).name).write_bytes(committed(root, ref, p))
         old = verdicts(claims, old_dir)
@@ -483,7 +484,7 @@ def verify(root: str | Path = ".", ref: str = "HEAD", spec: Spec | None = None,
         else:
             ch = compare_file(p, committed(root, ref, p), (root / p).read_bytes(), spec)
             out.append(FileResult(p, BEYOND if ch.n_beyond else WITHIN if ch.differs else SAME, ch))
-    return Verification(out, verdict_changes(root, ref), ref)
+    return Verification(out, verdict_changes(root, ref, old_files), ref)
 
 
 def summary_line(v: Verification) -> str:
