@@ -123,6 +123,13 @@ def refine_estimates(cell: Cell, trials: int) -> tuple[np.ndarray, int, int]:
     table at %.6g). The cells hold Gaussian noise only, so the per-view outlier test of :func:`refine` would
     only add its false rejections (level 0.01 per trial) to the estimator being measured. A trial whose
     likelihood has no maximum near the start (or that does not converge) is a failure, as before."""
+    est, ok, fallbacks = refine_trials(cell, trials)
+    return est[ok], fallbacks, int(np.count_nonzero(~ok))
+
+
+def refine_trials(cell: Cell, trials: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`refine_estimates` trial by trial: ``(estimates (trials, 4), converged mask (trials,), fallbacks)``, the
+    rows of failed trials not to be used."""
     W, H = cell.seq.image_size
     cf = calibrate(cell.uv[:trials], 4)
     starts = cf.array.copy()
@@ -133,7 +140,7 @@ def refine_estimates(cell: Cell, trials: int) -> tuple[np.ndarray, int, int]:
         except StudyError:
             starts[i] = np.nan  # no start: a failed trial
     res = refine_batch(cell.uv[:trials], starts, model=4)
-    return res.intrinsics[res.ok], len(fallback), int(np.count_nonzero(~res.ok))
+    return np.asarray(res.intrinsics, dtype=float), np.asarray(res.ok, dtype=bool), len(fallback)
 
 
 def refine_rows(cell: Cell, trials: int) -> list[dict]:

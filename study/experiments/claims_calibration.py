@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from study.errors import DegenerateGeometryError
+from study.errors import DegenerateGeometryError, StudyError
 from study.experiments.calibration import TILTS, make_cell, with_tilt
 from study.geometry.calibration import calibrate, parallelism_index, screen_views
 from study.geometry.camera import Intrinsics, look_at, project_world, rectangle_corners
@@ -33,7 +33,7 @@ from study.world.sampling import CalibrationSequence
 from study.geometry.so3 import cross
 
 #: the random streams of this module (second element of ``default_rng([spec seed, stream])``)
-STREAMS = {"minimal_views": 199, "metric_free": 198, "metric_free_sizes": 197, "min_equations": 196}
+STREAMS = {"minimal_views": 199, "metric_free": 198, "metric_free_sizes": 197, "min_equations": 196, "box_views": 195}
 #: relative singular-value threshold of the numerical rank (column-equilibrated systems)
 RANK_TOL = 1e-9
 #: a recovered intrinsic counts as exact below this relative error (noise-free data, rounding only)
@@ -297,15 +297,23 @@ BOX_EYE_MM = (1150.0, -1000.0, 1050.0)
 BOX_EULER_Z_DEG = 12.0
 
 
-def box_faces_truth(K: Intrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray, object]:
-    """The three visible faces of the module's box in a camera ``K`` (exact corners ``(3, 4, 2)``), R, t, and the
-    :class:`study.world.primitives.Box` for the renderer."""
-    c, s = np.cos(np.radians(BOX_EULER_Z_DEG)), np.sin(np.radians(BOX_EULER_Z_DEG))
+#: the seeded rendered views of the box (:func:`box_view_poses`): the box's yaw and the eye's azimuth, elevation and
+#: distance drawn around the module's view (BOX_EYE_MM, BOX_EULER_Z_DEG), so that its three faces stay visible
+BOX_VIEWS = 32
+BOX_YAW_DEG = (0.0, 30.0)
+BOX_AZIMUTH_JITTER_DEG, BOX_ELEVATION_JITTER_DEG, BOX_DISTANCE_JITTER = 12.0, 8.0, 0.15
+
+
+def box_faces_truth(K: Intrinsics, yaw_deg: float = BOX_EULER_Z_DEG,
+                    eye_mm: tuple[float, float, float] | np.ndarray = BOX_EYE_MM) -> tuple[np.ndarray, np.ndarray, np.ndarray, object]:
+    """The visible faces of the module's box (yawed by ``yaw_deg``) seen from ``eye_mm`` in a camera ``K`` (exact
+    corners ``(f, 4, 2)``), R, t, and the :class:`study.world.primitives.Box` for the renderer."""
+    c, s = np.cos(np.radians(yaw_deg)), np.sin(np.radians(yaw_deg))
     Rb = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     box = Box(Rb, [0.0, 0.0, 0.0], list(BOX_SIZE_MM), color=(0.3, 0.5, 0.9))
-    R, t = look_at(BOX_EYE_MM, [0.0, 0.0, 0.0], up=(0.0, 0.0, 1.0))
+    eye = np.asarray(eye_mm, dtype=float)
+    R, t = look_at(tuple(eye), [0.0, 0.0, 0.0], up=(0.0, 0.0, 1.0))
     C = box_corners(box.size) @ Rb.T
-    eye = np.asarray(BOX_EYE_MM)
     faces = ([4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7], [0, 3, 2, 1])
     vis = []
     for f in faces:
@@ -316,13 +324,34 @@ def box_faces_truth(K: Intrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return np.array(vis), R, t, box
 
 
-def box_one_view(K: Intrinsics, render: bool = True) -> tuple[pd.DataFrame, dict]:
+def box_view_poses(seed: int, n: int = BOX_VIEWS) -> list[tuple[float, np.ndarray]]:
+    """``n`` seeded ``(yaw_deg, eye_mm)`` views of the box (stream ``box_views``): yaw uniform in
+    :data:`BOX_YAW_DEG`, the eye's azimuth and elevation within the jitters of the module's eye, its distance within
+    +- :data:`BOX_DISTANCE_JITTER`."""
+    rng = np.random.default_rng([seed, STREAMS["box_views"]])
+    e = np.asarray(BOX_EYE_MM, dtype=float)
+    dist = float(np.linalg.norm(e))
+    az0, el0 = np.arctan2(e[1], e[0]), np.arcsin(e[2] / dist)
+    out = []
+    for _ in range(n):
+        yaw = float(rng.uniform(*BOX_YAW_DEG))
+        az = az0 + np.radians(rng.uniform(-BOX_AZIMUTH_JITTER_DEG, BOX_AZIMUTH_JITTER_DEG))
+        el = el0 + np.radians(rng.uniform(-BOX_ELEVATION_JITTER_DEG, BOX_ELEVATION_JITTER_DEG))
+        d = dist * (1.0 + rng.uniform(-BOX_DISTANCE_JITTER, BOX_DISTANCE_JITTER))
+        out.append((yaw, d * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])))
+    return out
+
+
+def box_one_view(K: Intrinsics, render: bool = True, seed: int = 0, views: int = BOX_VIEWS) -> tuple[pd.DataFrame, dict]:
     """Model 3 (k, u0, v0) from ONE view of a box: its three visible faces are three rectangles whose sides fall in
     three orthogonal groups, so (20) gives one equation per face and (21) is solved from the single view. Noise-free
-    corners (exact projections, guard-free rank) and, with ``render``, the faces detected in a rendered image."""
+    corners (exact projections, guard-free rank) and, with ``render``, the faces detected in each of ``views``
+    rendered images of seeded views (:func:`box_view_poses` with ``seed``): each one view calibrated on its own; a
+    view whose faces are not all found or whose calibration fails counts as a failure (an infinite error)."""
     uv, R, t, box = box_faces_truth(K)
     r, p, est = solve_views(uv, 3)
-    rows = [{"source": "analytic", "faces": len(uv), "rank": r, "unknowns": p,
+    rows = [{"source": "analytic", "view": -1, "seed": "", "yaw_deg": BOX_EULER_Z_DEG, "faces": len(uv), "rank": r,
+             "unknowns": p,
              **dict(zip(("k_rel_err", "u0_err_px", "v0_err_px"),
                         (est[0] / K.kx - 1, est[2] - K.u0, est[3] - K.v0) if est is not None else (np.nan,) * 3))}]
     vals = {"box_one_view_max_rel_error": {
@@ -334,21 +363,43 @@ def box_one_view(K: Intrinsics, render: bool = True) -> tuple[pd.DataFrame, dict
         r2, _, _ = solve_views(uv[:2], 3)
         vals["box_one_view_max_rel_error"]["note"] += f" (two of the faces: rank {r2})"
     if render:
+        k_err, pp_err = [], []
         with Renderer((768, 576)) as rd:
-            fr = rd.render([box], K, R, t)
-        faces = detect_box_faces(fr.rgb, box.color)
-        duv = np.array([f["corners"] for f in faces])
-        res = calibrate(duv, 3)
-        rows.append({"source": "rendered", "faces": len(duv), "rank": 2, "unknowns": 2,
-                     "k_rel_err": res.kx / K.kx - 1, "u0_err_px": res.u0 - K.u0, "v0_err_px": res.v0 - K.v0})
-        vals["box_one_view_rendered_k_err_pct"] = {
-            "value": round(float(abs(res.kx / K.kx - 1) * 100), 4),
-            "note": f"model 3 from the {len(duv)} box faces detected in one rendered 768 x 576 image (square-pixel C1): "
-            f"k error {100 * (res.kx / K.kx - 1):+.3f} %, principal point off by ({res.u0 - K.u0:+.2f}, "
-            f"{res.v0 - K.v0:+.2f}) px"}
-        vals["box_one_view_rendered_pp_err_px"] = {
-            "value": round(float(np.hypot(res.u0 - K.u0, res.v0 - K.v0)), 3),
-            "note": "principal-point error (px) of the same one-view box calibration"}
+            for i, (yaw, eye) in enumerate(box_view_poses(seed, views)):
+                _, Rv, tv, bx = box_faces_truth(K, yaw, eye)
+                fr = rd.render([bx], K, Rv, tv)
+                row = {"source": "rendered", "view": i, "seed": f"{seed}/{STREAMS['box_views']}", "yaw_deg": yaw,
+                       "eye_x_mm": eye[0], "eye_y_mm": eye[1], "eye_z_mm": eye[2], "faces": 0, "rank": 2, "unknowns": 2,
+                       "k_rel_err": np.nan, "u0_err_px": np.nan, "v0_err_px": np.nan}
+                try:
+                    faces = detect_box_faces(fr.rgb, bx.color)
+                    row["faces"] = len(faces)
+                    if len(faces) < 3:
+                        raise DegenerateGeometryError(f"{len(faces)} faces found")
+                    res = calibrate(np.array([f["corners"] for f in faces]), 3)
+                    row.update(k_rel_err=res.kx / K.kx - 1, u0_err_px=res.u0 - K.u0, v0_err_px=res.v0 - K.v0)
+                    k_err.append(abs(res.kx / K.kx - 1) * 100)
+                    pp_err.append(float(np.hypot(res.u0 - K.u0, res.v0 - K.v0)))
+                except StudyError as e:
+                    row["failure"] = str(e).splitlines()[0][:120]
+                    k_err.append(np.inf)
+                    pp_err.append(np.inf)
+                rows.append(row)
+        k_err, pp_err = np.array(k_err), np.array(pp_err)
+        failed = int(np.sum(~np.isfinite(k_err)))
+        base = (f"model 3 from the box faces detected in each of {views} rendered 768 x 576 images (square-pixel C1) of "
+                f"seeded views (yaw {BOX_YAW_DEG[0]:g}-{BOX_YAW_DEG[1]:g} deg, eye within +-{BOX_AZIMUTH_JITTER_DEG:g} deg "
+                f"azimuth, +-{BOX_ELEVATION_JITTER_DEG:g} deg elevation, +-{BOX_DISTANCE_JITTER:.0%} distance; seed "
+                f"{seed}/{STREAMS['box_views']}), one view each; {failed} failed (counted as infinite errors)")
+        for name, e, unit in (("k_err_pct", k_err, "|k error| (%)"), ("pp_err_px", pp_err, "principal-point error (px)")):
+            fin = e[np.isfinite(e)]
+            med = float(np.median(e))
+            vals[f"box_rendered_{name}_p90"] = {
+                "value": round(float(np.percentile(e, 90)), 4) if np.isfinite(np.percentile(e, 90)) else None,
+                "note": f"90th percentile of the {unit}: {base}; median {med:.3g}, largest finite "
+                        f"{float(fin.max()) if fin.size else float('nan'):.3g}"}
+            vals[f"box_rendered_{name}_median"] = {"value": round(med, 4), "note": f"median {unit}: {base}"}
+        vals["box_rendered_failed"] = {"value": failed, "note": f"views whose calibration failed: {base}"}
     return pd.DataFrame(rows), vals
 
 
@@ -359,10 +410,10 @@ def calibration_claims(c1: CalibrationSequence, c1sq: CalibrationSequence, rende
     fp, v = parallelism_and_error(c1)
     vals.update(v)
     vals.update(metric_free(c1))
-    box, v = box_one_view(c1sq.camera, render=render)
+    box, v = box_one_view(c1sq.camera, render=render, seed=c1sq.seed)
     vals.update(v)
     return {"claims_minimal_views": mv, "claims_parallelism": fp, "claims_box_one_view": box}, vals
 
 
-__all__ = ["minimal_views", "perpendicular_groups", "parallelism_and_error", "metric_free", "box_one_view",
+__all__ = ["minimal_views", "perpendicular_groups", "parallelism_and_error", "metric_free", "box_one_view", "box_view_poses",
            "calibration_claims", "solve_views", "stacked_model3", "stacked_model4"]

@@ -9,6 +9,8 @@
   pattern.
 * :func:`worked_example_exact` - Case 1 (58) and the "maximum errors" (59) of the VI-A example, against the exact
   (non-linear) change of (49)/(56) instead of the first-order one.
+* :func:`correlated_band_deg` - VII-B: "the two equations, (32) and (34), were linearly correlated": the plane angle
+  that the feature noise makes indistinguishable from 0 (measured), fixed before any direction error is looked at.
 * :func:`moving_camera_cure` - VII-B: "with the active pose adjustment of the cameras, this problem could be solved":
   lines whose (32), (34) are correlated, before and after translating camera 2 (``1R2`` unchanged) off camera 1's
   interpretation plane.
@@ -33,7 +35,8 @@ from study.world.primitives import box_corners
 from study.world.rig import Rig
 from study.world.workcell import ExperimentSpec
 
-STREAMS = {"lines_per_group": 301, "plane": 302, "case2_lines": 303, "cure_lines": 304, "cure_noise": 305}
+STREAMS = {"lines_per_group": 301, "plane": 302, "case2_lines": 303, "cure_lines": 304, "cure_noise": 305,
+           "cure_band": 306}
 EXACT_DEG = 1e-6
 
 
@@ -228,6 +231,10 @@ def worked_example_exact() -> dict:
         "value": [float(x) for x in best[2:]],
         "note": "largest exact |change| of 1L12x, 1L12y, 1L12z of (56) over the same 256 patterns; (57) with (59) gives "
         "0.0180, 0.0048, 0.0445"}
+    for j, c in enumerate("xyz"):  # one value per component, for claims that judge them beside other scalars
+        vals[f"eq59_exact_max_dL12{c}"] = {
+            "value": float(best[2 + j]),
+            "note": f"largest exact |change| of 1L12{c} of (56) over the same 256 patterns (an element of eq59_exact_max_dL12)"}
     return vals
 
 
@@ -245,12 +252,17 @@ def _reaim(R: np.ndarray, old_centre: np.ndarray, new_centre: np.ndarray, target
     return R @ dR.T
 
 
-def moving_camera_cure(rig: Rig, shift_mm: float = 250.0, sigma: float = 0.2, trials: int = 100,
-                       samples: int = 6000) -> tuple[pd.DataFrame, dict]:
-    """Lines whose two interpretation planes are within 0.5 deg ((32) and (34) correlated), before and after camera 2
-    is moved by ``shift_mm`` along the normal of camera 1's interpretation plane and turned back onto the rig's target
-    (the new ``1R2`` taken as known: Sec. IV-A re-determines it from a rectangle). Direction error at ``sigma`` px
-    (median over ``trials`` noise draws) per line."""
+#: (32) and (34) are "linearly correlated" when the angle between the two interpretation planes cannot be told from 0
+#: at the study's own feature noise: within BAND_Z standard deviations of the measured plane angle (the two-sided 5 %
+#: test of "the planes differ"), that sd measured from BAND_DRAWS seeded noise draws on the same lines (the median
+#: over the lines of each line's sd). Fixed before the direction errors are looked at; not the library's 0.5 deg
+#: refusal threshold (MIN_PLANE_ANGLE_DEG), which is a guard, not a measurement
+BAND_Z, BAND_DRAWS = 1.96, 64
+
+
+def _cure_lines(rig: Rig, samples: int) -> tuple[np.ndarray, ...]:
+    """The random lines of :func:`moving_camera_cure` (stream ``cure_lines``): end points A, B, camera 2's points X2,
+    the two images p1, p2, the in-view mask and the true plane angle (deg)."""
     s = rig.studies["lines"]
     rng = np.random.default_rng([rig.seed, STREAMS["cure_lines"]])
     lo, hi = np.asarray(s["center_min_mm"], float), np.asarray(s["center_max_mm"], float)
@@ -267,7 +279,38 @@ def moving_camera_cure(rig: Rig, shift_mm: float = 250.0, sigma: float = 0.2, tr
     p2, ok2 = rig.view(X2, 2)
     ok = ok1.all(-1) & ok2.all(-1)
     ang = interpretation_plane_angle_deg(p1, p2, K1, K2, R12)
-    sel = np.flatnonzero(ok & (ang < 0.5))
+    return A, B, X1, X2, p1, p2, ok, ang
+
+
+def correlated_band_deg(rig: Rig, sigma: float = 0.2, samples: int = 6000, draws: int = BAND_DRAWS) -> tuple[float, float]:
+    """``(band, sd)``: :data:`BAND_Z` times ``sd``, the median over the in-view lines of :func:`moving_camera_cure`
+    of the standard deviation of their measured interpretation-plane angle at ``sigma`` px (``draws`` seeded draws,
+    stream ``cure_band``). Planes closer than the band cannot be told apart at that noise: (32) and (34) are
+    correlated within the measurement."""
+    _, _, _, _, p1, p2, ok, _ = _cure_lines(rig, samples)
+    cam1, cam2 = rig.cameras[0], rig.cameras[1]
+    rng = np.random.default_rng([rig.seed, STREAMS["cure_band"]])
+    q1, q2 = p1[ok], p2[ok]
+    meas = np.stack([interpretation_plane_angle_deg(q1 + rng.normal(0.0, sigma, q1.shape),
+                                                    q2 + rng.normal(0.0, sigma, q2.shape),
+                                                    cam1.intrinsics, cam2.intrinsics, rig.R_12) for _ in range(draws)])
+    sd = float(np.median(meas.std(axis=0, ddof=1)))
+    return BAND_Z * sd, sd
+
+
+def moving_camera_cure(rig: Rig, shift_mm: float = 250.0, sigma: float = 0.2, trials: int = 100,
+                       samples: int = 6000, band_deg: float | None = None) -> tuple[pd.DataFrame, dict]:
+    """Lines whose two interpretation planes are within ``band_deg`` ((32) and (34) correlated; default
+    :func:`correlated_band_deg` at ``sigma``), before and after camera 2 is moved by ``shift_mm`` along the normal of
+    camera 1's interpretation plane and turned back onto the rig's target (the new ``1R2`` taken as known: Sec. IV-A
+    re-determines it from a rectangle). Direction error at ``sigma`` px (median over ``trials`` noise draws) per
+    line."""
+    if band_deg is None:
+        band_deg, _ = correlated_band_deg(rig, sigma, samples)
+    A, B, X1, X2, p1, p2, ok, ang = _cure_lines(rig, samples)
+    cam1, cam2 = rig.cameras[0], rig.cameras[1]
+    K1, K2, R12 = cam1.intrinsics, cam2.intrinsics, rig.R_12
+    sel = np.flatnonzero(ok & (ang < band_deg))
     # camera 1's interpretation plane normal, in the rig frame
     nrm = cross(A[sel] - cam1.center, B[sel] - cam1.center)
     nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
@@ -296,13 +339,19 @@ def moving_camera_cure(rig: Rig, shift_mm: float = 250.0, sigma: float = 0.2, tr
     seen = df[df.seen_moved]
     solved = float((seen.median_err_moved_deg <= 1.0).mean()) if len(seen) else float("nan")
     before = float((df.median_err_deg <= 1.0).mean()) if len(df) else float("nan")
-    return df, {"correlated_lines_median_err_deg": {
+    n_ok = int(ok.sum())
+    within = f"within {band_deg:.3f} deg (the band of correlated_band_deg)"
+    return df, {"correlated_lines_frac": {
+        "value": round(len(df) / max(n_ok, 1), 5),
+        "note": f"{len(df)} of {n_ok} random lines of scenes/{rig.name}.toml (stream {STREAMS['cure_lines']}) have "
+        f"interpretation planes {within}; {int(np.sum(ok & (ang < 0.5)))} within the library's 0.5 deg guard"},
+        "correlated_lines_median_err_deg": {
         "value": round(float(df.median_err_deg.median()), 3),
-        "note": f"median over the {len(df)} lines with correlated (32), (34) (planes within 0.5 deg) of their median "
+        "note": f"median over the {len(df)} lines with correlated (32), (34) (planes {within}) of their median "
         f"direction error at {sigma} px, (30)-(35) with no plane-angle check"}, "cure_moved_camera_solved_frac": {
         "value": round(solved, 4),
-        "note": f"{len(df)} of {int(ok.sum())} random lines of scenes/{rig.name}.toml have interpretation planes within "
-        f"0.5 deg; with camera 2 moved {shift_mm:g} mm off camera 1's plane and re-aimed at the target, the new 1R2 taken as known ({len(seen)} still in view) the planes "
+        "note": f"{len(df)} of {n_ok} random lines of scenes/{rig.name}.toml have interpretation planes {within}; "
+        f"with camera 2 moved {shift_mm:g} mm off camera 1's plane and re-aimed at the target, the new 1R2 taken as known ({len(seen)} still in view) the planes "
         f"are {seen.plane_angle_moved_deg.median():.1f} deg apart (median) and {solved:.0%} of them give the direction "
         f"within 1 deg at {sigma} px (median of {trials} draws; {before:.0%} before the move, median error "
         f"{df.median_err_deg.median():.1f} deg before, {seen.median_err_moved_deg.median():.2f} deg after)"}}
@@ -336,8 +385,15 @@ def pose_claims(rig: Rig, spec1: ExperimentSpec) -> tuple[dict[str, pd.DataFrame
     vals.update(plane_and_cuboid_chain(rig))
     vals.update(case2_special_case(seed=rig.seed))
     vals.update(worked_example_exact())
-    cure, v = moving_camera_cure(rig)
-    short, v150 = moving_camera_cure(rig, shift_mm=150.0)
+    band, band_sd = correlated_band_deg(rig)
+    vals["correlated_band_deg"] = {
+        "value": round(band, 4),
+        "note": f"{BAND_Z:g} x {band_sd:.4f} deg: the median over the random lines of scenes/{rig.name}.toml of the "
+        f"standard deviation of their measured interpretation-plane angle at 0.2 px ({BAND_DRAWS} draws, stream "
+        f"{STREAMS['cure_band']}); planes closer than this cannot be told apart (two-sided 5 % test): (32) and (34) "
+        f"are correlated within the measurement"}
+    cure, v = moving_camera_cure(rig, band_deg=band)
+    short, v150 = moving_camera_cure(rig, shift_mm=150.0, band_deg=band)
     v["cure_moved_camera_solved_frac"]["note"] += (f"; a 150 mm move ({short.plane_angle_moved_deg.median():.1f} deg) "
                                                    f"gives {v150['cure_moved_camera_solved_frac']['value']:.0%}")
     cure.insert(1, "shift_mm", 250.0)
@@ -347,4 +403,4 @@ def pose_claims(rig: Rig, spec1: ExperimentSpec) -> tuple[dict[str, pd.DataFrame
 
 
 __all__ = ["lines_per_group", "plane_and_cuboid_chain", "case2_special_case", "worked_example_exact",
-           "moving_camera_cure", "offset_compensation_printed", "pose_claims"]
+           "correlated_band_deg", "moving_camera_cure", "offset_compensation_printed", "pose_claims"]

@@ -161,10 +161,17 @@ def test_calibration_distribution_is_exact_without_noise_and_records_its_seeds()
             assert v[f"{tag}_{p}_cf_sd"]["value"] < 1e-3
         assert v[f"{tag}_cf_rms_u0_px"]["value"] < 1e-3
     assert len(df) == 40 and df.seed.nunique() == 2 and df.valid.all()
-    assert len(summ) == 8 and np.allclose(summ["median"], summ["truth"], atol=0.01)
+    assert len(summ) == 16 and np.allclose(summ["median"], summ["truth"], atol=0.01)  # closed form and ML
+    assert set(summ.method) == {"closed_form", "ml_refined"} and df.ml_converged.all()
     # with noise the spread is real and the estimates are those of the calibration study's own cell
-    _, _, vn = calibration_distribution({"c1": SEQ}, trials=50, sigma=0.2)
+    _, sn, vn = calibration_distribution({"c1": SEQ}, trials=50, sigma=0.2)
     assert 5.0 < vn["c1_u0_cf_sd"]["value"] < 40.0
+    # the refinement is the more precise (it reaches the Cramer-Rao bound, the closed form does not)
+    assert vn["c1_u0_ml_sd"]["value"] < vn["c1_u0_cf_sd"]["value"]
+    # the bias in standard errors is (median - truth) / SE, with the SE of the order statistics
+    row = sn[(sn.method == "ml_refined") & (sn.parameter == "kx")].iloc[0]
+    assert row.bias_z == pytest.approx((row["median"] - C1.kx) / row.median_se)
+    assert vn["c1_kx_ml_bias_z"]["value"] == pytest.approx(row.bias_z, abs=0.01)
     # the paper's own printed values: kx1/ky1 = 2499.9/2364.1
     assert paper_kx_ky(cams)["kx_over_ky_max_dev"]["value"] == pytest.approx(2499.9 / 2364.1 - 1, abs=1e-5)
 
@@ -250,3 +257,37 @@ def test_control_values_on_a_hand_made_table_of_runs():
     s = ctl.control_summary(pd.DataFrame(rows))
     row = s[(s.cell == "nominal") & (s.experiment == 2) & (s.method == "pose_based")].iloc[0]
     assert row.filter_better_frac == 0.7 and row.end_better_frac == 0.3
+
+
+def test_median_standard_error_matches_the_normal_theory():
+    """The order-statistic standard error of the median is, for a normal sample, sqrt(pi / 2) sd / sqrt(n)."""
+    from study.experiments.claims_evidence import median_se
+
+    x = np.random.default_rng(11).normal(0.0, 2.0, 4000)
+    assert median_se(x) == pytest.approx(np.sqrt(np.pi / 2) * 2.0 / np.sqrt(4000), rel=0.15)
+
+
+def test_correlated_band_is_the_measured_plane_angle_noise_and_scales_with_it():
+    """The band of 'linearly correlated' is 1.96 sd of the measured interpretation-plane angle: linear in the
+    feature noise (first order), and the lines it selects are those whose direction is lost at that noise."""
+    from study.experiments.pose import load_rig
+
+    rig = load_rig("scenes/pose_two_cameras.toml")
+    b2, sd2 = cp.correlated_band_deg(rig, sigma=0.2, samples=1500, draws=32)
+    b1, _ = cp.correlated_band_deg(rig, sigma=0.1, samples=1500, draws=32)
+    assert b2 == pytest.approx(cp.BAND_Z * sd2) and b1 == pytest.approx(b2 / 2, rel=0.1)
+    df, v = cp.moving_camera_cure(rig, trials=30, samples=3000, band_deg=b2)
+    assert len(df) > 0 and (df.plane_angle_deg < b2).all()
+    assert v["correlated_lines_median_err_deg"]["value"] > 5.0  # lost at 0.2 px, with no plane-angle check
+
+
+def test_box_views_are_seeded_and_show_three_faces():
+    poses = cc.box_view_poses(5, 8)
+    again = cc.box_view_poses(5, 8)
+    assert all(a[0] == b[0] and np.array_equal(a[1], b[1]) for a, b in zip(poses, again))
+    assert any(a[0] != b[0] for a, b in zip(poses, cc.box_view_poses(6, 8)))
+    for yaw, eye in poses:
+        uv, _, _, _ = cc.box_faces_truth(SQ.camera, yaw, eye)
+        assert uv.shape == (3, 4, 2)  # top and two sides
+        r, p, est = cc.solve_views(uv, 3)
+        assert est == pytest.approx(SQ.camera.array, rel=1e-9)

@@ -203,7 +203,7 @@ def test_duplicate_ids_and_empty_files_are_rejected(tmp_path):
 # ---------------------------------------------------------------------------- the real claims.toml
 def test_claims_toml_is_well_formed_and_covers_the_worked_example():
     claims = load_claims(ROOT / "paper/claims.toml")  # validates every entry, unique ids
-    assert len(claims) >= 80
+    assert len(claims) >= 75
     by_source = {s: c for c in claims for s in c.source}
     printed = {"a1": 0.0224, "a2": 0.0676, "a3": -0.0039, "b1": 0.0238, "b2": 0.0670, "b3": -0.0003,
                "Lx": 2.2518, "Ly": -0.8048, "L12x": 0.8688, "L12y": -0.3105, "L12z": 0.3858}
@@ -211,10 +211,19 @@ def test_claims_toml_is_well_formed_and_covers_the_worked_example():
         c = by_source[f"sensitivity:{name}"]
         assert c.paper == value and c.tolerance.abs == pytest.approx(5e-5), name
     # (59)'s values: the range over the admissible k (issue 15) must hold the printed value
-    for name, value in {"dLx": 0.3064, "dLy": -0.1053, "dL12x": 0.0180, "dL12y": -0.0048, "dL12z": -0.0445}.items():
+    for name, value in {"dLx": 0.3064, "dLy": -0.1053}.items():
         c = by_source[f"sensitivity:{name}_k_lo"]
         assert c.source == (f"sensitivity:{name}_k_lo", f"sensitivity:{name}_k_hi") and c.paper == [value, value]
         assert c.compare == ("at_most", "at_least") and c.tolerance.abs == pytest.approx(5e-5), name
+    # the one sentence of the maximum errors: (57)'s range over k and the exact maxima, one claim, one verdict
+    m = next(c for c in claims if c.id == "vi_a_max_errors")
+    for i, (name, value) in enumerate({"dL12x": 0.0180, "dL12y": -0.0048, "dL12z": -0.0445}.items()):
+        assert m.source[2 * i: 2 * i + 2] == (f"sensitivity:{name}_k_lo", f"sensitivity:{name}_k_hi")
+        assert m.paper[2 * i: 2 * i + 2] == [value, value] and m.compare[2 * i: 2 * i + 2] == ("at_most", "at_least")
+        assert m.source[6 + i] == f"claims:eq59_exact_max_{name}" and m.paper[6 + i] == abs(value)
+        assert m.compare[6 + i] == "at_most"
+    assert all(by_source[s] is m for s in m.source)  # no other claim judges these numbers
+    assert m.tolerance.abs == pytest.approx(5e-5)
     # the printed kx, ky: on the closed form's distribution; the principal points: one claim with the precision
     for cam, truth in (("c1", C1), ("c2", C2)):
         for k in ("kx", "ky"):
