@@ -140,18 +140,38 @@ def load_spec(path: str | Path) -> Spec:
             raise InputError(f"{where}: 'fields' must be a list of globs")
         rules.append(Rule(tuple(files), tuple(fields), _tol(r, where)))
     fig = doc.get("figures", {})
+    if not isinstance(fig, dict):
+        raise InputError(f"{path} [figures]: expected a table with fraction, levels, reason and files")
     unknown = set(fig) - {"fraction", "levels", "reason", "files"}
     if unknown:
         raise InputError(f"{path} [figures]: unknown keys {sorted(unknown)}")
     frac, levels, reason = fig.get("fraction", 1e-3), fig.get("levels", 8), fig.get("reason", "")
+    _fraction(frac, f"{path} [figures].fraction")
+    if isinstance(levels, bool) or not isinstance(levels, int) or not 0 <= levels <= 255:
+        raise InputError(f"{path} [figures].levels: expected a whole number of grey levels in 0..255, got {levels!r}")
     if not isinstance(reason, str) or not reason.strip():
         raise InputError(f"{path} [figures]: needs a 'reason'")
+    overrides = fig.get("files", {})
+    if not isinstance(overrides, dict):
+        raise InputError(f"{path} [figures.files]: expected a table of \"PATH\" = {{fraction = F, reason = \"...\"}}")
     files = []
-    for glob, o in fig.get("files", {}).items():
-        t = _tol({"rel": o.get("fraction"), "reason": o.get("reason", "")} if isinstance(o, dict) else o,
-                 f"{path} [figures.files] {glob!r}")
+    for glob, o in overrides.items():
+        where = f"{path} [figures.files] {glob!r}"
+        if not isinstance(o, dict):
+            raise InputError(f"{where}: expected {{fraction = F, reason = \"...\"}}, got {o!r}")
+        unknown = set(o) - {"fraction", "reason"}
+        if unknown:
+            raise InputError(f"{where}: unknown keys {sorted(unknown)}")
+        t = _tol({"rel": _fraction(o.get("fraction"), f"{where}.fraction"), "reason": o.get("reason", "")}, where)
         files.append((glob, t.rel, t.reason))
     return Spec(default, tuple(rules), float(frac), int(levels), reason.strip(), tuple(files))
+
+
+def _fraction(v: Any, where: str) -> float:
+    """A fraction of pixels: a number in [0, 1], else a one-line :class:`InputError` naming ``where``."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
+        raise InputError(f"{where}: expected a fraction of pixels in [0, 1], got {v!r}")
+    return float(v)
 
 
 # ------------------------------------------------------------------------------------------------ comparison

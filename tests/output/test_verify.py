@@ -191,6 +191,35 @@ def test_the_committed_spec_is_valid_and_every_tolerance_has_a_reason():
     assert all(r.tol.reason for r in spec.rules)
 
 
+@pytest.mark.parametrize("figures, match", [
+    ("fraction = 'a lot'", "fraction"), ("fraction = 1.5", "fraction"), ("fraction = -0.1", "fraction"),
+    ("fraction = nan", "fraction"), ("fraction = true", "fraction"), ("levels = 2.5", "levels"),
+    ("levels = -1", "levels"), ("levels = 300", "levels"), ("levels = 'eight'", "levels"),
+    ("files = 3", "figures.files"), ("files = {'a.png' = 0.1}", "a.png"),
+    ("files = {'a.png' = {fraction = 2, reason = 'r'}}", "a.png"),
+    ("files = {'a.png' = {fraction = 0.1, reason = 'r', level = 3}}", "unknown keys"),
+])
+def test_a_malformed_figure_tolerance_is_one_line_naming_it(tmp_path: Path, figures: str, match: str):
+    p = tmp_path / "verify.toml"
+    p.write_text(f"[default]\nrel = 1e-8\nreason = 'r'\n[figures]\nreason = 'x'\n{figures}\n")
+    with pytest.raises(InputError, match=match) as e:
+        load_spec(p)
+    assert "\n" not in str(e.value)
+    (tmp_path / "figures_not_a_table.toml").write_text("figures = 3\n[default]\nrel = 1e-8\nreason = 'r'\n")
+    with pytest.raises(InputError, match=r"\[figures\]: expected a table"):
+        load_spec(tmp_path / "figures_not_a_table.toml")
+
+
+def test_verify_reports_a_malformed_figure_tolerance_in_one_line_and_exits_2(repo: Path):
+    spec = repo / "results/verify.toml"
+    text = spec.read_text()
+    assert "\nlevels = 8\n" in text
+    spec.write_text(text.replace("\nlevels = 8\n", "\nlevels = 'eight'\n", 1))
+    r = subprocess.run([sys.executable, str(SCRIPT), "--root", str(repo)], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip().count("\n") == 0 and "[figures].levels" in r.stderr
+
+
 def test_a_spec_without_reasons_is_refused(tmp_path: Path):
     p = tmp_path / "verify.toml"
     p.write_text("[default]\nrel = 1e-8\n[figures]\nreason = 'x'\n")
