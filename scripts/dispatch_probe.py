@@ -5,8 +5,8 @@ Another CPU makes numpy, OpenBLAS, OpenCV and Mesa's llvmpipe choose other code 
 one machine: it runs each script once as the machine runs it and once per variant, each variant lowering the
 dispatch of one library (numpy's SIMD level, the OpenBLAS kernel, OpenCV's dispatched features, llvmpipe's
 vector width, BLAS threads), each run in its own copy of the repository, and compares every file the variant
-wrote with the plain run's (study.output.verify's comparison: numbers, text, pixels). It prints one row per
-(variant, file) that moved and writes the table to --out (results/portability.csv by default). Run it with
+wrote with the plain run's (study.output.verify's comparison: numbers, text, pixels); a file written by only one
+of the two runs is reported as a difference. It prints one row per (variant, file) that moved and writes the table to --out (results/portability.csv by default). Run it with
 `make portability`; it is not part of `make reproduce` (the answer depends on the machine's CPU: the table records
 it).
 
@@ -26,7 +26,8 @@ import tempfile
 import time
 from pathlib import Path
 
-# each variant: a name, what it lowers, the environment it sets (on top of the plain run's)
+# each variant: a name, what it lowers, the environment it sets (on top of the plain run's; a list-valued variable
+# of LIST_VARS is added to, not replaced: the pinned value, e.g. OpenCV without AVX-512, stays disabled)
 VARIANTS = {
     "numpy_v2": ("numpy's SIMD at x86-64-v2 (no AVX2/FMA)", {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}),
     "blas_sandybridge": ("OpenBLAS's Sandybridge kernels (AVX, no FMA)", {"OPENBLAS_CORETYPE": "Sandybridge"}),
@@ -34,9 +35,34 @@ VARIANTS = {
     "opencv_sse42": ("OpenCV's dispatch at SSE4.2 (no AVX/AVX2)", {"OPENCV_CPU_DISABLE": "AVX,FP16,AVX2"}),
     "mesa_128": ("llvmpipe at 128-bit vectors", {"LP_NATIVE_VECTOR_WIDTH": "128"}),
 }
+#: environment variables that hold a list of CPU features to disable, with their separator
+LIST_VARS = {"OPENCV_CPU_DISABLE": ",", "NPY_DISABLE_CPU_FEATURES": " "}
 # the reduced studies of every area (the CI references), the photographs and the noisy renders
 DEFAULT_SCRIPTS = ["scripts/reference_calibration.py", "scripts/reference_pose.py", "scripts/reference_render.py",
                    "scripts/reference_experiments.py", "scripts/real_calibration.py", "scripts/render_noise_sweep.py"]
+
+
+def variant_env(base: dict[str, str], env: dict[str, str]) -> dict[str, str]:
+    """The environment of a variant run: ``base`` (the plain run's, with the Makefile's pinned dispatch) with ``env``
+    set on top; a variable of :data:`LIST_VARS` gets the union of both lists (the pinned features first), so a
+    variant lowers the dispatch further and never re-enables what the pin disabled."""
+    out = dict(base)
+    for k, v in env.items():
+        sep = LIST_VARS.get(k)
+        if sep is None or not base.get(k, "").strip():
+            out[k] = v
+            continue
+        items = [x.strip() for x in base[k].split(sep) if x.strip()]
+        items += [x.strip() for x in v.split(sep) if x.strip() and x.strip() not in items]
+        out[k] = sep.join(items)
+    return out
+
+
+def one_sided(plain: dict[str, bytes], got: dict[str, bytes]) -> list[tuple[str, str]]:
+    """``(path, which run wrote it)`` for every result file written by only one of the two runs: a script that
+    writes other files under another dispatch is a difference too, never skipped."""
+    return ([(p, "plain run only") for p in sorted(set(plain) - set(got))] +
+            [(p, "variant run only") for p in sorted(set(got) - set(plain))])
 
 
 def tracked(root: Path) -> list[str]:
@@ -65,7 +91,8 @@ def run(root: Path, files: list[str], scripts: list[str], env: dict[str, str]) -
         copy_tree(root, d, files)
         since = time.time()
         for s in scripts:
-            r = subprocess.run([sys.executable, s], cwd=d, env={**os.environ, **env}, capture_output=True, text=True)
+            r = subprocess.run([sys.executable, s], cwd=d, env=variant_env(dict(os.environ), env), capture_output=True,
+                               text=True)
             if r.returncode != 0:
                 raise SystemExit(f"dispatch_probe: {s} failed under {env}: {r.stderr.strip().splitlines()[-1:]}")
         return outputs(d, since)
@@ -90,9 +117,11 @@ def main(argv: list[str] | None = None) -> int:
         what, env = VARIANTS[name]
         got = run(root, files, args.scripts, env)
         moved = 0
-        for path in sorted(plain):
-            if path not in got:
-                continue
+        for path, which in one_sided(plain, got):
+            moved += 1
+            rows.append([name, path, "", f"written by the {which}", "beyond"])
+            print(f"{name}: {path}: written by the {which}; BEYOND make verify's tolerance")
+        for path in sorted(set(plain) & set(got)):
             ch = compare_file(path, plain[path], got[path], exact)
             if not ch.differs:
                 continue
@@ -101,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append([name, path, f"{ch.rel:.3g}", ch.where, "within" if within else "beyond"])
             print(f"{name}: {path}: largest relative change {ch.rel:.3g} ({ch.where}); "
                   f"{'within' if within else 'BEYOND'} make verify's tolerance")
-        print(f"{name} ({what}): {moved} of {len(plain)} files moved")
+        print(f"{name} ({what}): {moved} of {len(set(plain) | set(got))} files moved or written by one run only")
         if not moved:
             rows.append([name, "(none)", "0", "", "same"])
     buf = io.StringIO()
