@@ -603,7 +603,8 @@ def test_stochastic_claims_are_judged_on_seeded_distributions_not_on_one_rendere
 
     claims = load_claims(ROOT / "paper/claims.toml")
     one_run = re.compile(r"^(experiments:exp[12]_|derived:exp[12]_(pose_based|position_based)_|derived:exp2_R12|"
-                         r"derived:exp2_cross_ratio)")
+                         r"derived:exp2_cross_ratio|calibration:c[12]_(kx|ky|u0|v0)(_refined)?$|"
+                         r"claims:box_one_view_rendered)")
     judged = [c for c in claims if c.kind in ("measured", "beyond") and c.tolerance is not None]
     bad = {c.id: [s for s in c.source + c.baseline if one_run.match(s)] for c in judged}
     assert not {k: v for k, v in bad.items() if v}, "claims judged on one rendered run"
@@ -614,6 +615,19 @@ def test_stochastic_claims_are_judged_on_seeded_distributions_not_on_one_rendere
     assert by_id["vii_b_similar"].kind == "measured" and by_id["vii_b_similar"].tolerance.basis == "binomial"
     assert by_id["viii_line_matching_robust"].kind == "measured" and len(by_id["viii_line_matching_robust"].source) == 3
     assert by_id["v_stop_rule"].kind == "setting" and by_id["vii_a_gain_tuning"].kind == "not reproducible"
+    # the single trials of the refinement and of the rendered box are now distributions (median / p90, 32+ seeds)
+    assert all(s.startswith("evidence:") and s.endswith("_ml_median") for s in by_id["beyond_refined_c1"].source)
+    assert by_id["beyond_box_rendered"].source == ("claims:box_rendered_k_err_pct_p90", "claims:box_rendered_pp_err_px_p90")
+    # no bound is a loop parameter or the library's guard: the smoothness bound and the 'correlated' band are measured
+    smooth = by_id["vii_a_orientation_smooth"].tolerance
+    assert smooth.basis == "sd" and smooth.sd == "claims:exp1_pose_based_ori_median" and "theta_tol" not in smooth.reason
+    assert by_id["vii_b_correlated_equations"].source[0] == "claims:correlated_lines_frac"
+    # one sentence, one claim: the numbers of VI-A's maximum errors are judged by vi_a_max_errors alone
+    assert not ids & {"vi_a_dL12x", "vi_a_dL12y", "vi_a_dL12z"}
+    texts = [c.text for c in claims if c.kind != "beyond"]
+    for phrase in ("The maximum errors in a line pose", "If the errors in feature points are limited to 0.1 pixel",
+                   "will reach the maximum values", "With the Hough transform"):
+        assert sum(phrase in t for t in texts) == 1, phrase
     # every claim of ledger-a's part says where its tolerance comes from
     mine = re.compile(r"^(vii_|viii_(no_|line_|r12_)|c[12]_|vi_a_(precision|dL|Lx|max_|case2|feature|kx_ky)|vi_b_(rough|main)|v_stop)")
     assert all(c.tolerance.basis for c in claims if mine.match(c.id) and c.tolerance is not None)
