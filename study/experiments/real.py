@@ -776,9 +776,8 @@ def _board_self_calibrate(views, boards, image_size, model, distortion, pp, reje
                                       f"{need}" + (f" ({why}{' ...' if len(rejected) > 3 else ''})" if why else ""))
     # P1..P4 of the outermost row and column lines (the order quad_from_groups gives a chessboard view)
     corners = np.zeros((len(views), 4, 2))
-    for i in ok:
-        g = np.asarray(boards[i], dtype=float)
-        corners[i] = dist.undistort(np.array([g[0, -1], g[0, 0], g[-1, 0], g[-1, -1]]))
+    g = np.array([np.asarray(boards[i], dtype=float) for i in ok])
+    corners[ok] = dist.undistort(np.stack([g[:, 0, -1], g[:, 0, 0], g[:, -1, 0], g[:, -1, -1]], 1))  # all at once
     cal = calibrate(corners[ok], model, principal_point=pp)
     cf_used = [ok[j] for j in cal.views_used]
     cf_rejected = [(ok[j], r) for j, r in cal.rejected_views]

@@ -266,18 +266,19 @@ def refine_board(image_points: object, object_points: object, initial: object, m
     R, t = np.array(R, dtype=float), np.array(t, dtype=float)
 
     def cost(R_, t_, k_, d_):
-        uv, z = _project(X, R_, t_, k_, d_)
+        """Cost, residuals and the Jacobians at a trial point (a step is usually accepted: they are then reused)."""
+        uv, z, *J = _project(X, R_, t_, k_, d_, jac=True)
         if not np.all(z > 0):
-            return np.inf, None
+            return np.inf, None, None
         r = x - uv
-        return float(np.sum(r * r)), r
+        return float(np.sum(r * r)), r, J
 
-    f, r = cost(R, t, k4, d)
+    f, r, J = cost(R, t, k4, d)
     if not np.isfinite(f):
         raise DegenerateGeometryError("image_points: a pattern point lies behind the camera at the start")
     lam, nfev, converged = 1e-3, 1, False
     for _ in range(max_iter):
-        uv, z, Jp, Jk, Jd = _project(X, R, t, k4, d, jac=True)
+        Jp, Jk, Jd = J
         Jg = np.concatenate([Jk @ q, Jd[..., free]], -1).reshape(n, 2 * m, g)
         Jp = Jp.reshape(n, 2 * m, 6)
         rr = r.reshape(n, 2 * m)
@@ -309,11 +310,11 @@ def refine_board(image_points: object, object_points: object, initial: object, m
             dd[free] = dg[q.shape[1]:]
             Rn = so3_exp(dp[:, :3]) @ R
             tn = t + dp[:, 3:]
-            fn, rn = cost(Rn, tn, k4 + dk, d + dd)
+            fn, rn, Jn = cost(Rn, tn, k4 + dk, d + dd)
             nfev += 1
             if fn < f:
                 rel = (f - fn) / max(f, 1e-300)
-                R, t, k4, d, f, r = Rn, tn, k4 + dk, d + dd, fn, rn
+                R, t, k4, d, f, r, J = Rn, tn, k4 + dk, d + dd, fn, rn, Jn
                 lam = max(lam / 10.0, 1e-12)
                 break
             lam *= 10.0
@@ -324,7 +325,7 @@ def refine_board(image_points: object, object_points: object, initial: object, m
             converged = True
             break
     # information at the optimum
-    _, _, Jp, Jk, Jd = _project(X, R, t, k4, d, jac=True)
+    Jp, Jk, Jd = J
     Jg = np.concatenate([Jk @ q, Jd[..., free]], -1).reshape(n, 2 * m, g)
     Jp = Jp.reshape(n, 2 * m, 6)
     JpT = np.swapaxes(Jp, 1, 2)

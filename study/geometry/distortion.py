@@ -175,30 +175,43 @@ def undistort_normalized(xyd: np.ndarray, coeffs: object, iterations: int = 20,
     q = np.asarray(xyd, dtype=float)
     if q.shape[-1:] != (2,):
         raise InputError(f"points: expected shape (..., 2), got {list(q.shape)}")
-    p = q.copy()
     if not np.any(d):
-        return p, np.ones(q.shape[:-1], dtype=bool)
+        return q.copy(), np.ones(q.shape[:-1], dtype=bool)
+    # the model and its Jacobian (distort_normalized, distortion_jacobian) written out on the two coordinates: the
+    # same arithmetic, without the per-step stacking and coefficient checks (this loop runs inside every fit)
+    k1, k2, p1, p2, k3 = (float(v) for v in d)
+    qx, qy = q[..., 0], q[..., 1]
+    qn = np.sqrt(qx * qx + qy * qy)
+
+    def model(x, y):
+        r2 = x * x + y * y
+        c = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        cp = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)
+        ex = x * c + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x) - qx
+        ey = y * c + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y - qy
+        a11 = c + 2.0 * x * x * cp + 2.0 * p1 * y + 6.0 * p2 * x
+        a12 = 2.0 * x * y * cp + 2.0 * p1 * x + 2.0 * p2 * y
+        a22 = c + 2.0 * y * y * cp + 6.0 * p1 * y + 2.0 * p2 * x
+        return ex, ey, a11, a12, a22, a11 * a22 - a12 * a12
+
+    x, y = qx.copy(), qy.copy()
     for _ in range(iterations):
-        e = distort_normalized(p, d) - q
-        A = distortion_jacobian(p, d)
-        det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
+        ex, ey, a11, a12, a22, det = model(x, y)
         good = det > 1e-12
         sdet = np.where(good, det, 1.0)
-        dx = (A[..., 1, 1] * e[..., 0] - A[..., 0, 1] * e[..., 1]) / sdet
-        dy = (A[..., 0, 0] * e[..., 1] - A[..., 1, 0] * e[..., 0]) / sdet
-        step = np.where(good[..., None], np.stack([dx, dy], -1), 0.0)
+        dx = np.where(good, (a22 * ex - a12 * ey) / sdet, 0.0)
+        dy = np.where(good, (a11 * ey - a12 * ex) / sdet, 0.0)
         # limit a step to the point's own radius (+ a constant), so that no iterate escapes to infinity
-        lim = 0.5 * (1.0 + np.linalg.norm(p, axis=-1))
-        sn = np.linalg.norm(step, axis=-1)
-        step = step * np.where(sn > lim, lim / np.where(sn > 0, sn, 1.0), 1.0)[..., None]
-        p = p - step
-        if np.all(good & (sn < tol * (1.0 + np.linalg.norm(p, axis=-1)))):
+        lim = 0.5 * (1.0 + np.sqrt(x * x + y * y))
+        sn = np.sqrt(dx * dx + dy * dy)
+        f = np.where(sn > lim, lim / np.where(sn > 0, sn, 1.0), 1.0)
+        x = x - dx * f
+        y = y - dy * f
+        if np.all(good & (sn < tol * (1.0 + np.sqrt(x * x + y * y)))):
             break
-    e = distort_normalized(p, d) - q
-    A = distortion_jacobian(p, d)
-    det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
-    ok = (det > 0) & (np.linalg.norm(e, axis=-1) < 1e3 * tol * (1.0 + np.linalg.norm(q, axis=-1)))
-    return p, ok
+    ex, ey, *_, det = model(x, y)
+    ok = (det > 0) & (np.sqrt(ex * ex + ey * ey) < 1e3 * tol * (1.0 + qn))
+    return np.stack([x, y], -1), ok
 
 
 def _pixels_to_normalized(uv: object, k: np.ndarray, name: str) -> np.ndarray:
@@ -447,6 +460,7 @@ def estimate_plumbline(lines: Sequence[object], centre: Sequence[float], f: floa
     -----
     Each line's own parameters are eliminated by a total-least-squares fit; the unknowns (k and the centre)
     minimize the sum of squared image-space distances (:func:`line_residuals`) by ``scipy.optimize.least_squares``
+    (MINPACK's Levenberg-Marquardt, ``method="lm"``: fewer evaluations than ``"trf"`` on these small problems)
     from a staged start (k1 with the centre fixed, then k1 and the centre, then all): the joint fit from
     k = 0 can run into a distant local minimum.
     """
@@ -487,14 +501,14 @@ def estimate_plumbline(lines: Sequence[object], centre: Sequence[float], f: floa
     for attempt in range(2):
         p = np.zeros(npar)
         stages = [[0]] + ([[0, n_coeffs, n_coeffs + 1]] if fit_centre else []) + ([list(range(npar))] if npar > 1 else [])
-        for free in stages:
+        for free in stages[:-1] if stages[-1] == list(range(npar)) else stages:
             def sub(q, free=free, p=p):
                 full = p.copy()
                 full[free] = q
                 return fun(full, use)
 
-            p[free] = least_squares(sub, p[free], method="trf", x_scale="jac").x
-        res = least_squares(fun, p, args=(use,), method="trf", x_scale="jac")
+            p[free] = least_squares(sub, p[free], method="lm", x_scale="jac").x
+        res = least_squares(fun, p, args=(use,), method="lm", x_scale="jac")  # the last stage: all unknowns
         K, d = unpack(res.x)
         per = np.split(_residuals(_Lines(L), K, d)[0], np.cumsum([len(x) for x in L])[:-1])
         rms_l = np.array([np.sqrt(np.mean(r ** 2)) for r in per])

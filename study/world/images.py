@@ -51,9 +51,10 @@ def to_rgb8(im) -> np.ndarray:
     return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
 
 
-def read_png(path: str | os.PathLike) -> np.ndarray:
+def read_png(path: str | os.PathLike, keep_grey: bool = False) -> np.ndarray:
     """An image file (``-``: standard input) as ``(H, W, 3) uint8`` (8- or 16-bit, grey or colour: :func:`to_rgb8`);
-    a missing or unreadable file raises :class:`InputError`."""
+    with ``keep_grey`` an 8-bit grey file (Pillow's mode ``L``) as ``(H, W) uint8`` (the same values, without the
+    three copies). A missing or unreadable file raises :class:`InputError`."""
     from PIL import Image, UnidentifiedImageError
 
 
@@ -66,6 +67,8 @@ def read_png(path: str | os.PathLike) -> np.ndarray:
         src = io.BytesIO(sys.stdin.buffer.read()) if str(path) == "-" else p
         with Image.open(src) as im:
             im.load()
+            if keep_grey and im.mode == "L":
+                return np.array(im, dtype=np.uint8)
             return to_rgb8(im)
     except FileNotFoundError:
         raise InputError(f"{name}: no such file") from None

@@ -81,7 +81,7 @@ LOW_CONTRAST = 3.0
 def read_photo(path: str, name: str | None = None) -> np.ndarray:
     """A photograph as ``(H, W) uint8`` when it is grey (also an RGB file with three equal channels), else
     ``(H, W, 3) uint8`` RGB. A missing or unreadable file raises :class:`InputError` naming it."""
-    rgb = read_png(path)
+    rgb = read_png(path, keep_grey=True)
     if rgb.ndim == 3 and np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 0], rgb[..., 2]):
         return rgb[..., 0].copy()
     return rgb
