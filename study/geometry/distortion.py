@@ -497,6 +497,9 @@ def estimate_plumbline(lines: Sequence[object], centre: Sequence[float], f: floa
         return r
 
     use = list(range(len(L)))
+    all_lines = _Lines(L)
+    counts = np.bincount(all_lines.seg, minlength=all_lines.m).astype(float)
+    stacks[tuple(use)] = all_lines
     rejected: list[tuple[int, str]] = []
     for attempt in range(2):
         p = np.zeros(npar)
@@ -510,8 +513,8 @@ def estimate_plumbline(lines: Sequence[object], centre: Sequence[float], f: floa
             p[free] = least_squares(sub, p[free], method="lm", x_scale="jac").x
         res = least_squares(fun, p, args=(use,), method="lm", x_scale="jac")  # the last stage: all unknowns
         K, d = unpack(res.x)
-        per = np.split(_residuals(_Lines(L), K, d)[0], np.cumsum([len(x) for x in L])[:-1])
-        rms_l = np.array([np.sqrt(np.mean(r ** 2)) for r in per])
+        r_all = _residuals(all_lines, K, d)[0]
+        rms_l = np.sqrt(np.bincount(all_lines.seg, r_all * r_all, all_lines.m) / counts)
         if not reject or attempt == 1:
             break
         med = float(np.median(rms_l[use]))
@@ -532,12 +535,13 @@ def estimate_plumbline(lines: Sequence[object], centre: Sequence[float], f: floa
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     names = ["k1", "k2"][:n_coeffs] + (["cx", "cy"] if fit_centre else [])
     units = [1.0] * n_coeffs + ([scale, scale] if fit_centre else [])
-    before = line_residuals(L, [f, f, c0[0], c0[1]], np.zeros(5), image_space=False)
+    b_all = _residuals(all_lines, np.array([f, f, c0[0], c0[1]]), np.zeros(5), image_space=False)[0]
+    used_pt = np.isin(all_lines.seg, use)
     return PlumbLineResult(
         k=np.array([d[0], d[1]]), centre=K[2:].copy(), f=float(f),
-        rms_before=float(np.sqrt(np.mean(np.concatenate([before[i] for i in use]) ** 2))),
-        rms_after=float(np.sqrt(np.mean(np.concatenate([per[i] for i in use]) ** 2))),
-        line_rms_before=np.array([np.sqrt(np.mean(b ** 2)) for b in before]), line_rms=rms_l,
+        rms_before=float(np.sqrt(np.mean(b_all[used_pt] ** 2))),
+        rms_after=float(np.sqrt(np.mean(r_all[used_pt] ** 2))),
+        line_rms_before=np.sqrt(np.bincount(all_lines.seg, b_all * b_all, all_lines.m) / counts), line_rms=rms_l,
         n_lines=len(use), n_points=int(sum(len(L[i]) for i in use)),
         stderr={nm: float(s * u) for nm, s, u in zip(names, sd, units)}, rejected_lines=rejected)
 

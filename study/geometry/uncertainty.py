@@ -128,7 +128,21 @@ def t_quantile(p: float, dof: float) -> float:
 
 @functools.lru_cache(maxsize=4096)  # a few (p, nu) pairs recur in every sweep
 def _t_quantile_nu(p: float, nu: int) -> float:
-    return _invert_cdf(lambda x: _t_cdf_abs(x, nu), 2.0 * p - 1.0, 1.0)
+    """Newton's method on :func:`_t_cdf_abs` from the normal quantile (4-6 evaluations of the series, which has
+    ``nu / 2`` terms: a calibration's ``nu`` is in the thousands); bisection (:func:`_invert_cdf`) if it does not
+    converge to the same relative width, 1e-12."""
+    q = 2.0 * p - 1.0
+    logc = math.lgamma(0.5 * (nu + 1)) - math.lgamma(0.5 * nu) - 0.5 * math.log(nu * math.pi)
+    x = normal_quantile(p)
+    for _ in range(30):
+        dens = 2.0 * math.exp(logc - 0.5 * (nu + 1) * math.log1p(x * x / nu))  # d P(|T| <= x) / dx
+        step = (_t_cdf_abs(x, nu) - q) / dens
+        x -= step
+        if not (x > 0.0 and math.isfinite(x)):
+            break
+        if abs(step) < 1e-12 * max(1.0, x):
+            return x
+    return _invert_cdf(lambda y: _t_cdf_abs(y, nu), q, 1.0)
 
 
 def _invert_cdf(cdf: Callable[[float], float], p: float, hi: float) -> float:

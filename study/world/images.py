@@ -62,7 +62,6 @@ def read_png(path: str | os.PathLike, keep_grey: bool = False) -> np.ndarray:
     import sys
 
     p = Path(path)
-    name = shown(path)
     try:
         src = io.BytesIO(sys.stdin.buffer.read()) if str(path) == "-" else p
         with Image.open(src) as im:
@@ -71,11 +70,11 @@ def read_png(path: str | os.PathLike, keep_grey: bool = False) -> np.ndarray:
                 return np.array(im, dtype=np.uint8)
             return to_rgb8(im)
     except FileNotFoundError:
-        raise InputError(f"{name}: no such file") from None
+        raise InputError(f"{shown(path)}: no such file") from None
     except IsADirectoryError:
-        raise InputError(f"{name}: is a directory, expected an image") from None
+        raise InputError(f"{shown(path)}: is a directory, expected an image") from None
     except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError):
-        raise InputError(f"{name}: not a readable image") from None
+        raise InputError(f"{shown(path)}: not a readable image") from None
 
 
 def bilinear(f: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
