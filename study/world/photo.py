@@ -36,7 +36,9 @@ Pipeline of :func:`detect_photo_rectangles`:
    v down (P2 is then the next corner counter-clockwise on the screen, usually the bottom-left one).
    Calibration does not need to know which physical corner P1 is.
 5. *Score*: the length of the sides supported by edge points (px). Candidates are ranked by it; near
-   duplicates are merged.
+   duplicates are merged. They are refined largest first, and one whose coarse perimeter bounds its score
+   (:data:`SCORE_BOUND`) below a rival's (:data:`RIVAL_SCORE_RATIO` of the best so far), or that lies within
+   :data:`DUP_SKIP_PX` of a refined detection, is skipped.
 
 The edge points of every side are returned (for a plumb-line distortion estimate); :func:`refit` refits
 the lines and corners after a point transform (e.g. undistortion).
@@ -596,6 +598,19 @@ def _dedupe(quads: list[np.ndarray], tol: float = 6.0) -> list[np.ndarray]:
     return out
 
 
+#: A refined candidate's score over its coarse quadrilateral's perimeter is below this (at most 0.99 on OpenCV's 14
+#: card photographs, bright and dark; the refined sides lie within the pass-1 window of the coarse ones).
+SCORE_BOUND = 1.2
+
+
+#: A coarse candidate this close (px, every corner) to a refined detection is not refined again.
+DUP_SKIP_PX = 6.0
+
+
+def _perimeter(c: np.ndarray) -> float:
+    return float(np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1).sum())
+
+
 def _contains(c: np.ndarray, p: np.ndarray) -> bool:
     e = np.roll(c, -1, axis=0) - c
     r = p - c
@@ -646,8 +661,16 @@ def detect_photo_rectangles(image: np.ndarray, *, polarity: str = "bright", colo
                 cands = [q for q in cands if _contains(q, np.asarray(seed, float))]
             quads[outline] = cands
             n_cands += len(cands)
-        cands = quads[outline]
+        # largest first; a candidate whose score cannot reach a rival's (RIVAL_SCORE_RATIO of the best so far) is not
+        # refined: a score (supported side length) is at most SCORE_BOUND x the coarse quadrilateral's perimeter
+        cands = sorted(quads[outline], key=lambda q: -_perimeter(q))
+        best = max((d.score for d in found), default=0.0)
         for q in cands:
+            if SCORE_BOUND * _perimeter(q) < RIVAL_SCORE_RATIO * best:
+                continue
+            qo = q[order_corners(q)]
+            if any(np.max(np.linalg.norm(qo - d.corners, axis=1)) < DUP_SKIP_PX for d in found):
+                continue  # it would converge to that detection (the duplicates are merged below)
             try:
                 det = refine_quad(grad, q, polarity=polarity, c_in=col, min_contrast=contrast, name=name)
             except FeatureError as exc:
@@ -656,6 +679,7 @@ def detect_photo_rectangles(image: np.ndarray, *, polarity: str = "bright", colo
             if seed is not None and not _contains(det.corners, np.asarray(seed, float)):
                 continue
             found.append(det)
+            best = max(best, det.score)
     if not n_cands:
         raise FeatureError(f"{name}: no quadrilateral region found")
     if not found:
