@@ -76,18 +76,13 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
 
 
 def _parse_pp(text: str):
-    import math
-
+    from study.cli.checks import finite_numbers
     from study.errors import InputError
 
-    parts = text.split(",")
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        vals = []
-    if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
+    vals = finite_numbers(text, 2)
+    if vals is None:
         raise InputError(f"--principal-point: expected two finite numbers U0,V0, got {text!r}")
-    return vals
+    return list(vals)
 
 
 #: Keys of a view that ``calibrate`` reads past: what ``render-views``' truth.json and ``detect-rectangle`` write

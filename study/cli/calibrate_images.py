@@ -6,15 +6,19 @@ in every image, radial distortion from the straightness of those edges and lines
 model), the closed form (12)-(21) after undistortion, a robust screen of the views and the maximum-likelihood
 refinement, the lens terms estimated jointly with the intrinsics and poses (a chessboard: on every corner, the
 distortion model chosen by the Bayesian information criterion, ``distortion_model``; a rectangle: on every edge
-point, with jackknife error bars over the views). Prints one JSON object: ``image_size``, ``kx, ky, u0, v0``,
-``K`` (3x3), ``distortion`` (OpenCV's k1, k2, p1, p2, k3 about K), ``images`` (the file names, by index),
-``views_used`` (indices), ``rejected_views`` (``[{"index", "image", "reason"}]``), ``rms_reprojection_px`` on the
-detected points (``rms_reprojection`` says which), ``stderr`` and ``ci95`` (as ``calibrate``: null per parameter
-when held fixed, all null when no maximum-likelihood step ran: ``refinement`` says why), ``noise_px``,
-``closed_form``, ``dropped_lines``, ``distortion_model`` (a chessboard: the chosen terms, why, every candidate),
-``t_unit``, with ``--per-view`` ``views`` (per used photograph ``index``, ``image``, ``R``, ``t``, ``rms_px``)
-and ``warnings`` (sentences: no refinement, photographs not used, lines dropped, weakly determined parameters, a
-lens model the answer depends on, views that disagree; empty when none).
+point, with jackknife error bars over the views). Prints one JSON object: ``target``, ``model``, ``image_size``,
+``kx``, ``ky``, ``u0``, ``v0``, ``K`` (3x3), ``distortion`` (OpenCV's k1, k2, p1, p2, k3 about K) with ``distortion_source``
+(how it was obtained) and ``distortion_fit_px`` (how well these terms about K reproduce the estimated map),
+``method`` (which estimator gave the answer), ``refinement`` ("converged" or why not), ``images`` (the file names,
+by index), ``views_used`` (indices), ``rejected_views`` (``[{"index", "image", "reason"}]``), ``rms_reprojection_px``
+on the detected points (``rms_reprojection`` says which), ``stderr`` and ``ci95`` (as ``calibrate``: null per
+parameter when held fixed, all null when no maximum-likelihood step ran: ``refinement`` says why), ``noise_px``
+with ``noise_source`` and ``noise_dof``, ``closed_form``, ``dropped_lines``, ``distortion_model`` (a chessboard:
+the chosen terms, why, every candidate), ``rectangle_aspect`` (a rectangle: the estimated aspect), ``plumb_line``
+(the straightness estimate that started the fit: RMS before and after, lines, points, centre), ``t_unit``, with
+``--per-view`` ``views`` (per used photograph ``index``, ``image``, ``R``, ``t``, ``rms_px``), with ``--out``
+``outputs`` (``dir``, ``files``), and ``warnings`` (sentences: no refinement, photographs not used, lines dropped,
+weakly determined parameters, a lens model the answer depends on, views that disagree; empty when none).
 
 With ``--out DIR``: ``camera.yml`` (readable by ``cv2.FileStorage``; the OpenCV calibration sample's keys
 ``camera_matrix``, ``distortion_coefficients``, ``image_width``, ``image_height``), ``poses.json`` (every used
@@ -31,6 +35,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from study.cli.checks import color_arg, point_arg, read_known_camera
+
 
 def _pattern(text: str) -> tuple[int, int]:
     parts = text.lower().split("x")
@@ -43,40 +49,18 @@ def _pattern(text: str) -> tuple[int, int]:
     return cols, rows
 
 
-def _color(text: str) -> tuple[float, float, float]:
-    import math
-
-    try:
-        c = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected r,g,b floats in [0, 1], got {text!r}") from None
-    if len(c) != 3 or not all(math.isfinite(x) and 0.0 <= x <= 1.0 for x in c):
-        raise argparse.ArgumentTypeError(f"expected r,g,b floats in [0, 1], got {text!r}")
-    return c
-
-
-def _point(text: str) -> tuple[float, float]:
-    import math
-
-    try:
-        p = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected two finite numbers U0,V0, got {text!r}") from None
-    if len(p) != 2 or not all(math.isfinite(x) for x in p):
-        raise argparse.ArgumentTypeError(f"expected two finite numbers U0,V0, got {text!r}")
-    return p
-
-
 EPILOG = """input: photographs of one camera (PNG, JPEG, ...), each showing the target, as many distinct views as
   the model needs (model 4: four, model 3: three, model 1: one)
 examples (OpenCV's sample photographs left01.jpg ... left09.jpg, from mvtb-data: a 9x6 chessboard held on a white
   card; the card's edges as the rectangle, with the distortion of the first run's camera.yml):
 $ study calibrate-images left0*.jpg --target chessboard --pattern 9x6 --out cam
 $ study calibrate-images left0*.jpg --target rectangle --known-distortion cam/camera.yml --per-view
-output: {"image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3), "images", "views_used",
-  "rejected_views" [{"index", "image", "reason"}], "rms_reprojection_px", "rms_reprojection", "stderr", "ci95",
-  "noise_px", "closed_form", "dropped_lines", "distortion_model", "t_unit", "warnings"}; with --per-view "views"
-  [{"index", "image", "R", "t", "rms_px"}]; with --out: DIR/camera.yml (cv2.FileStorage; study.read_camera_yml),
+output: {"target", "model", "image_size", "kx", "ky", "u0", "v0", "K", "distortion" (k1, k2, p1, p2, k3),
+  "distortion_source", "distortion_fit_px", "method", "refinement", "images", "views_used", "rejected_views"
+  [{"index", "image", "reason"}], "rms_reprojection_px", "rms_reprojection", "stderr", "ci95", "noise_px",
+  "noise_source", "noise_dof", "closed_form", "dropped_lines", "distortion_model" (chessboard), "rectangle_aspect"
+  (rectangle), "plumb_line", "t_unit", "warnings"}; with --per-view "views" [{"index", "image", "R", "t",
+  "rms_px"}]; with --out "outputs" {"dir", "files"} and DIR/camera.yml (cv2.FileStorage; study.read_camera_yml),
   poses.json, overlays, residuals.png"""
 
 
@@ -86,8 +70,9 @@ def _warnings(cal, refine_requested: bool) -> list[str]:
     n = len(cal.names)
     warns = []
     if not cal.converged and refine_requested:
-        warns.append(f"the refinement failed ({cal.refine_note}): the closed form is given without standard "
-                     "errors or warnings about weakly determined parameters")
+        # the note says what failed and that the closed form is reported ("refinement failed (...); ...")
+        warns.append(f"{cal.refine_note or 'the refinement failed'}, without standard errors or warnings about "
+                     "weakly determined parameters")
     elif not cal.converged:
         warns.append("--no-refine: the closed form is given without standard errors or warnings about weakly "
                      "determined parameters")
@@ -155,29 +140,21 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--known-distortion", metavar="CAMERA.yml", default=None,
                         help="use the distortion of an OpenCV calibration file (camera_matrix, distortion_coefficients) "
                              "instead of estimating it; the intrinsics are still self-calibrated")
-    parser.add_argument("--principal-point", type=_point, default=None, metavar="U0,V0",
+    parser.add_argument("--principal-point", type=point_arg, default=None, metavar="U0,V0",
                         help="model 1 only: the known principal point (default: the image centre)")
     parser.add_argument("--polarity", choices=("bright", "dark"), default="bright",
                         help="rectangle target: brighter (default) or darker than its surroundings")
-    parser.add_argument("--color", type=_color, default=None, metavar="R,G,B",
+    parser.add_argument("--color", type=color_arg, default=None, metavar="R,G,B",
                         help="rectangle target: its colour (floats in [0, 1]) when it differs from the background in colour")
     parser.add_argument("--no-refine", action="store_true", help="report the closed form; no maximum-likelihood refinement")
-    parser.add_argument("--out", metavar="DIR", default=None, help="write camera.yml, overlays and the residual plot here")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="write camera.yml, poses.json (every used view's R, t and rms_px), the overlays and the "
+                             "residual plot here (as a whole: a rerun replaces the old set)")
     parser.add_argument("--per-view", action="store_true",
-                        help="add 'views': per used photograph its index, image and corner reprojection rms_px")
+                        help="add 'views': per used photograph its index, image, pose R (3x3) and t (x_c = R x_w + t, "
+                             "in t_unit) and reprojection rms_px on its detected points")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                         help="one progress line per image on stderr (default: when stderr is a terminal)")
-
-
-def _read_known(path: str, flag: str = "--known-distortion", size: bool = False):
-    """(K (4,), coefficients (5,)) from an OpenCV calibration file (:func:`study.world.camera_file.read_camera_yml`);
-    with ``size`` also its (image_width, image_height) or None when the file has none. Errors name ``flag``."""
-    from study.world.camera_file import read_camera_yml
-
-    cam = read_camera_yml(path, f"{flag} {path}")
-    if size:
-        return cam.intrinsics.array, cam.distortion, cam.image_size
-    return cam.intrinsics.array, cam.distortion
 
 
 def _check_options(args: argparse.Namespace) -> None:
@@ -226,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
     folder = OutputFolder(args.out, "calibrate-images") if args.out is not None else None  # checked before the work
     known = None
     if args.known_distortion is not None:
-        known = Distortion.known(*_read_known(args.known_distortion))
+        known = Distortion.known(*read_known_camera(args.known_distortion))
     images, names = [], []
     for path in args.images:
         img = read_photo(path)

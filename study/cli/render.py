@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 
+from study.cli.checks import color_arg
 from study.errors import InputError
 
 EPILOGS = {
@@ -56,16 +57,6 @@ $ study detect-rectangle --photo left01.jpg""",
 }
 
 
-def _color(text: str) -> tuple[float, float, float]:
-    try:
-        c = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected r,g,b floats in [0, 1], got {text!r}") from None
-    if len(c) != 3 or not all(0.0 <= x <= 1.0 for x in c):
-        raise argparse.ArgumentTypeError(f"expected r,g,b floats in [0, 1], got {text!r}")
-    return c
-
-
 def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
     parser.epilog = EPILOGS[name]
     if name == "render-views":
@@ -77,7 +68,7 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
     else:
         parser.add_argument("images", nargs="+", metavar="IMAGE",
                             help="images (PNG; 8- or 16-bit, grey or colour; '-': one image on stdin)")
-        parser.add_argument("--color", type=_color, default=None, metavar="R,G,B",
+        parser.add_argument("--color", type=color_arg, default=None, metavar="R,G,B",
                             help="the rectangle's colour (floats in [0, 1]); default: the largest bright quad")
         parser.add_argument("--no-marker", action="store_true",
                             help="the rectangle has no P1 marker: start at the corner with the smallest u + v")

@@ -30,14 +30,13 @@ def run(args: argparse.Namespace) -> int:
     import cv2
     import numpy as np
 
-    from study.cli.calibrate_images import _read_known
-    from study.cli.checks import emit
+    from study.cli.checks import emit, read_known_camera
     from study.errors import InputError
     from study.io import OutputFolder
     from study.world.images import write_png
     from study.world.photo import read_photo
 
-    k4, d, size = _read_known(args.camera, flag="CAMERA.yml", size=True)
+    k4, d, size = read_known_camera(args.camera, flag="CAMERA.yml", size=True)
     folder = OutputFolder(args.out, "undistort")  # checked before the work; written as a whole at the end
     K = np.array([[k4[0], 0.0, k4[2]], [0.0, k4[1], k4[3]], [0.0, 0.0, 1.0]])
     imgs = []

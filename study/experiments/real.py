@@ -473,6 +473,12 @@ def _consistency_warnings(rejected: list[tuple[int, str]]) -> list[str]:
             "overlays that the sheet's outline, not a printed pattern on it, was found"]
 
 
+#: Said with every rectangle calibration's principal point (issue 17): its intervals are known to be too narrow.
+RECTANGLE_PP_NOTE = ("u0, v0 of a rectangle target: their intervals cover the edge points' noise and the views' "
+                     "disagreement, not the errors every view shares (a sheet whose outline is not an exact "
+                     "rectangle, the lens model); on real photographs they were found too narrow (v0 outside its "
+                     "95 % interval of OpenCV's chessboard calibration of the same camera: results/tables/"
+                     "real_calibration.csv, card): read them as lower bounds, or calibrate with a chessboard")
 #: Jackknife standard errors above this multiple of the first-order ones are reported with a warning.
 JACKKNIFE_RATIO = 2.0
 
@@ -688,6 +694,8 @@ def self_calibrate(views: Sequence[LineView], image_size: tuple[int, int], *, mo
         coeffs, fit_px = ref.distortion.copy(), 0.0
         dist = Distortion(K=np.asarray(K, dtype=float).copy(), coeffs=coeffs.copy(), source="joint")
         jk, jk_warn = _jackknife(corners_c, cal, model, joint, used, ref)
+        if model != 1:
+            jk_warn = jk_warn + [RECTANGLE_PP_NOTE]
     else:
         pts = np.concatenate([p for i in used for p in views[i].all_lines])
         terms = "k1p1p2" if isinstance(distortion, str) and distortion == "k1" else "k1k2p1p2"

@@ -5,7 +5,9 @@ drawn with exact area coverage of the edge pixels (``ss x ss`` samples per pixel
 integer ``(u, v)``, pixel ``(u, v)`` covering ``[u - 0.5, u + 0.5] x [v - 0.5, v + 0.5]``), optionally through
 OpenCV's lens model (every sample is mapped to the ideal image with ``cv2.undistortPoints``, an implementation
 independent of :mod:`study.geometry.distortion`), a light ramp, clutter outside the sheet, an occluding disc,
-Gaussian blur (optics), noise and JPEG. Every random draw comes from ``seed``.
+Gaussian blur (optics), noise and JPEG. A sheet may carry printed text or a photograph with text (:func:`page`,
+mapped onto the sheet by its homography) and be held by hands (:func:`draw_hand`: a palm, four fingers and the
+arm from the image border, drawn over everything). Every random draw comes from ``seed``.
 """
 from __future__ import annotations
 
@@ -67,18 +69,89 @@ def _finish(img: np.ndarray, rng: np.random.Generator, illum: float, blur: float
     return img
 
 
+#: Printed content of a sheet (:func:`page`): none, lines of text, or a photograph above lines of text.
+CONTENTS = (None, "text", "photo")
+
+
+def page(content: str | None, paper: float, aspect: float = 1.414, width: int = 600, margin: float = 0.06,
+         seed: int = 0) -> np.ndarray:
+    """(h, width) float raster of a printed sheet seen flat: ``paper`` grey, and for ``content="text"`` lines of
+    dark text (OpenCV's Hershey font, random words), for ``"photo"`` a smooth random photograph (grey 25-235,
+    dark and bright areas) over the upper 55 % above text; ``margin`` (fraction of the width) stays blank. The
+    sheet's height is ``aspect`` times its width (A4: 1.414)."""
+    if content not in CONTENTS:
+        raise InputError(f"content: expected one of {CONTENTS}, got {content!r}")
+    rng = np.random.default_rng(seed)
+    h = int(round(width * aspect))
+    img = np.full((h, width), int(np.clip(round(paper), 0, 255)), np.uint8)  # cv2.putText draws on 8 bits
+    if content is None:
+        return img.astype(float)
+    m = int(round(margin * width))
+    top = m
+    if content == "photo":
+        bottom = int(0.55 * h)
+        noise = ndimage.gaussian_filter(rng.normal(size=(bottom - m, width - 2 * m)), 18.0)
+        noise = (noise - noise.min()) / max(np.ptp(noise), 1e-9)
+        img[m:bottom, m:width - m] = np.rint(25.0 + 210.0 * noise).astype(np.uint8)
+        top = bottom + m // 2
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    line = int(0.045 * width)
+    for y in range(top + line, h - m, int(1.6 * line)):
+        x = m
+        while True:
+            word = "".join(rng.choice(list(letters), int(rng.integers(2, 10))))
+            (tw, _), _ = cv2.getTextSize(word, cv2.FONT_HERSHEY_SIMPLEX, line / 30.0, 2)
+            if x + tw > width - m:
+                break
+            cv2.putText(img, word, (x, y), cv2.FONT_HERSHEY_SIMPLEX, line / 30.0, 30, 2, cv2.LINE_AA)
+            x += tw + int(0.6 * line)
+    return img.astype(float)
+
+
+def draw_hand(img: np.ndarray, u: float, v: float, size: float, angle_deg: float, level: float = 165.0) -> None:
+    """Draw a hand in place on ``img`` (H, W) or (H, W, C) float: a palm (ellipse of half-length ``size`` px) at
+    ``(u, v)``, four fingers and a thumb pointing away from ``angle_deg`` (the direction, in image degrees, the arm
+    comes from), and the arm to beyond the image border; grey ``level`` with a soft shading."""
+    H, W = img.shape[:2]
+    mask = np.zeros((H, W), np.uint8)
+    a = np.radians(angle_deg)
+    d = np.array([np.cos(a), np.sin(a)])  # towards the arm
+    n = np.array([-d[1], d[0]])
+    c = np.array([u, v], float)
+    cv2.ellipse(mask, (int(round(u)), int(round(v))), (int(size), int(0.8 * size)), float(angle_deg), 0, 360, 255, -1)
+    arm_end = c + d * 4.0 * max(H, W)
+    cv2.line(mask, tuple(int(x) for x in c), tuple(int(x) for x in arm_end), 255, int(1.2 * size))
+    for k, off in enumerate((-0.6, -0.2, 0.2, 0.6)):
+        base = c - 0.7 * size * d + off * size * n
+        tip = base - (1.1 + 0.25 * (1 - abs(off))) * size * d
+        cv2.line(mask, tuple(int(x) for x in base), tuple(int(x) for x in tip), 255, max(2, int(0.32 * size)))
+    thumb = c + 0.8 * size * n
+    cv2.line(mask, tuple(int(x) for x in c), tuple(int(x) for x in thumb - 0.5 * size * d + 0.5 * size * n), 255,
+             max(2, int(0.35 * size)))
+    m = mask > 0
+    shade = level * (0.9 + 0.1 * np.cos(np.linspace(0, np.pi, W)))[None, :]
+    if img.ndim == 3:
+        img[m] = np.broadcast_to(shade[..., None], img.shape)[m]
+    else:
+        img[m] = np.broadcast_to(shade, img.shape)[m]
+
+
 def draw_quad(size: tuple[int, int], corners: Sequence[Sequence[float]], *, inside: Sequence[float] | float = 235.0,
               outside: Sequence[float] | float = 90.0, ss: int = 8, illum: float = 0.0, clutter: int = 0,
               occluder: tuple[float, float, float, float] | None = None, blur: float = 0.8, noise: float = 1.5,
               jpeg: int | None = None, K: np.ndarray | None = None, dist: Sequence[float] | None = None,
-              seed: int = 0) -> np.ndarray:
+              content: str | None = None, aspect: float = 1.414,
+              hands: Sequence[tuple[float, float, float, float]] = (), seed: int = 0) -> np.ndarray:
     """(H, W) grey or (H, W, 3) RGB uint8 image of the convex quadrilateral ``corners`` (ideal pixels).
 
     ``inside``/``outside``: grey level or RGB; ``illum``: relative brightness change across the image (a linear
     ramp); ``clutter``: random discs outside the quadrilateral (drawn at pixel level, under it); ``occluder``:
     ``(u, v, radius, level)`` disc drawn on top (a hand); ``K`` (3x3), ``dist``: the lens (OpenCV's model and
-    order; the corners are then ideal pixels and the image is distorted). The quadrilateral's coverage is exact
-    to ``1 / ss^2`` in every pixel within 2.5 px of its sides.
+    order; the corners are then ideal pixels and the image is distorted); ``content``: printed on the sheet
+    (:func:`page` of a sheet ``aspect`` times as high as wide, mapped by the homography of corners P1 P2 P3 P4 =
+    the page's top-left, bottom-left, bottom-right, top-right; grey images only); ``hands``: ``(u, v, size,
+    angle_deg)`` per hand (:func:`draw_hand`), drawn on top. The quadrilateral's coverage is exact to ``1 / ss^2``
+    in every pixel within 2.5 px of its sides (the printed content keeps a blank margin there).
     """
     W, H = (int(x) for x in size)
     c = np.asarray(corners, dtype=float)
@@ -100,10 +173,24 @@ def draw_quad(size: tuple[int, int], corners: Sequence[Sequence[float]], *, insi
     S = np.stack(np.broadcast_arrays(band[:, 1, None, None] + off[None, None, :],
                                      band[:, 0, None, None] + off[None, :, None]), -1)  # (m, ss, ss, 2)
     cov[band[:, 0], band[:, 1]] = _inside(_ideal(S, K, dist), c).mean(axis=(1, 2))
-    img = img * (1.0 - cov[..., None]) + ins * cov[..., None]
+    if content is None:
+        img = img * (1.0 - cov[..., None]) + ins * cov[..., None]
+    else:
+        if C != 1:
+            raise InputError("draw_quad: printed content needs a grey sheet (one inside and outside level)")
+        pg = page(content, float(ins[0]), aspect, seed=seed + 1000)
+        ph, pw = pg.shape
+        Hm = cv2.getPerspectiveTransform(np.float32([[0, 0], [0, ph - 1], [pw - 1, ph - 1], [pw - 1, 0]]),
+                                         np.float32(c))
+        Q = cv2.perspectiveTransform(Pu.reshape(-1, 1, 2), np.linalg.inv(Hm)).reshape(H, W, 2).astype(np.float32)
+        printed = cv2.remap(pg.astype(np.float32), Q[..., 0], Q[..., 1], cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=float(ins[0]))
+        img = img * (1.0 - cov[..., None]) + printed[..., None] * cov[..., None]
     if occluder is not None:
         ou, ov, orad, olev = occluder
         img[(Pu[..., 0] - ou) ** 2 + (Pu[..., 1] - ov) ** 2 < orad * orad] = olev
+    for hand in hands:
+        draw_hand(img, *hand)
     return _finish(img, rng, illum, blur, noise, jpeg)
 
 
@@ -163,3 +250,40 @@ def draw_chessboard(size: tuple[int, int], R: np.ndarray, t: np.ndarray, K: np.n
     img[mixed[:, 0], mixed[:, 1]] = label_value(S)[1].mean(axis=(1, 2))
     img = img[..., None]
     return _finish(img, rng, 0.0, blur, noise, jpeg)
+
+
+def held_sheets(n: int, *, content: str | None = "text", hands: int = 0, polarity: str = "bright",
+                size: tuple[int, int] = (640, 480), seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n`` drawn photographs of an A4 sheet (``content`` printed on it, :func:`page`) held by ``hands`` hands over
+    its sides, on a light wall: ``polarity="bright"``, the sheet (235) 30 grey levels brighter than the wall (205);
+    ``"dark"``, the sheet (222) 28 levels darker than a white wall (250); a 15 % light ramp, blur 0.8 px, noise 1.5,
+    JPEG 90. Poses: tilts up to 35 deg, 2.3-3.0 sheet widths away from a 530 px camera, the whole sheet in view.
+    Returns ``[(image (H, W) uint8, true corners (4, 2) P1..P4 = top-left, bottom-left, bottom-right, top-right of
+    the page)]``; every draw from ``seed``."""
+    from scipy.spatial.transform import Rotation
+
+    if polarity not in ("bright", "dark"):
+        raise InputError(f"polarity: expected 'bright' or 'dark', got {polarity!r}")
+    W, H = size
+    K = np.array([[530.0, 0, W / 2], [0, 530.0, H / 2], [0, 0, 1]])
+    X = np.array([[-0.5, -0.707, 0], [-0.5, 0.707, 0], [0.5, 0.707, 0], [0.5, -0.707, 0]])
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        R = Rotation.from_euler("xyz", rng.uniform([-35, -35, -15], [35, 35, 15]), degrees=True).as_matrix()
+        t = np.array([rng.uniform(-0.25, 0.25), rng.uniform(-0.15, 0.15), rng.uniform(2.3, 3.0)])
+        c = cv2.projectPoints(X, cv2.Rodrigues(R)[0], t, K, None)[0].reshape(-1, 2)
+        if c[:, 0].min() < 15 or c[:, 0].max() > W - 15 or c[:, 1].min() < 15 or c[:, 1].max() > H - 15:
+            continue
+        hs = []
+        for _ in range(hands):  # over a side, the arm pointing away from the sheet's centre
+            s = int(rng.integers(4))
+            p = c[s] + rng.uniform(0.3, 0.7) * (c[(s + 1) % 4] - c[s])
+            away = p - c.mean(0)
+            hs.append((float(p[0]), float(p[1]), float(rng.uniform(22, 32)),
+                       float(np.degrees(np.arctan2(away[1], away[0])))))
+        sheet, wall = (235.0, 205.0) if polarity == "bright" else (222.0, 250.0)
+        img = draw_quad(size, c, inside=sheet, outside=wall, content=content, hands=hs, illum=0.15, blur=0.8,
+                        noise=1.5, jpeg=90, seed=int(rng.integers(1 << 30)))
+        out.append((img, c))
+    return out

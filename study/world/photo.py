@@ -10,8 +10,9 @@ distortion (the sides are then gently curved, and the detector follows the curve
 Pipeline of :func:`detect_photo_rectangles`:
 
 1. *Coarse candidates* (only to know roughly where to look; no position is taken from them). Several
-   binary masks (global Otsu threshold, the Otsu split of the brighter class, a local-mean threshold; or,
-   with ``color``, colour distances at three tolerances), each opened by 3x3 to cut one-pixel bridges;
+   binary masks (global Otsu threshold, the Otsu split of the brighter class, a local-mean threshold, and an
+   Otsu and a local-mean threshold of the photograph with dark hands, arms and print removed by a closing of
+   :data:`OCCLUDER_PX`; or, with ``color``, colour distances at three tolerances), each opened by 3x3 to cut one-pixel bridges;
    every large 8-connected component -> convex hull (this closes notches cut by a hand and gaps in a
    sheet's margin) -> Douglas-Peucker polygon whose edges lying on the image border are dropped -> the four
    longest remaining edges in cyclic order -> their intersections. Corners may lie outside the image.
@@ -49,6 +50,11 @@ A uniform dark frame around the picture (2-6 black rows/columns in these JPEGs) 
 Known biases (measured on drawn images, tests/world/test_photo.py): < 0.05 px for unsaturated grey
 edges with clutter, uneven light and JPEG; a saturated (clipped) bright side moves by up to ~0.4 px; an
 edge that differs in chroma only is biased up to ~0.2 px by JPEG's chroma subsampling.
+
+How often the sheet's outline is found (within 3 px; :func:`study.world.drawn.held_sheets`, 6 drawn views per
+case, a wall ~30 grey levels from the sheet): a bright sheet plain, with text or with a photograph, held by up to
+one hand: 6/6 each; by two hands: plain 6/6, text 3/6, photograph 4/6. A sheet darker than a white wall: plain 6/6
+(one hand 6/6, two 5/6), with text 2-3/6, with a photograph 0/6 (the darker photograph is taken for the outline).
 
 Every failure raises :class:`study.errors.FeatureError` with a one-line reason.
 """
@@ -476,6 +482,10 @@ def _otsu(x: np.ndarray) -> float:
     return float(np.argmax(s)) + 0.5
 
 
+#: Width (px) of the dark things a closing removes before the local threshold of :func:`_masks` (hands, arms, text).
+OCCLUDER_PX = 41
+
+
 def _masks(img: np.ndarray, polarity: str, color: np.ndarray | None) -> list[np.ndarray]:
     """Binary masks of candidate regions (module doc, step 1)."""
     if color is not None:
@@ -487,7 +497,13 @@ def _masks(img: np.ndarray, polarity: str, color: np.ndarray | None) -> list[np.
     hi = g[g > t0]
     t1 = _otsu(hi) if hi.size > 100 else t0
     local = ndimage.uniform_filter(g, size=max(g.shape) // 4 | 1)
-    masks = [g > t0, g > t1, g > 0.5 * (t0 + t1), g > local + 10.0]
+    # the same local threshold on the image with the dark hands, arms and print (narrower than OCCLUDER_PX) removed by a
+    # closing of the grey image (for a dark sheet, an opening of g = 255 - grey): they no longer lower the local mean
+    # (the background beside them is not taken for the sheet) nor cut the sheet into pieces
+    k = np.ones((OCCLUDER_PX, OCCLUDER_PX), np.uint8)
+    closed = cv2.morphologyEx(g.astype(np.float32), cv2.MORPH_CLOSE if polarity == "bright" else cv2.MORPH_OPEN, k)
+    local_c = ndimage.uniform_filter(closed, size=max(g.shape) // 4 | 1)
+    masks = [g > t0, g > t1, g > 0.5 * (t0 + t1), g > local + 10.0, closed > local_c + 10.0, closed > _otsu(closed)]
     if img.ndim == 3:  # a coloured face may differ from its surroundings in one channel only
         for c in range(3):
             tc = _otsu(img[..., c])

@@ -104,6 +104,23 @@ def test_chessboards_to_camera_yml_overlays_and_residuals(boards, chess_run):
     assert cv2.imread(str(out / "overlay_01_board0.png")).shape == (480, 640, 3)
 
 
+def test_help_and_docstring_name_every_emitted_field(chess_run):
+    """Every top-level field a chessboard run with --per-view and --out prints (and the rectangle's aspect) is named
+    in the command's --help epilog and in its module docstring; --per-view's and --out's help name the poses."""
+    from study.cli import calibrate_images as ci
+
+    _, p = chess_run
+    keys = set(strict(p.stdout)) | {"rectangle_aspect"}
+    assert {"views", "outputs", "plumb_line", "distortion_model", "target", "method"} <= keys
+    doc = " ".join(ci.__doc__.split())
+    for k in sorted(keys):
+        assert f'"{k}"' in ci.EPILOG, k
+        assert f"``{k}``" in doc, k
+    h = subprocess.run([STUDY, "calibrate-images", "--help"], capture_output=True, text=True, env=ENV).stdout
+    h = " ".join(h.split())
+    assert "poses.json (every used view's R, t" in h and "pose R (3x3) and t" in h
+
+
 def test_sheets_with_the_known_distortion_of_a_camera_yml(chess_run, tmp_path):
     """White sheets of one size seen through the lens (one covered by a hand, one photo with no sheet at all),
     undistorted with the distortion a chessboard calibration wrote: no pattern, no size, the truth recovered."""

@@ -160,6 +160,9 @@ def test_photographs_against_opencv(photos):
     cc = card.calibration
     assert cc.rms_on_edges and 0.1 < cc.rms_px < 0.5 and cc.distortion.source == "joint"
     assert all(cc.stderr[k] >= cc.refined.stderr[k] for k in ("kx", "ky", "u0", "v0")) and cc.jackknife_stderr
+    # its principal point's intervals are known to be too narrow (issue 17): said with every rectangle answer
+    from study.experiments.real import RECTANGLE_PP_NOTE
+    assert RECTANGLE_PP_NOTE in cc.warnings and RECTANGLE_PP_NOTE not in chess.calibration.warnings
     for res in (card, chess):  # without undistortion both miss: ky -5.6 %, -6.9 %; v0 -40, -49 px
         views, excluded = features_to_views(res.features)
         e = errors_vs(self_calibrate(views, SIZE, distortion="none", refine=False, excluded=excluded).K, ref["K"])

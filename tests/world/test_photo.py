@@ -193,3 +193,28 @@ def test_a_sheet_with_a_printed_board_on_a_light_wall():
         sheet_ok += np.max(np.min(np.linalg.norm(c[:, None] - sheet[None], axis=-1), axis=1)) < 10
         board_hit += np.max(np.min(np.linalg.norm(c[:, None] - board[None], axis=-1), axis=1)) < 10
     assert sheet_ok >= 5 and board_hit == 0, (sheet_ok, board_hit)
+
+
+#: (content, hands, polarity) -> the least number of the 4 views whose outline is found within 3 px: measured on
+#: 6 views per case (issue 17, item 3): bright sheets 6/6 with up to one hand, text 3/6 and photo 4/6 with two; a dark
+#: sheet on a white wall 6/6 plain, with text 2-3/6 (a photograph printed on a dark sheet is taken for the outline)
+SHEET_CASES = {("text", 0, "bright"): 4, ("text", 1, "bright"): 4, ("photo", 0, "bright"): 4,
+               ("photo", 1, "bright"): 4, ("text", 2, "bright"): 1, ("photo", 2, "bright"): 1,
+               (None, 1, "dark"): 3, ("text", 0, "dark"): 1}
+
+
+@pytest.mark.parametrize("content,hands,polarity", list(SHEET_CASES))
+def test_held_sheets_with_text_photo_and_hands_on_a_light_wall(content, hands, polarity):
+    """A sheet printed with text or a photograph, held by hands over its sides, on a wall only ~30 grey levels darker
+    (or lighter) than the sheet (study.world.drawn.held_sheets): the outline found against the drawing's corners."""
+    from study.world.drawn import held_sheets
+    from study.world.photo import detect_photo_rectangle
+
+    found = 0
+    for img, truth in held_sheets(4, content=content, hands=hands, polarity=polarity, seed=17):
+        try:
+            c = detect_photo_rectangle(img, polarity=polarity).corners
+        except FeatureError:
+            continue
+        found += np.max(np.min(np.linalg.norm(c[:, None] - truth[None], axis=-1), axis=1)) < 3.0
+    assert found >= SHEET_CASES[(content, hands, polarity)], found
