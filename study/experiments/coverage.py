@@ -44,6 +44,7 @@ table. Cost on the project's 2-core machine: about half a minute with the defaul
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -107,29 +108,35 @@ def sample_views(rng: np.random.Generator, n: int, K: Intrinsics, a: float, b: f
                  jitter_px: float = 40.0, margin_px: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
     """``n`` poses ``(R (n,3,3), t (n,3))`` of a camera looking at the rectangle P1..P4 (plane z = 0): distance,
     tilt from the normal, azimuth (deg from the rectangle's x axis, in a random quadrant), roll about the optical
-    axis, uniform in the given ranges; the aim jittered by ``jitter_px``; all corners ``margin_px`` inside the image."""
+    axis, uniform in the given ranges; the aim jittered by ``jitter_px``; all corners ``margin_px`` inside the image.
+    Candidates are drawn in batches (numpy, one batch of ``2 n`` at a time) and the first ``n`` inside are kept."""
     W, H = IMAGE_SIZE
+    m = max(8, 2 * n)
     Rs, ts = [], []
-    for _ in range(200 * n):
-        d = rng.uniform(*dist)
-        ti = math.radians(rng.uniform(*tilt))
-        phi = math.radians(rng.uniform(*az) + 90.0 * int(rng.integers(0, 4)))
-        ro = math.radians(rng.uniform(*roll))
-        dirn = np.array([math.sin(ti) * math.cos(phi), math.sin(ti) * math.sin(phi), math.cos(ti)])
+    ez, ey, ex = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])
+    P = rectangle_corners(a, b)
+    for _ in range(100):
+        d = rng.uniform(*dist, m)
+        ti = np.radians(rng.uniform(*tilt, m))
+        phi = np.radians(rng.uniform(*az, m) + 90.0 * rng.integers(0, 4, m))
+        ro = np.radians(rng.uniform(*roll, m))
+        j = rng.normal(0.0, jitter_px, (m, 2))
+        dirn = np.stack([np.sin(ti) * np.cos(phi), np.sin(ti) * np.sin(phi), np.cos(ti)], -1)
         z = -dirn
-        ref = np.array([0.0, 0.0, 1.0]) if abs(math.sin(ti)) > 1e-3 else np.array([0.0, 1.0, 0.0])
+        ref = np.where((np.abs(np.sin(ti)) > 1e-3)[:, None], ez, ey)
         x = cross(z, ref)
-        x /= np.linalg.norm(x)
-        Rcw = rot(np.array([0.0, 0.0, 1.0]), ro) @ np.stack([x, cross(z, x), z])
-        j = rng.normal(0.0, jitter_px, 2)
-        Rcw = rot(np.array([0.0, 1.0, 0.0]), -math.atan(j[0] / K.kx)) @ rot(np.array([1.0, 0.0, 0.0]),
-                                                                             math.atan(j[1] / K.ky)) @ Rcw
-        t = -Rcw @ (d * dirn)
-        uv = project_world(rectangle_corners(a, b), Rcw, t, K)
-        if np.all((uv[:, 0] >= margin_px) & (uv[:, 0] <= W - 1 - margin_px) & (uv[:, 1] >= margin_px)
-                  & (uv[:, 1] <= H - 1 - margin_px)):
-            Rs.append(Rcw)
-            ts.append(t)
+        x /= np.linalg.norm(x, axis=-1, keepdims=True)
+        Rcw = (rot(ey, -np.arctan(j[:, 0] / K.kx)) @ rot(ex, np.arctan(j[:, 1] / K.ky)) @ rot(ez, ro)
+               @ np.stack([x, cross(z, x), z], axis=-2))
+        t = -np.einsum("mij,mj->mi", Rcw, d[:, None] * dirn)
+        pc = np.einsum("mij,nj->mni", Rcw, P) + t[:, None, :]
+        zc = np.where(pc[..., 2] > 0, pc[..., 2], np.nan)
+        u = K.kx * pc[..., 0] / zc + K.u0
+        v = K.ky * pc[..., 1] / zc + K.v0
+        ok = np.all((u >= margin_px) & (u <= W - 1 - margin_px) & (v >= margin_px) & (v <= H - 1 - margin_px), -1)
+        for i in np.flatnonzero(ok):
+            Rs.append(Rcw[i])
+            ts.append(t[i])
             if len(Rs) == n:
                 return np.array(Rs), np.array(ts)
     raise StudyError(f"coverage: could not place {n} views (distance {dist}, tilt {tilt})")
@@ -137,14 +144,22 @@ def sample_views(rng: np.random.Generator, n: int, K: Intrinsics, a: float, b: f
 
 def calibration_case(kind: str, case: int, K: Intrinsics = C1, model: int = 4) -> dict:
     """One seeded calibration scene of ``kind``: corners (n, 4, 2), sigma, the poses; same draws for every model
-    (``minimal``: exactly the views ``model`` needs, at the noise the command assumes for them)."""
+    (``minimal``: exactly the views ``model`` needs, at the noise the command assumes for them). The estimates of
+    one scene share it (a small per-process cache; the returned arrays are not to be changed)."""
+    views = MIN_VIEWS[model] if CAL_KINDS[kind].get("minimal") else 0
+    return _calibration_case(kind, case, tuple(float(x) for x in K.array), views)
+
+
+@functools.lru_cache(maxsize=8)
+def _calibration_case(kind: str, case: int, k: tuple, minimal_views: int) -> dict:
+    K = Intrinsics(*k)
     p = {**CAL_DEFAULT, **CAL_KINDS[kind]}
     seed = [SEED, _CODES["calibration"], list(CAL_KINDS).index(kind), case]
     rng = np.random.default_rng(seed)
     n = int(rng.integers(p["views"][0], p["views"][1] + 1))
     sigma = float(rng.choice(SIGMAS))
     if p.get("minimal"):
-        n, sigma = MIN_VIEWS[model], DEFAULT_MINIMAL_NOISE_PX
+        n, sigma = minimal_views, DEFAULT_MINIMAL_NOISE_PX
     a, b = p["ab"]
     if kind == "tiny":
         s = rng.uniform(0.7, 1.8)  # 4-11 px across at 2.5-4 m
@@ -161,6 +176,7 @@ def calibration_case(kind: str, case: int, K: Intrinsics = C1, model: int = 4) -
     if p.get("copies"):
         k = int(rng.integers(1, max(2, n // 2) + 1))
         uv = np.concatenate([uv, uv[rng.integers(0, n, k)]])
+    uv.setflags(write=False)
     return {"corners": uv, "sigma": sigma, "seed": "/".join(map(str, seed))}
 
 
