@@ -82,6 +82,15 @@ NOISE_CHECK_DOF = 3.0
 #: (:func:`study.geometry.uncertainty.distinct_pose_groups`): more than the models need, and enough that views
 #: repeating a few poses are still found, while the count (and the work) does not depend on the number of views.
 ENOUGH_POSES = 16
+#: From this many views on, the closed form (answered without the refinement) is checked against the
+#: maximum-likelihood refinement: its bias is second order in the noise and does not shrink with more views, while
+#: its standard errors do (3,000 views at 0.5 px: kx and ky about 10 px high, 3.5 standard errors, while the
+#: refinement is unbiased); below, the bias is a small fraction of the error bars (about 0.2 of them at 15 views).
+BIAS_CHECK_VIEWS = 50
+#: Warn when the closed form and the refinement differ by more than this many standard deviations of their
+#: difference (Hausman's test: an efficient estimate's difference from a consistent one has the variance
+#: ``se_cf^2 - se_ml^2``; 3: about 1 in 370 well-posed sets per parameter).
+BIAS_CHECK_Z = 3.0
 
 
 def _fmt_pct(x: float) -> str:
@@ -411,6 +420,8 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
     if model == 1 and principal_point is None:
         warnings.append("the principal point is assumed at the image centre, not measured: k's error bar does not "
                         "include its uncertainty")
+    if not refine and source != "unknown" and len(used_idx) >= BIAS_CHECK_VIEWS:
+        warnings += _bias_check(c, scr, model, values, unc.stderr, unc.fixed, len(used_idx))
     rejected = dict(res_in.rejected_views)
     out = AssessedCalibration(model=model, values=values, stderr=unc.stderr, ci95=unc.ci95, fixed=unc.fixed,
                               noise_px=sigma, noise_source=source, noise_dof=dof, closed_form=res_in,
@@ -427,6 +438,32 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
     out.rejected_views = sorted((i, r) for i, r in rejected.items() if i not in used_any)
     out.closed_form_excluded = sorted((i, r) for i, r in rejected.items() if i in used_any)
     return out
+
+
+def _bias_check(c: np.ndarray, scr, model: int, values: np.ndarray, se: np.ndarray, fixed: np.ndarray,
+                n_used: int) -> list[str]:
+    """Warnings (a list of at most one) when the closed form's answer lies too far from the maximum-likelihood
+    refinement's for its error bars (:data:`BIAS_CHECK_Z`): the closed form's bias, second order in the noise, has
+    outgrown its standard errors (many views). The refinement's failure leaves the answer unchecked, with no
+    warning (the closed form's own checks stand)."""
+    idx = np.flatnonzero(scr.refine_ok)
+    try:
+        ref = ml_refine(c[idx], Intrinsics(*(float(x) for x in values)), model=model)
+    except StudyError:
+        return []
+    se_ml = np.array([ref.stderr[k] for k in NAMES], dtype=float)
+    d = np.asarray(values, float) - ref.intrinsics.array
+    var = se ** 2 - se_ml ** 2
+    sd = np.where(np.isfinite(var) & (var > 0), np.sqrt(np.abs(var)), se)  # not positive: the closed form's own
+    z = np.where(fixed | ~np.isfinite(sd) | ~(sd > 0), 0.0, d / np.where(sd > 0, sd, 1.0))
+    bad = [j for j in range(4) if abs(z[j]) > BIAS_CHECK_Z]
+    if not bad:
+        return []
+    what = ", ".join(f"{NAMES[j]} by {d[j]:+.3g} px ({z[j]:+.1f} sd)" for j in bad)
+    return [f"closed form: with {n_used} views its bias outgrows its error bars: it differs from the maximum-"
+            f"likelihood refinement in {what} (more than {BIAS_CHECK_Z:g} standard deviations of the difference; "
+            "the bias is second order in the noise and does not shrink with more views): use the refinement "
+            "(--refine)"]
 
 
 def _refine_into(out: AssessedCalibration, c, scr, rejected, noise_px, image_size, causes, level,
@@ -805,8 +842,9 @@ def assess_line_pose(points1: np.ndarray, points2: np.ndarray, K1, K2, R12: np.n
 PLANE_REFUSE_DEG = 20.0
 #: Refuse a plane normal whose weakest direction carries less information than this multiple of the noise's
 #: (:func:`study.geometry.uncertainty.plane_normal_uncertainty`'s snr): the near-singular regime, where the first
-#: order does not hold.
-PLANE_MIN_SNR = 3.0
+#: order does not hold (below 5 even the second-order bound covers about half the answers, Monte Carlo of
+#: :data:`study.geometry.uncertainty.PLANE_SECOND_ORDER`).
+PLANE_MIN_SNR = 5.0
 
 
 @dataclass

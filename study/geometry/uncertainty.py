@@ -781,6 +781,16 @@ def numeric_cov(fun, x: np.ndarray, noise_px: float, kind: str = "unit") -> np.n
     return noise_px ** 2 * J @ J.T
 
 
+#: The second-order term of the plane normal's covariance, relative to the first: ``cov = cov_1 (1 + c / snr)``.
+#: The first order takes the noisy information ``M - N`` for the noise-free one; its own noise adds a term of
+#: relative size ``1 / snr`` (the ``M0^+ N M0^+`` term of the second-order covariance of such eigen-estimators,
+#: Kanatani), and at small snr the angle's distribution has heavier tails than a Gaussian's. The constant is
+#: measured by Monte Carlo (scripts/coverage.py's plane kinds at other seeds, 1,500 short-baseline and 800 general
+#: point sets: c = 0 covered 0.89 of the answers with snr below 50, c = 8 covers 0.94-0.95; the snr-50+ answers do
+#: not move) and checked on the coverage study's own seeds (tests/geometry/test_plane_second_order.py).
+PLANE_SECOND_ORDER = 8.0
+
+
 def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intrinsics | np.ndarray,
                              K2: Intrinsics | np.ndarray, R12: np.ndarray, noise_px: float, use=None,
                              min_plane_angle_deg: float = 0.0, level: float = 0.95
@@ -795,7 +805,8 @@ def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intri
     higher order), ``dn = -(M - N)^+ (dM n - dl N n)`` (``M - N``: the noise-free information, see below) in the
     plane orthogonal to n, ``dM n = sum w_i (dx_i (x_i . n) + x_i (dx_i . n))``, ``dl = n^T dM n / n^T N n``, with
     ``dx_i = A_i dp`` (pixels of P0 and Pi in both images): the shared point P0 correlates the segments, and the
-    Jacobian over all ``4 k`` coordinates keeps that. ``cov = noise_px^2 J J^T``.
+    Jacobian over all ``4 k`` coordinates keeps that. ``cov = noise_px^2 J J^T (1 + c / snr)`` with the second-order
+    factor ``c`` = :data:`PLANE_SECOND_ORDER`.
     """
     n, idx, w, x, A, S = plane_fit(points1, points2, K1, K2, R12, min_plane_angle_deg, max(float(noise_px), 1e-6),
                                    use)
@@ -830,6 +841,8 @@ def plane_normal_uncertainty(points1: np.ndarray, points2: np.ndarray, K1: Intri
             J[:, off:off + 2] += Jseg[m, 4 * cam:4 * cam + 2].T  # P0
             J[:, off + 2 * i:off + 2 * i + 2] += Jseg[m, 4 * cam + 2:4 * cam + 4].T  # Pi
     cov = noise_px ** 2 * J @ J.T
+    if snr > 0:  # the second order (see PLANE_SECOND_ORDER): relative 1 / snr
+        cov = cov * (1.0 + PLANE_SECOND_ORDER / snr)
     std = math.degrees(math.sqrt(max(float(np.trace(cov)), 0.0)))
     return n, cov, std, math.degrees(float(angle_bound(cov, level))), snr
 
