@@ -2,8 +2,9 @@
 results/values/coverage.json (:func:`study.experiments.coverage.coverage_study`).
 
 Seeded random scenes, well-posed and near-degenerate, through the assessed pipelines of the ``study`` command;
-for every estimate the coverage of its reported 95 % interval, the refusals, the warnings and the answers more than
-50 % off with and without a warning. About half a minute with the default counts.
+for every estimate the coverage of its reported 95 % interval, the refusals, the warnings, the answers more than
+50 % off with and without a warning, and per row whether it meets the contract (95 +- 3 % with enough draws, or a
+warning on every answer outside its interval). About 50 s of CPU with the default counts.
 """
 from __future__ import annotations
 
@@ -33,8 +34,8 @@ def main(argv=None) -> int:
     if not args.no_values:
         write_values("coverage", vals)
     print(f"coverage: {len(df)} rows, off50_unwarned {vals['off50_unwarned_total']['value']}, coverage "
-          f"{vals['coverage_min']['value']:.3f}-{vals['coverage_max']['value']:.3f} in {time.perf_counter() - t0:.1f} s",
-          file=sys.stderr)
+          f"{vals['coverage_min']['value']:.3f}-{vals['coverage_max']['value']:.3f}, kinds neither in the band nor "
+          f"warned {vals['kind_rows_failing']['value']} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 
 

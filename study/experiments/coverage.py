@@ -35,12 +35,22 @@ away, 3-12 points): ``general`` (baseline 300-700 mm, patch radius 100-400 mm) a
 50-300 mm: few points, small plane angles, the near-singular regime of :func:`study.geometry.assessed.
 assess_plane_pose`). Every answer outside its own interval without a warning is counted (``outside_unwarned``).
 
-calibrate-images (``calibrate_images``, kind ``chessboard_no_distortion``): the command's defaults (model 4, radial
-distortion k1 k2 estimated, the refinement) on sets of 6 drawn chessboard photographs of a camera without lens
-distortion (:func:`chessboard_set`); few sets (about 2 s of CPU each), so its coverage carries a wide binomial error.
+calibrate-images (estimate ``calibrate_images``, kind ``chessboard_no_distortion``): the command's defaults (model 4,
+the lens model chosen by the information criterion, the joint fit on every corner) on sets of 6 drawn chessboard
+photographs (320 x 240, a camera without lens distortion): a pool of ``images`` photographs is drawn and detected once
+(:func:`photo_task`), and ``image_sets`` sets of 6 distinct photographs of the pool are calibrated from their
+detections. The sets share photographs, so the coverage's standard error is :func:`pooled_coverage_se`'s, not the
+binomial one.
+
+The contract (:func:`criterion`, column ``criterion``): a row meets it when its coverage lies within 95 +- 3 % with
+two standard errors at most 3 % (``MIN_CASES`` = 212 answers with an interval for a binomial at 0.95; ``band``), or
+when every answer outside its interval carries a warning (``warned``: the warned fraction is in the table and on the
+figure); else ``few`` (too few draws to tell) or ``fails``. ``figure_rows_failing`` counts the figure's rows that
+meet neither; the per-kind rows of the calibration and pose kinds are smaller than MIN_CASES (the all-kinds rows
+are not).
 
 Every draw comes from ``numpy.random.default_rng([SEED, study code, kind code, case])``; the seeds are in the
-table. Cost on the project's 2-core machine: about half a minute with the default counts.
+table. Cost: about 50 s of CPU with the default counts (two workers: about half a minute).
 """
 from __future__ import annotations
 
@@ -57,7 +67,7 @@ from study.geometry.calibration import MIN_VIEWS
 from study.geometry.camera import C1, C2, Intrinsics, look_at, project_world, rectangle_corners
 from study.geometry.so3 import angle_between_deg, angle_deg, cross, exp, rot
 from study.experiments.engine import Engine
-from study.experiments.real import calibrate_images
+from study.experiments.real import ImageFeatures, detect_features, features_to_views, self_calibrate
 from study.world.drawn import chessboard_truth, draw_chessboard
 from study.world.rig import Rig
 from study.world.specs import load_spec
@@ -82,25 +92,43 @@ CAL_KINDS: dict[str, dict] = {
     "distant": {"dist": (20000.0, 40000.0)},
     "minimal": {"minimal": True},
 }
+#: cases of a calibration kind per ``counts["calibration"]`` (and ``counts["refine"]``): the well-posed kind answers
+#: mostly without a warning, so its coverage must be in the band, which takes MIN_CASES answers
+CAL_SHARE = {"normal": 3}
 CAL_DEFAULT = {"dist": (2500.0, 4000.0), "tilt": (25.0, 55.0), "az": (15.0, 75.0), "roll": (-20.0, 20.0),
                "ab": (300.0, 200.0), "views": (4, 15)}
 POSE_KINDS: dict[str, dict] = {"normal": {"tilt": (20.0, 50.0), "scale": 1.0},
                                "small_tilt": {"tilt": (2.0, 8.0), "scale": 1.0},
                                "small": {"tilt": (20.0, 50.0), "scale": 0.25}}
+#: cases of a pose kind per ``counts["pose"]`` (the kinds answered mostly without a warning: MIN_CASES answers)
+POSE_SHARE = {"normal": 2, "small_tilt": 2}
 LINE_KINDS = ("general", "near_epipolar", "short_baseline")
 #: plane-pose kinds (two cameras of a free rig, k points on a plane patch about 1.5-3 m away): camera baseline (mm),
 #: points k, patch radius (mm)
 PLANE_KINDS: dict[str, dict] = {"general": {"baseline": (300.0, 700.0), "points": (3, 12), "patch": (100.0, 400.0)},
                                 "short_baseline": {"baseline": (10.0, 60.0), "points": (3, 12), "patch": (50.0, 300.0)}}
+#: cases of a plane kind per ``counts["plane"]`` (the short baseline refuses about 70 %: twice the cases, so that
+#: its answers reach MIN_CASES)
+PLANE_SHARE = {"general": 1, "short_baseline": 2}
 #: camera baseline (mm) of the line-pose kind ``short_baseline`` (interpretation planes within a few degrees)
 LINE_SHORT_BASELINE_MM = (5.0, 80.0)
-#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose, minimal calibration sets,
-#: calibrate-images sets: about 2 s of CPU each, so few)
-COUNTS = {"calibration": 100, "refine": 40, "pose": 120, "lines": 1000, "plane": 400, "minimal": 200, "images": 6}
+#: cases per kind (calibration, refinement subset, camera pose, line pose, plane pose (see PLANE_SHARE), minimal
+#: calibration sets; calibrate-images: photographs of the pool (about 40 ms of CPU each) and sets (about 50 ms))
+COUNTS = {"calibration": 75, "refine": 60, "pose": 120, "lines": 600, "plane": 400, "minimal": 120, "images": 100,
+          "image_sets": 150}
 _CODES = {"calibration": 1, "pose": 2, "lines": 3, "plane": 4, "images": 5}
 
 COLUMNS = ["estimate", "parameter", "kind", "cases", "answered", "refused", "with_interval", "covered", "coverage",
-           "warned", "off50", "off50_unwarned", "pp300_unwarned", "outside_unwarned", "seed"]
+           "warned", "off50", "off50_unwarned", "pp300_unwarned", "outside_unwarned", "coverage_se", "se_source",
+           "criterion", "seed"]
+#: the contract: coverage TARGET +- BAND; a row meets it with enough answers that 2 standard errors of a binomial at
+#: TARGET are at most BAND: n >= 4 TARGET (1 - TARGET) / BAND^2 = MIN_CASES
+TARGET, BAND = 0.95, 0.03
+MIN_CASES = math.ceil(4 * TARGET * (1 - TARGET) / BAND ** 2)
+#: per-kind rows drawn besides the all-kinds ones (the near-singular kinds of issue 18): (estimate, kind)
+KIND_ROWS = (("line_pose_direction", "near_epipolar"), ("line_pose_direction", "short_baseline"),
+             ("plane_pose_normal", "general"), ("plane_pose_normal", "short_baseline"),
+             ("closed_form_4", "minimal"), ("closed_form_3", "minimal"), ("closed_form_1", "minimal"))
 
 
 # ------------------------------------------------------------------------------------------------ sampling
@@ -223,6 +251,10 @@ class _Tally:
         df = pd.concat([df, tot], ignore_index=True)
         df["coverage"] = np.where(df.with_interval > 0, df.covered / df.with_interval.where(df.with_interval > 0, 1),
                                   np.nan)
+        # the standard error of a coverage of TARGET over independent cases (the rule of the band: 2 se <= BAND)
+        df["coverage_se"] = np.sqrt(TARGET * (1 - TARGET) / df.with_interval.where(df.with_interval > 0, np.nan))
+        df["se_source"] = "binomial at 0.95"
+        df["criterion"] = ""
         return df[COLUMNS]
 
 
@@ -275,10 +307,11 @@ def calibration_tasks(counts: dict) -> list[tuple[str, int, str]]:
     out = []
     for kind in CAL_KINDS:
         minimal = bool(CAL_KINDS[kind].get("minimal"))
-        for case in range(counts["minimal"] if minimal else counts["calibration"]):
+        share = CAL_SHARE.get(kind, 1)
+        for case in range(counts["minimal"] if minimal else counts["calibration"] * share):
             for est, (_, given, ref, _) in CAL_ESTIMATES.items():
                 # a minimal set's noise given is its assumed noise: the same answer as without it
-                if not (ref and case >= counts["refine"]) and not (minimal and given):
+                if not (ref and case >= counts["refine"] * share) and not (minimal and given):
                     out.append((kind, case, est))
     return out
 
@@ -332,7 +365,8 @@ def _rect_in_rig(rig: Rig, rng: np.random.Generator, a: float, b: float, tilt):
 
 def pose_tasks(counts: dict) -> list[tuple[int, int]]:
     """``(kind index, case)`` of every camera-pose case, in the table's order."""
-    return [(kc, case) for kc in range(len(POSE_KINDS)) for case in range(counts["pose"])]
+    return [(kc, case) for kc, kind in enumerate(POSE_KINDS)
+            for case in range(counts["pose"] * POSE_SHARE.get(kind, 1))]
 
 
 def pose_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
@@ -464,7 +498,7 @@ def plane_points(rng: np.random.Generator, baseline, points, patch) -> tuple[np.
 
 def plane_tasks(counts: dict) -> list[tuple[int, int]]:
     """``(kind index, case)`` of every plane-pose case, in the table's order."""
-    return [(kc, case) for kc in range(len(PLANE_KINDS)) for case in range(counts["plane"])]
+    return [(kc, case) for kc, kind in enumerate(PLANE_KINDS) for case in range(counts["plane"] * PLANE_SHARE[kind])]
 
 
 def plane_task(task: tuple[int, int]) -> _Events:
@@ -547,8 +581,7 @@ def line_task(task: tuple[int, int], rig: Rig | None = None) -> _Events:
 
 def _short_baseline_line_task(rng: np.random.Generator, n_lines: int, kind: str, sd: str, ev: _Events) -> _Events:
     """Line-pose near its singular regime: a rig per line with a baseline of :data:`LINE_SHORT_BASELINE_MM`."""
-    n = max(1, n_lines // 2)
-    p1, p2, Lt, R12 = _short_baseline_lines(rng, n)
+    p1, p2, Lt, R12 = _short_baseline_lines(rng, max(1, n_lines))
     sig = rng.choice(SIGMAS, len(p1))
     for k in range(len(p1)):
         s = float(sig[k])
@@ -565,88 +598,196 @@ def _short_baseline_line_task(rng: np.random.Generator, n_lines: int, kind: str,
 
 
 # ------------------------------------------------------------------------------------------- calibrate-images
-#: the camera of the calibrate-images kind (640 x 480, no lens distortion) and its chessboard views per set
-IMAGES_K = np.array([[530.0, 0.0, 335.0], [0.0, 532.0, 236.0], [0.0, 0.0, 1.0]])
-IMAGES_SIZE = (640, 480)
+#: the camera of the calibrate-images kind (320 x 240, no lens distortion: a modest resolution, so that a photograph
+#: is drawn in about 35 ms of CPU) and its chessboard views per set
+IMAGES_K = np.array([[265.0, 0.0, 167.5], [0.0, 266.0, 118.0], [0.0, 0.0, 1.0]])
+IMAGES_SIZE = (320, 240)
 IMAGES_PER_SET = 6
+IMAGES_PARS = ("kx", "ky", "u0", "v0")
+IMAGES_KIND = "chessboard_no_distortion"
 
 
-def chessboard_set(rng: np.random.Generator, n: int = IMAGES_PER_SET) -> list[np.ndarray]:
-    """``n`` drawn photographs (:func:`study.world.drawn.draw_chessboard`, 9 x 6 inner corners, grey noise 1.5,
-    blur 0.7) of a chessboard before the distortion-free camera :data:`IMAGES_K`, rotated up to 35 deg about x and
-    y and 30 deg about z, about 11 squares away, every inner corner at least 25 px inside the image."""
-    out = []
+def chessboard_photo(rng: np.random.Generator) -> np.ndarray:
+    """One drawn photograph (:func:`study.world.drawn.draw_chessboard`, 9 x 6 inner corners, grey noise 1.5, blur
+    0.7) of a chessboard before the distortion-free camera :data:`IMAGES_K`, rotated up to 35 deg about x and y and
+    30 deg about z, about 11 squares away, every inner corner at least 12 px inside the image."""
     W, H = IMAGES_SIZE
-    for _ in range(100 * n):
+    for _ in range(1000):
         R = exp(np.radians(rng.uniform([-35, -35, -30], [35, 35, 30])))
         t = rng.uniform([-4.5, -3.0, 10.5], [-3.5, -2.0, 12.5])
         uv = chessboard_truth(R, t, IMAGES_K, None).reshape(-1, 2)
-        if np.all((uv > 25) & (uv < [W - 26, H - 26])):
-            out.append(draw_chessboard(IMAGES_SIZE, R, t, IMAGES_K, None, seed=int(rng.integers(1 << 31))))
-            if len(out) == n:
-                return out
-    raise StudyError("coverage: could not place the chessboards")
+        if np.all((uv > 12) & (uv < [W - 13, H - 13])):
+            return draw_chessboard(IMAGES_SIZE, R, t, IMAGES_K, None, seed=int(rng.integers(1 << 31)))
+    raise StudyError("coverage: could not place the chessboard")
 
 
-def images_task(case: int) -> _Events:
-    """calibrate-images (its defaults: model 4, distortion k1k2, the refinement) on one seeded set of drawn
-    chessboard photographs without lens distortion; the interval is the estimate +- 1.96 standard errors. Warned
-    as the command warns: no refinement, photographs not used, lines dropped, the refinement's own warnings."""
+def photo_task(index: int) -> ImageFeatures:
+    """The detections of pool photograph ``index`` (drawn from its own seed; the detector of ``calibrate-images``,
+    :func:`study.experiments.real.detect_features`, as the command runs it)."""
+    rng = np.random.default_rng([SEED, _CODES["images"], 0, index])
+    return detect_features(chessboard_photo(rng), f"board{index}", "chessboard", pattern=(9, 6))
+
+
+def image_sets(counts: dict) -> list[np.ndarray]:
+    """The pool photographs of every set: ``counts["image_sets"]`` seeded draws of :data:`IMAGES_PER_SET` distinct
+    photographs out of the ``counts["images"]`` of the pool."""
+    P = counts["images"]
+    if P < IMAGES_PER_SET:
+        return []
+    rng = np.random.default_rng([SEED, _CODES["images"], 1])
+    return [np.sort(rng.choice(P, IMAGES_PER_SET, replace=False)) for _ in range(counts["image_sets"])]
+
+
+def images_task(task: tuple[int, list[ImageFeatures]]) -> tuple[_Events, list | None]:
+    """calibrate-images (its defaults: model 4, the lens model chosen by the information criterion, the joint fit on
+    every corner) on one set of pool photographs, from their detections (the command's steps after the detector:
+    :func:`study.experiments.real.features_to_views`, :func:`study.experiments.real.self_calibrate`); the interval
+    is the command's ``ci95``. Warned as the command warns (``study.cli.calibrate_images``: no maximum-likelihood
+    step, photographs not used, lines dropped, the fit's own warnings). Returns the events and, per parameter,
+    whether the interval held the truth (None: refused or no interval), for :func:`pooled_coverage_se`."""
+    case, feats = task
     ev = _Events()
-    seed = [SEED, _CODES["images"], 0, case]
-    rng = np.random.default_rng(seed)
-    sd = "/".join(map(str, seed))
-    pars = ("kx", "ky", "u0", "v0")
-    imgs = chessboard_set(rng)
+    sd = f"{SEED}/{_CODES['images']}/1/{case}"
+    views, excluded = features_to_views(feats)
+    boards = [f.board.grid if f.board is not None else None for f in feats]
     try:
-        cal = calibrate_images(imgs, [f"board{i}" for i in range(len(imgs))], "chessboard", pattern=(9, 6)).calibration
+        cal = self_calibrate(views, IMAGES_SIZE, model=4, distortion="auto", refine=True, excluded=excluded,
+                             boards=boards)
     except StudyError:
-        ev.refused("calibrate_images", pars, "chessboard_no_distortion", sd)
-        return ev
-    warned = cal.refined is None or bool(cal.rejected) or bool(cal.dropped_lines) or bool(cal.refined.warnings)
+        ev.refused("calibrate_images", IMAGES_PARS, IMAGES_KIND, sd)
+        return ev, None
+    warned = (not cal.converged or bool(cal.rejected) or bool(cal.dropped_lines) or bool(cal.warnings)
+              or (cal.refined is not None and bool(cal.refined.warnings)))
     truth = np.array([IMAGES_K[0, 0], IMAGES_K[1, 1], IMAGES_K[0, 2], IMAGES_K[1, 2]])
     vals = np.asarray(cal.intrinsics.array, dtype=float)
-    for j, nm in enumerate(pars):
-        se = (cal.stderr or {}).get(nm)
-        covered = None if se is None or not np.isfinite(se) else bool(abs(vals[j] - truth[j]) <= 1.959964 * se)
+    ci = cal.ci95 or {}
+    hits: list = []
+    for j, nm in enumerate(IMAGES_PARS):
+        iv = ci.get(nm)
+        covered = None if iv is None or not np.all(np.isfinite(iv)) else bool(iv[0] <= truth[j] <= iv[1])
+        hits.append(covered)
         off = abs(vals[j] / truth[j] - 1.0) > 0.5 if j < 2 else abs(vals[j] - truth[j]) > 0.5 * IMAGES_SIZE[j - 2]
-        ev.answer("calibrate_images", nm, "chessboard_no_distortion", sd, covered, warned, off,
+        ev.answer("calibrate_images", nm, IMAGES_KIND, sd, covered, warned, off,
                   j >= 2 and abs(vals[j] - truth[j]) > 300.0)
-    return ev
+    return ev, hits
+
+
+def pooled_coverage_se(sets: list[np.ndarray], hits: list, pool: int) -> np.ndarray:
+    """Standard error (per parameter) of the coverage of random sets of ``k`` photographs drawn from one pool of
+    ``pool`` photographs (an incomplete U-statistic: the sets share photographs, so the binomial standard error
+    would be too small). Hoeffding's decomposition: ``var = k^2 zeta_1 / pool + p (1 - p) / S`` (``S`` sets,
+    ``p`` the coverage); ``zeta_1``, the variance of a photograph's own effect, is the variance over photographs of
+    the coverage of the sets that hold it, less its sampling part (``p (1 - p) / c_i`` for a photograph in ``c_i``
+    sets), at least 0."""
+    rows = [(s_, h) for s_, h in zip(sets, hits) if h is not None]
+    out = np.full(len(IMAGES_PARS), np.nan)
+    if len(rows) < 2:
+        return out
+    k = len(rows[0][0])
+    member = np.zeros((len(rows), pool), bool)
+    for r, (s_, _) in enumerate(rows):
+        member[r, s_] = True
+    for j in range(len(IMAGES_PARS)):
+        ok = np.array([h[j] is not None for _, h in rows])
+        if ok.sum() < 2:
+            continue
+        y = np.array([bool(h[j]) for _, h in rows], float)[ok]
+        m = member[ok]
+        p = float(y.mean())
+        c = m.sum(0)
+        used = c >= 2
+        if used.sum() < 2:
+            continue
+        h_i = (m[:, used].T @ y) / c[used]
+        zeta1 = max(0.0, float(np.var(h_i, ddof=1) - np.mean(p * (1 - p) / c[used])))
+        out[j] = math.sqrt(k * k * zeta1 / pool + p * (1 - p) / len(y))
+    return out
 
 
 def _task(task: tuple) -> _Events:
     """The engine's task function: ``("calibration" | "pose" | "lines" | "plane", sub-task)``."""
     what, sub = task
     return {"calibration": calibration_task, "pose": pose_task, "lines": line_task, "plane": plane_task,
-            "images": images_task}[what](sub)
+            "photo": photo_task, "images": images_task}[what](sub)
 
 
 # ------------------------------------------------------------------------------------------------ the study
+def criterion(coverage: float, se: float, with_interval: int, outside_unwarned: int) -> str:
+    """The contract of a row (module docstring): ``"band"`` (coverage within :data:`TARGET` +- :data:`BAND` and two
+    standard errors at most :data:`BAND`: enough draws that the band means something), ``"warned"`` (every answer
+    outside its interval carries a warning; a kind whose error bars do not hold in the band is then honest in
+    words), ``"refused"`` (no answer with an interval: every case refused), ``"few"`` (none of these, with too few
+    draws to tell) or ``"fails"`` (none of these, with enough draws). An all-kinds row that is none of the first
+    three is ``"kinds"`` when every one of its kinds is (:func:`coverage_study`)."""
+    if with_interval == 0:
+        return "refused"
+    if outside_unwarned == 0:
+        return "warned" if not (abs(coverage - TARGET) <= BAND and 2 * se <= BAND) else "band"
+    if with_interval > 0 and abs(coverage - TARGET) <= BAND and 2 * se <= BAND:
+        return "band"
+    return "few" if not (2 * se <= BAND) else "fails"
+
+
+def figure_rows(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows the figure draws: every estimate and parameter over all kinds, then the near-singular kinds
+    :data:`KIND_ROWS` (each of their parameters)."""
+    allr = df[df.kind == "all"]
+    extra = [df[(df.estimate == est) & (df.kind == kind)] for est, kind in KIND_ROWS]
+    return pd.concat([allr] + [e for e in extra if len(e)], ignore_index=True)
+
+
 def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> tuple[pd.DataFrame, dict]:
     """The whole study: ``(table, values)``; the table has one row per (estimate, parameter, kind) and an ``all``
-    row per (estimate, parameter); the values (area ``coverage``) are the ``all`` coverages, the refusal and warning
-    fractions and the count of answers more than 50 % off without a warning.
+    row per (estimate, parameter), with the coverage's standard error and the row's :func:`criterion`; the values
+    (area ``coverage``) are the ``all`` coverages, the refusal and warning fractions, the count of answers more than
+    50 % off without a warning and the rows of the figure that meet neither criterion.
 
     The cases are seeded tasks run by ``engine`` (:class:`study.experiments.engine.Engine`; ``None``: serially in
     this process); their results are tallied in task order, so the table's bytes do not depend on the workers.
-    The rig is ``scenes/pose_two_cameras.toml``."""
+    The rig is ``scenes/pose_two_cameras.toml``. calibrate-images runs in two rounds: the pool photographs (drawn
+    and detected), then the sets (calibrated from the pool's detections)."""
     counts = {**COUNTS, **(counts or {})}
+    sets = image_sets(counts)
     tasks = ([("calibration", t) for t in calibration_tasks(counts)] + [("pose", t) for t in pose_tasks(counts)]
              + [("lines", (kc, counts["lines"])) for kc in range(len(LINE_KINDS))]
-             + [("plane", t) for t in plane_tasks(counts)] + [("images", k) for k in range(counts["images"])])
+             + [("plane", t) for t in plane_tasks(counts)]
+             + [("photo", i) for i in range(counts["images"] if sets else 0)])
     eng = Engine(workers=1) if engine is None else engine
     tally = _Tally()
+    feats = []
     for ev in eng.map(_task, tasks, desc="coverage"):
-        ev.replay(tally)
+        if isinstance(ev, _Events):
+            ev.replay(tally)
+        else:
+            feats.append(ev)
+    hits = []
+    if sets:
+        for ev, h in eng.map(_task, [("images", (k, [feats[i] for i in s])) for k, s in enumerate(sets)],
+                             desc="coverage sets"):
+            ev.replay(tally)
+            hits.append(h)
     df = tally.table()
+    if sets:
+        se = pooled_coverage_se(sets, hits, counts["images"])
+        for j, nm in enumerate(IMAGES_PARS):
+            df.loc[(df.estimate == "calibrate_images") & (df.parameter == nm), "coverage_se"] = se[j]
+        df.loc[df.estimate == "calibrate_images", "se_source"] = "pooled sets (Hoeffding)"
+    df["criterion"] = [criterion(c, e, int(n), int(o)) for c, e, n, o in
+                       zip(df.coverage, df.coverage_se, df.with_interval, df.outside_unwarned)]
+    # an all-kinds row outside the band meets the contract when each of its kinds does ("kinds")
+    ok = {"band", "warned", "refused"}
+    for i in df.index[(df.kind == "all") & ~df.criterion.isin(ok)]:
+        own = df[(df.estimate == df.at[i, "estimate"]) & (df.parameter == df.at[i, "parameter"]) & (df.kind != "all")]
+        if len(own) and own.criterion.isin(ok).all():
+            df.at[i, "criterion"] = "kinds"
     allr = df[df.kind == "all"]
     vals: dict = {}
     for _, r in allr.iterrows():
         key = f"{r.estimate}_{r.parameter}"
         vals[f"coverage_{key}"] = {"value": float(r.coverage), "note": (
             f"fraction of the {int(r.with_interval)} answered cases with an interval whose 95 % interval holds the "
-            f"truth ({r.estimate}, {r.parameter}; all kinds; target 0.95 +- 0.03)")}
+            f"truth ({r.estimate}, {r.parameter}; all kinds; target 0.95 +- 0.03; standard error "
+            f"{r.coverage_se:.3f}, {r.se_source})")}
         vals[f"refused_{key}"] = {"value": float(r.refused / r.cases), "note": f"fraction of the {int(r.cases)} cases "
                                   f"refused ({r.estimate}, {r.parameter})"}
         vals[f"warned_{key}"] = {"value": float(r.warned / max(r.answered, 1)), "note": f"fraction of the "
@@ -663,5 +804,24 @@ def coverage_study(counts: dict | None = None, engine: Engine | None = None) -> 
     cov = allr.coverage.dropna()
     vals["coverage_min"] = {"value": float(cov.min()), "note": "smallest coverage over the estimates (target >= 0.92)"}
     vals["coverage_max"] = {"value": float(cov.max()), "note": "largest coverage over the estimates (target <= 0.98)"}
+    fig = figure_rows(df)
+    bad = fig[fig.criterion.isin(["few", "fails"])]
+    vals["figure_rows_failing"] = {"value": int(len(bad)), "note": (
+        f"rows of the figure ({len(fig)}: every estimate over all kinds and the near-singular kinds) with neither "
+        f"the coverage within 95 +- 3 % (2 standard errors at most 3 %, i.e. about {MIN_CASES} answers) nor a warning "
+        f"on every answer outside its interval; target 0"
+        + (": " + ", ".join(f"{r.estimate} {r.parameter} {r.kind} ({r.criterion})" for _, r in bad.iterrows())
+           if len(bad) else ""))}
+    vals["figure_rows_warned"] = {"value": int((fig.criterion == "warned").sum()), "note": (
+        "rows of the figure outside the band (or with too few draws for it) whose every answer outside its interval "
+        "carries a warning")}
+    kinds = df[df.kind != "all"]
+    kbad = kinds[kinds.criterion.isin(["few", "fails"])]
+    vals["kind_rows_failing"] = {"value": int(len(kbad)), "note": (
+        f"per-kind rows of the table ({len(kinds)}: estimate, parameter, kind) with neither the coverage within 95 +- "
+        "3 % (2 standard errors at most 3 %) nor a warning on every answer outside its interval (nor every case "
+        "refused); target 0" + (": " + ", ".join(f"{r.estimate} {r.parameter} {r.kind} ({r.criterion}, "
+                                                 f"{r.coverage:.3f} of {int(r.with_interval)})"
+                                                 for _, r in kbad.iterrows()) if len(kbad) else ""))}
     vals["cases_total"] = {"value": int(allr.cases.sum()), "note": "parameter cases of the study (all estimates)"}
     return df, vals

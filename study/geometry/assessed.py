@@ -109,11 +109,12 @@ def _view_rotations(c: np.ndarray, K: np.ndarray) -> np.ndarray | None:
         return None
 
 
-def diagnose_views(c: np.ndarray, K: np.ndarray, model: int) -> list[str]:
-    """Likely causes, in words, of a badly determined calibration from views ``c`` (m, 4, 2) at intrinsics ``K``."""
+def diagnose_views(c: np.ndarray, K: np.ndarray, model: int, R: np.ndarray | None = None) -> list[str]:
+    """Likely causes, in words, of a badly determined calibration from views ``c`` (m, 4, 2) at intrinsics ``K``
+    (``R``: the views' rotations at ``K`` when already computed)."""
     causes = []
     m = len(c)
-    R = _view_rotations(c, K)
+    R = _view_rotations(c, K) if R is None else R
     if R is not None:
         nz, oz, az = np.abs(R[:, 2, 0]), np.abs(R[:, 2, 1]), np.abs(R[:, 2, 2])
         tilt = np.degrees(np.arccos(np.clip(az, 0.0, 1.0)))
@@ -245,10 +246,10 @@ def _quantile(source: str, dof: float, level: float) -> float:
     return math.nan
 
 
-def _pose_outputs(c: np.ndarray, K: np.ndarray, aspect: float | None = None):
-    """Closed-form per-view poses at intrinsics ``K``: R by (27)-(29), the aspect b / a (median of the views'), t in
-    units of a by least squares at R, and each view's RMS reprojection error (px)."""
-    R = rotation_from_rectangle(c, K)
+def _pose_outputs(c: np.ndarray, K: np.ndarray, aspect: float | None = None, R: np.ndarray | None = None):
+    """Closed-form per-view poses at intrinsics ``K``: R by (27)-(29) (given: the same), the aspect b / a (median of
+    the views'), t in units of a by least squares at R, and each view's RMS reprojection error (px)."""
+    R = rotation_from_rectangle(c, K) if R is None else R
     rho = float(np.median(rectangle_aspect(c, K))) if aspect is None else aspect
     t = translation_from_rectangle(c, K, R, 1.0, rho)
     return R, t, rho, reprojection_rms(c, K, R, t, rho)
@@ -397,13 +398,16 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
     values = unc.values
     used_idx = res_in.views_used
     Kcf = values.copy()
-    causes = diagnose_views(c[used_idx], Kcf, model)
+    R_cf = _view_rotations(c[used_idx], Kcf)  # once, for the diagnosis and the poses
+    causes = diagnose_views(c[used_idx], Kcf, model, R_cf)
     if source == "unknown":
         warnings.append(f"no error bars: {len(used_idx)} views leave no redundancy to estimate the corner noise for "
                         f"model {model} (give the noise, --noise-px)")
     elif source == "assumed":
         warnings.append(f"the corner noise is assumed to be {sigma:g} px: {len(used_idx)} views leave no redundancy to "
-                        f"estimate it for model {model} (give the noise, --noise-px); the error bars scale with it")
+                        f"estimate it for model {model} (give the noise, --noise-px); the error bars scale with it"
+                        + ("; even at the right noise, model 4's first-order error bars from a minimal set are too "
+                           "narrow (kx and v0 hold the truth in about 3 of 4 sets)" if model == 4 else ""))
     elif source == "estimated" and dof < 3:
         warnings.append(f"the corner noise ({sigma:.3g} px) is estimated from only {dof:.1f} residual degrees of "
                         "freedom: wide error bars")
@@ -432,7 +436,7 @@ def assess_calibration(corners: np.ndarray, model: int, principal_point=None, im
     if refine:
         _refine_into(out, c, scr, rejected, noise_px, image_size, causes, level, distortion)
     else:
-        R, t, rho, rms = _pose_outputs(c[used_idx], Kcf)
+        R, t, rho, rms = _pose_outputs(c[used_idx], Kcf, R=R_cf)
         out.pose_views, out.R, out.t, out.per_view_rms_px, out.aspect = used_idx, R, t, rms, rho
     used_any = set(out.views_used) | set(out.views_refined or [])
     out.rejected_views = sorted((i, r) for i, r in rejected.items() if i not in used_any)
