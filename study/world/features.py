@@ -1,50 +1,44 @@
 """Image features from an image alone: a rectangle's corners P1..P4, its edges, a bar's axis and tip, a box's faces.
 
 Pipeline of :func:`detect_quad_edges` (Sec. VI-A: "the Hough transform and least square method"; a coarse
-polygon stands in for the Hough transform, the least-squares sub-pixel fit is the same), coarse to fine: OpenCV
-does the whole-image work on a 1/4-resolution subsample; at full resolution only a bounded number of pixel rows
-across the four sides is read (issue 20: the cost no longer grows with the perimeter):
+polygon stands in for the Hough transform, the least-squares sub-pixel fit is the same). OpenCV does the
+pixel loops; numpy touches only profiles, contours and a few patches, never the whole image or region:
 
-1. *Coarse locate* (1/4 resolution, :func:`_coarse_locate`): every 4th pixel of every 4th row (``cv2.resize``,
-   nearest: an exact subsample); pixels brighter than Otsu's threshold of the grey (or within ``tol`` grey
-   levels of ``color``, RGB distance); the largest outer contour is the region. Grey is BT.601 luma
-   (``cv2.cvtColor``). A region near the image border (its subsample touches it) or small (below
-   :data:`SMALL_REGION_PX`) is found again at full resolution (:func:`_region`: the largest outer contour of
-   the same test in its box, filled by ``cv2.drawContours``: scipy's ``binary_fill_holes`` of the 8-connected
-   component, tested); one touching the image border is refused (a corner may be out of the image).
-2. *Coarse lines* (:func:`_coarse_lines`): the convex hull of the contour simplified by ``cv2.approxPolyDP``
-   (2 % of its perimeter); four vertices give its four sides (moved out by half a contour pixel); more give
-   candidate sides, of which the four with the most contour pixels within 2 px are kept (a cut corner or a
-   bridge over a notch loses, like a weak Hough line), each refitted by total least squares (TLS) on the
-   contour pixels of its middle 80 %. Lines are ordered by the direction of their outward normals and
-   intersected into coarse corners.
-3. *Sub-pixel edge points* (:func:`side_edges`): pixel rows across the sides nearer vertical, columns across
-   the others (an edge crosses at most 2 pixels of each). The coverage ``alpha = (g - g_out) / (g_in - g_out)``
-   of a pixel (``g`` its colour projected on the quad's colour minus the background's) summed over a window
-   about the edge is the length of the row inside the quad: for an area-sampled (anti-aliased) straight edge
-   the edge point is exact at any sub-pixel phase, where the 50 % crossing of interpolated samples is off by up
-   to 0.08 px at some phases (which matters on short or nearly axis-aligned sides). A wide window about the
-   coarse lines on every row used gives lines within a few tenths of a pixel; a 3-px window
-   centred on them, on at most :data:`MAX_SAMPLES` rows a side, gives the edge points (a blur's tails cut by a
-   centred window cancel to first order); rows reaching an adjacent side are not used.
-4. *Lines* (:func:`fit_lines`): TLS on the edge points, all four sides at once, with two rounds of outlier
-   rejection (3 MAD, floor 0.25 px). *Corners*: intersections of adjacent lines. A side whose line RMS is
-   far above the others' took in another edge (an occluder's side run along it): refused.
-5. *Checks and order*: the coverage check (the fitted quadrilateral must explain the segmented region:
-   :func:`coarse_coverage` on the subsample, :func:`coverage_check` at full resolution when that is undecided
-   or the region is near the border; occluders are tolerated if every side keeps half of its edge points,
-   background-coloured notches are not), then P1 is the corner at the marker patch (:func:`marker_corner`:
-   points of the patch, through the quad's homography, whose colour differs from the quad's) and
-   P1 -> P2 -> P3 -> P4 runs so that the signed area ``sum(u_i v_{i+1} - u_{i+1} v_i)`` is negative. That is
-   the order of Fig. 1's P1..P4 = [a,b], [-a,b], [-a,-b], [a,-b] when the rectangle is seen from its front (+z)
-   side, in an image with v pointing down. Without a marker, ``marker=False`` starts at the corner with the
-   smallest ``u + v``.
+1. *Coarse locate* (1/4 resolution): every 4th pixel of every 4th row (``cv2.resize``, nearest); pixels
+   brighter than Otsu's threshold of the grey (or within ``tol`` grey levels of ``color``, RGB distance);
+   the largest outer contour gives a region of interest (ROI): its box grown by 4 + 8 px + ``half_width``.
+2. *Region* (full resolution, in the ROI): the same test; the largest outer contour (``cv2.findContours``,
+   8-connected) filled (``cv2.drawContours``): the component with its holes filled (the P1 marker, anything
+   drawn inside the quad), the same mask as scipy's ``binary_fill_holes`` of the 8-connected component
+   (tested). A region touching the image border is refused (a corner may be out of the image). Grey is
+   BT.601 luma (``cv2.cvtColor``); on renders only anti-aliased boundary pixels can differ from a channel mean.
+3. *Coarse lines*: the convex hull of the contour simplified by ``cv2.approxPolyDP`` (2 % of its perimeter);
+   of its sides, the four with the most contour pixels within 2 px (a cut corner or a bridge over a notch
+   loses, like a weak Hough line), each refitted by total least squares (TLS) on the contour pixels of its
+   middle 80 %. Lines are ordered by the direction of their outward normals and intersected into coarse corners.
+4. *Sub-pixel edge points* (:func:`edge_points`, all four sides in one ``cv2.remap``): along each side, away
+   from the corners, the image is sampled bilinearly along the edge normal, every 1 px along the side and
+   every 0.5 px across it over +-``half_width``. With ``c_out`` the mean colour of a profile's 3 outer samples
+   and ``c_in`` the quad's colour, the coverage ``alpha(d) = (I(d) - c_out).(c_in - c_out) / |c_in - c_out|^2``
+   is a ramp from 1 to 0 and the edge point is its single 50 % crossing. For a box-filtered (anti-aliased)
+   straight edge the ramp is symmetric about the true edge, so the crossing is unbiased; pixel centres are at
+   integer (u, v). ``c_in`` is the per-channel median of the samples 3-4 px inside the coarse sides over their
+   central 70 % (:data:`INNER_DEPTH`): as far from the edge as the ``c_out`` samples, so that a blur biases
+   both alike and the biases cancel.
+5. *Lines*: TLS on the edge points with two rounds of outlier rejection (3 MAD, floor 0.25 px).
+   *Corners*: intersections of adjacent lines.
+6. *Checks and order*: the coverage check (:func:`coverage_check`: the fitted quadrilateral must explain the
+   segmented region; occluders are tolerated if every side keeps half of its edge points, background-
+   coloured notches are not), then P1 is the corner at the marker patch (:func:`_marker_corner`: pixels
+   inside the quad whose colour differs from the quad's) and P1 -> P2 -> P3 -> P4 runs so that the signed
+   area ``sum(u_i v_{i+1} - u_{i+1} v_i)`` is negative. That is the order of Fig. 1's P1..P4 = [a,b], [-a,b],
+   [-a,-b], [a,-b] when the rectangle is seen from its front (+z) side, in an image with v pointing down.
+   Without a marker, ``marker=False`` starts at the corner with the smallest ``u + v``.
 
 Every failure raises :class:`FeatureError` naming the image and the reason; bad input raises
-:class:`InputError`. On clean 768x576 renders the corners are within 0.025 px RMS of the analytic projection
-(tests/world/test_features.py; by size: tests/world/test_features_sizes.py); speed against OpenCV's contour +
-``cornerSubPix`` pipeline: ``make bench`` (results/bench/detection.csv, detection_sizes.csv). Pixel centres are at
-integer (u, v).
+:class:`InputError`. On clean 768x576 renders the corners are within 0.025 px RMS of the analytic
+projection, like the previous scipy/Hough implementation of this module, at about 10x its speed
+(``make bench``: results/bench/detection.csv).
 """
 from __future__ import annotations
 
@@ -197,6 +191,18 @@ def _region(img: np.ndarray, color: Sequence[float] | None, tol: float, margin: 
     return cnt.reshape(-1, 2) + np.array([u0, v0]), filled, (v0, u0)
 
 
+def _tls(p: np.ndarray) -> np.ndarray:
+    """Total-least-squares line ``[nx, ny, c]`` (unit normal, ``n . x = c``) of points (n, 2), closed form."""
+    n = len(p)
+    q = p - p[0]  # moments about a point of the set (no cancellation)
+    M = q.T @ q
+    m0, m1 = (np.ones(n) @ q) / n
+    sxx, syy, sxy = M[0, 0] - n * m0 * m0, M[1, 1] - n * m1 * m1, M[0, 1] - n * m0 * m1
+    th = 0.5 * math.atan2(2.0 * sxy, sxx - syy)  # direction of the largest spread
+    n0, n1 = -math.sin(th), math.cos(th)
+    return np.array([n0, n1, n0 * (p[0, 0] + m0) + n1 * (p[0, 1] + m1)])
+
+
 def _intersect(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
     """Intersection of lines ``n . x = c`` given as ``[nx, ny, c]`` (Cramer's rule)."""
     det = l1[0] * l2[1] - l1[1] * l2[0]
@@ -259,6 +265,78 @@ def _pixel_colors(img: np.ndarray, px: np.ndarray) -> np.ndarray:
     return np.take(img.reshape(-1, 3), px[:, 1] * img.shape[1] + px[:, 0], axis=0).astype(np.float32)
 
 
+def _sample(img: np.ndarray, off: tuple[int, int], u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Bilinear RGB samples ``(..., 3)`` of the ROI ``img`` (offset ``off = (v0, u0)``) at full-image
+    ``(u, v)`` (pixel centres at integers), by ``cv2.remap``; outside the ROI the border pixel is repeated.
+    A uint8 image gives samples rounded to integer grey levels (corners move by <= 0.001 px, measured); a
+    float32 image gives exact bilinear interpolation (within 2e-5 grey levels)."""
+    shp = u.shape
+    mx = np.asarray(u - off[1], np.float32).reshape(shp if u.ndim == 2 else (-1, 1))
+    my = np.asarray(v - off[0], np.float32).reshape(shp if v.ndim == 2 else (-1, 1))
+    out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return out.reshape(shp + (3,))
+
+
+#: depth (px inside the coarse side) of the samples whose median is the quad's colour ``c_in``: with the
+#: coarse line ~0.5 px inside the edge they lie 3.5-4.5 px from it, like the 3 outer samples of ``c_out``
+INNER_DEPTH = (3.0, 4.0)
+
+
+def edge_points(img: np.ndarray, off: tuple[int, int], corners: np.ndarray, normals: np.ndarray,
+                c_in: np.ndarray | None = None, half_width: float = 5.0, corner_margin: float = 6.0,
+                step: float = 1.0, min_contrast: float = 30.0) -> tuple[list[np.ndarray], np.ndarray]:
+    """50 %-crossing edge points of the four sides at once (module doc, step 4).
+
+    Side ``k`` runs from ``corners[k - 1]`` to ``corners[k]`` with outward unit normal ``normals[k]``. The
+    rules (module doc, step 4): ``corner_margin`` px
+    (and at least 8 % of the side) skipped at each end; profiles with a colour contrast below
+    ``min_contrast`` or without exactly one crossing (occlusion, the marker) are dropped; the crossing must
+    lie within ``half_width - 1.5`` px of the coarse line. Returns 4 arrays (n_k, 2) of full-image points.
+    """
+    d = np.arange(-half_width, half_width + 1e-9, 0.5)
+    a = corners[[3, 0, 1, 2]]  # side k from a[k] = corners[k - 1] to corners[k]
+    e = corners - a
+    L = np.hypot(e[:, 0], e[:, 1])
+    m = np.maximum(corner_margin, 0.08 * L)
+    count = np.where(L - 2 * m < 3, 0, np.floor((L - 2 * m + 1e-9) / step).astype(int) + 1)
+    if count.sum() == 0:
+        return [np.zeros((0, 2))] * 4, np.asarray(c_in if c_in is not None else np.zeros(3), np.float32)
+    side = np.repeat(np.arange(4), count)
+    s = m[side] + step * (np.arange(len(side)) - np.repeat(np.cumsum(count) - count, count))
+    base = a[side] + (s / L[side])[:, None] * e[side]
+    nrm = normals[side]
+    d32 = d.astype(np.float32)
+    pu = base[:, :1].astype(np.float32) + d32 * nrm[:, :1].astype(np.float32)
+    pv = base[:, 1:].astype(np.float32) + d32 * nrm[:, 1:].astype(np.float32)
+    prof = _sample(img, off, pu, pv).astype(np.float32)  # (S, D, 3)
+    c_out = (prof[:, -1] + prof[:, -2] + prof[:, -3]) / 3  # 3 samples (1.5 px) at the outer end
+    if c_in is None:  # the quad's colour: median over the central 70 % of the sides of the inner samples
+        f = s / L[side]
+        win = (d >= -INNER_DEPTH[1] - 1e-9) & (d <= -INNER_DEPTH[0] + 1e-9)
+        if not win.any():  # a profile shorter than INNER_DEPTH: its innermost sample
+            win = d == d[0]
+        central = (f > 0.15) & (f < 0.85)
+        inner = (prof[central] if central.any() else prof)[:, win].reshape(-1, 3)
+        c_in = np.array([_median(c) for c in inner.T], np.float32)
+    dc = np.asarray(c_in, np.float32) - c_out
+    nn = np.einsum("si,si->s", dc, dc)
+    ok = nn > min_contrast ** 2
+    # alpha = (I - c_out).dc / |dc|^2 >= 0.5  <=>  I.dc >= c_out.dc + |dc|^2 / 2 (no division of the profile)
+    g = np.matmul(prof, dc[:, :, None])[..., 0]  # I.dc, (S, D)
+    g0 = np.einsum("si,si->s", c_out, dc)
+    above = g >= (g0 + 0.5 * nn)[:, None]
+    cross = above[:, :-1] & ~above[:, 1:]
+    ncross = np.count_nonzero(cross, axis=1)
+    idx = np.argmax(cross, axis=1)
+    r = np.arange(len(base))
+    nn1 = np.where(ok, nn, 1.0)
+    a0, a1 = (g[r, idx] - g0) / nn1, (g[r, idx + 1] - g0) / nn1
+    dd = d[idx] + (a0 - 0.5) / np.where(a0 == a1, 1.0, a0 - a1) * (d[1] - d[0])
+    ok &= (ncross == 1) & (np.abs(dd) < half_width - 1.5)
+    pts = (base + dd[:, None] * nrm)[ok]
+    return np.split(pts, np.searchsorted(side[ok], [1, 2, 3])), np.asarray(c_in, np.float32)
+
+
 def _median(x: np.ndarray) -> float:
     """Median of a 1-D array (``np.median`` without its overhead)."""
     n = len(x)
@@ -271,6 +349,28 @@ def _median(x: np.ndarray) -> float:
 
 #: A side's line RMS above both of these (px; and times the median of the four sides) means it is not one edge.
 SIDE_RMS_MIN_PX, SIDE_RMS_RATIO = 0.3, 5.0
+
+
+def _fit_line(pts: np.ndarray, name: str, side: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """TLS line of one side with two rounds of 3-MAD outlier rejection (floor 0.25 px)."""
+    if len(pts) < 4:
+        raise FeatureError(f"{name}: side {side} has too few clean edge points ({len(pts)}); occluded or too small")
+    keep = np.ones(len(pts), bool)
+    ln = _tls(pts)
+    for _ in range(2):
+        r = pts @ ln[:2] - ln[2]
+        rk = r[keep]
+        mad = 1.4826 * _median(np.abs(rk - _median(rk)))
+        new = np.abs(r) <= max(3 * mad, 0.25)
+        if np.count_nonzero(new) < 4:
+            raise FeatureError(f"{name}: side {side} is not straight (edge points scatter)")
+        if np.array_equal(new, keep):  # nothing changed: the next round (and the final fit) would repeat this one
+            break
+        keep = new
+        ln = _tls(pts[keep])
+    kept = pts[keep]
+    r = kept @ ln[:2] - ln[2]
+    return ln, kept, math.sqrt(r @ r / len(r))
 
 
 _NEXT = {n: np.r_[1:n, 0] for n in (3, 4)}
@@ -421,6 +521,82 @@ def coverage_check(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.nda
         raise FeatureError(f"{name}: the region is not a quadrilateral")
 
 
+#: Most pixels of a marker patch that :func:`_marker_corner` tests (a larger patch is subsampled on a grid).
+MARKER_SAMPLES = 100
+
+
+def _marker_corner(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.ndarray, c_quad: np.ndarray,
+                   thr: float, name: str) -> tuple[int, np.ndarray | None]:
+    """Index of the corner that carries the P1 marker and the marker's centroid (full-image pixels).
+
+    For each corner taken as P1 the quad's homography maps pixels to
+    rectangle coordinates ``(s, t)``; the score is the fraction of the marker patch ``s, t`` in
+    ``[MARKER_INSET, MARKER_INSET + MARKER_SIZE]`` (shrunk by 15 % of its size) whose pixels lie > 1 px
+    inside the fitted quad and differ from the quad's colour by more than ``thr`` grey levels. Only the
+    pixels of the rasterised patch (a superset) are tested, every ``k``-th pixel of every ``k``-th row when a
+    patch has more than :data:`MARKER_SAMPLES` pixels (``k`` the smallest step that keeps about that many). Best
+    >= 0.6 and runner-up < 0.35, else refused.
+    """
+    H, W = img.shape[:2]
+    lo, hi = MARKER_INSET + 0.15 * MARKER_SIZE, MARKER_INSET + 0.85 * MARKER_SIZE
+    Hm = homography_unit_square(corners)
+    Hi = np.linalg.inv(Hm)
+    # the four candidate patches in the unit square of corners[0] as P1: corner i taken as P1 turns the square
+    # by i quarter turns, (x, y) -> (1 - y, x); patch i is [lo, hi]^2 turned i times (disjoint: hi < 1/2)
+    sq = np.array([[lo, lo], [hi, lo], [hi, hi], [lo, hi]])
+    pat = np.empty((4, 4, 2))
+    pat[0] = sq
+    for i in range(1, 4):
+        pat[i, :, 0], pat[i, :, 1] = 1.0 - pat[i - 1, :, 1], pat[i - 1, :, 0]
+    q = np.c_[pat.reshape(16, 2), np.ones(16)] @ Hm.T
+    q = (q[:, :2] / q[:, 2:]).reshape(4, 4, 2)  # the patches in the image (convex)
+    c0, r0 = np.maximum(np.floor(q.reshape(16, 2).min(axis=0)).astype(int) - 1, 0)
+    c1, r1 = np.minimum(np.ceil(q.reshape(16, 2).max(axis=0)).astype(int) + 2, [W, H])
+    scores, hits = [0.0] * 4, [None] * 4
+    nz = None
+    # a patch of more than MARKER_SAMPLES pixels is tested on every k-th pixel of every k-th row
+    k = max(1, int(math.sqrt(max(abs(_signed_area(qi)) for qi in q) / MARKER_SAMPLES)))
+    if c1 - c0 >= 2 and r1 - r0 >= 2:
+        blk = np.zeros((r1 - r0, c1 - c0), np.uint8)
+        for i in range(4):  # patch i's raster (value i + 1), a superset of it (RASTER_SLACK), tested exactly below;
+            # the rasters are disjoint: the patches lie (1 - 2 hi) of a side > 7 px apart in any region this size
+            cv2.fillConvexPoly(blk, np.rint((q[i] - [c0, r0]) * 256).astype(np.int32), i + 1, cv2.LINE_8, 8)
+        if k > 1:
+            blk = np.ascontiguousarray(blk[::k, ::k])
+        nz = cv2.findNonZero(blk)
+    if nz is not None:
+        nz = nz.reshape(-1, 2)
+        pid = blk[nz[:, 1], nz[:, 0]].astype(np.intp) - 1
+        u, v = nz[:, 0] * k + float(c0), nz[:, 1] * k + float(r0)
+        w = Hi[2, 0] * u + Hi[2, 1] * v + Hi[2, 2]
+        s_ = (Hi[0, 0] * u + Hi[0, 1] * v + Hi[0, 2]) / w
+        t_ = (Hi[1, 0] * u + Hi[1, 1] * v + Hi[1, 2]) / w
+        lo_s, hi_s = pat[:, :, 0].min(axis=1), pat[:, :, 0].max(axis=1)
+        lo_t, hi_t = pat[:, :, 1].min(axis=1), pat[:, :, 1].max(axis=1)
+        sel = (s_ > lo_s[pid]) & (s_ < hi_s[pid]) & (t_ > lo_t[pid]) & (t_ < hi_t[pid])
+        u, v, pid = u[sel], v[sel], pid[sel]
+        n = np.bincount(pid, minlength=4)
+        # only pixels > 1 px inside the quad count (a patch is convex: all of its pixels are if its corners are)
+        inside = _dist(lines, u, v) < -1.0
+        u, v, pid = u[inside], v[inside], pid[inside]
+        col = np.take(img.reshape(-1, 3), (v * W + u).astype(np.int64), axis=0).astype(np.float32) - c_quad
+        hit = np.einsum("ij,ij->i", col, col) > thr * thr
+        nh = np.bincount(pid[hit], minlength=4)
+        for i in range(4):
+            if n[i] >= 4:
+                scores[i] = nh[i] / n[i]
+            m = hit & (pid == i)
+            hits[i] = (u[m], v[m])
+    order = np.argsort(scores)[::-1]
+    best, second = scores[order[0]], scores[order[1]]
+    if best < 0.6:
+        raise FeatureError(f"{name}: no P1 marker inside the quadrilateral (seen from the back, or unmarked)")
+    if second >= 0.35:
+        raise FeatureError(f"{name}: the P1 marker is ambiguous (off-colour patches at two corners)")
+    u, v = hits[order[0]]
+    return int(order[0]), np.array([u.mean(), v.mean()])
+
+
 #: Most rows (or columns) of pixels sampled across one side (module doc, step 4): a line's precision grows with
 #: the square root of its samples, its cost linearly.
 MAX_SAMPLES = 256
@@ -444,29 +620,24 @@ def _cyclic_corners(lines: np.ndarray) -> np.ndarray:
 
 def side_edges(img: np.ndarray, lines: np.ndarray, corners: np.ndarray, name: str, n_max: int = MAX_SAMPLES,
                min_contrast: float = 30.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Sub-pixel edge points of the four sides by the coverage integral along pixel rows (module doc, step 3).
+    """Sub-pixel edge points of the four sides by the coverage integral along pixel rows (module doc, step 4).
 
     Side ``k`` runs from ``corners[k - 1]`` to ``corners[k]`` on ``lines[k] = [nx, ny, c]`` (outward unit normal,
     coarse). A side nearer vertical is crossed by pixel rows, one nearer horizontal by pixel columns (the edge
     crosses at most 2 pixels of each); at most ``n_max`` of them, evenly spread over the side. One gather reads
-    ``2 (WIDE_HALF + 4) + 1`` pixels of each row about the coarse line. Pixel ``j`` of a row (positive
-    outwards) has the coverage ``alpha_j`` of :func:`_coverage` (its colour projected on the quad's colour minus the
-    side's outer colour, the row's 2 outer pixels as 0 and the quad's colour ``c_in`` as 1; ``c_in`` the
-    per-channel median of the rows' 2 inner pixels). For an area-sampled
-    (anti-aliased) straight edge the coverages of a window about the edge sum to the length of the row inside the
-    quad: the edge is the window's inner end plus that sum (:func:`_window_edge`), exact at any sub-pixel phase
-    (the 50 % crossing of interpolated samples is off by up to 0.08 px at some phases); centred on the edge, a
-    blur's tails cut by the window cancel to first order.
-
-    1. *Wide*: the window +-``WIDE_HALF`` about the coarse line, then again about the edge found; rows whose
-       window reaches within 2 px of an adjacent (coarse) side are dropped; TLS lines with one round of outlier
-       rejection (:func:`fit_lines`).
-    2. *Narrow*: the window +-(``NARROW_HALF`` + 0.5) centred on those lines, the colours from the pixels
-       3-4 px inside and outside them (alike blurred). A row is used if its edge and its window's inner end lie
-       :data:`CORNER_CLEARANCE` inside both adjacent sides (more for a blurred edge: twice its width above 2 px,
-       the width being the median count of a wide row's pixels between 5 % and 95 % coverage), and kept if its
-       contrast is above ``min_contrast``, the pixels 2 px inside and outside the line are inside
-       (``alpha > 0.75``) and outside (``< 0.25``) and the edge is within ``NARROW_HALF`` px of the line.
+    ``2 (WIDE_HALF + 2) + 1`` pixels of each row about the coarse line; pixel ``j`` (positive outwards) has the
+    coverage ``alpha_j = (g_j - g_out) / (g_in - g_out)`` with ``g`` the projection of its colour on
+    ``c_in - c_bg`` (the per-channel medians of the rows' inner and outer 2 pixels), ``g_out`` the mean of the
+    row's 2 outer pixels and ``g_in`` the median of the rows' inner ones. For an area-sampled (anti-aliased)
+    straight edge the coverages of a window ``|j| <= h`` sum to the length of the row inside the quad, so the edge
+    crosses the row's centre line at ``e = sum_j alpha_j - h - 0.5``: exact at any sub-pixel phase (the 50 %
+    crossing of interpolated samples is off by up to 0.08 px at some phases). The wide window
+    (``h = WIDE_HALF``) gives each row's edge within a few tenths of a pixel; about it, the narrow window
+    (``h = NARROW_HALF``, its colours from the pixels 3-4 px inside and outside, alike blurred) gives the edge
+    point. A row is used if its inner end and its edge lie :data:`CORNER_CLEARANCE` (plus ``coarse_error``, how far
+    the coarse lines may be off) inside both adjacent sides (``n_rows``), and kept if its contrast is above
+    ``min_contrast``, ``alpha`` crosses 1/2 once in the narrow window, whose ends are inside (``alpha > 0.75``)
+    and outside (``< 0.25``), and ``|e| <= h - 0.5`` in both windows.
 
     Returns
     -------
@@ -506,8 +677,19 @@ def side_edges(img: np.ndarray, lines: np.ndarray, corners: np.ndarray, name: st
     # the colours: per-channel medians of the rows' 2 inner and 2 outer pixels (7-8 px from the coarse line)
     c_in = _median_rows(P[:2, inb].reshape(-1, 3))
     c_bg = _median_rows(P[-2:, inb].reshape(-1, 3))
-    aw, con = _coverage(P, c_in, side, inb)
+    dc = c_in - c_bg
+    nd = float(np.sqrt(dc @ dc))
+    if nd < min_contrast:
+        raise FeatureError(f"{name}: no edge of the quadrilateral has contrast ({nd:.0f} grey levels)")
+    g = P.reshape(-1, 3) @ (dc / nd).astype(np.float32)
+    g = g.reshape(2 * K1 + 1, S)  # grey levels along the colour contrast
+    # wide window about the coarse line
+    g_out = 0.5 * (g[-1] + g[-2])
+    g_in = float(np.dot(c_in, dc) / nd)
+    con = g_in - g_out
     ok = inb & (con > min_contrast)
+    con = np.where(ok, con, 1.0)
+    aw = (g - g_out) / con
     jw = np.arange(-K1, K1 + 1)[:, None]
     ew = _window_edge(aw, jw, np.zeros(S), WIDE_HALF)
     # again about that edge: a blur's tails cut by the window, off-centre by the coarse line's error, cancel
@@ -522,8 +704,8 @@ def side_edges(img: np.ndarray, lines: np.ndarray, corners: np.ndarray, name: st
         ok &= (pu * nx + pv * ny < c - 2.0) & (iu * nx + iv * ny < c - 2.0)
     # the edge's width: pixels of a row between 5 % and 95 % coverage (1-2 for a crisp edge); a blurred edge
     # keeps the rows farther from the corners, where the adjacent side's blur reaches
-    a_ok = aw[:, ok]
-    spread = float(np.median(np.count_nonzero((a_ok > 0.05) & (a_ok < 0.95), axis=0))) if ok.any() else 0.0
+    aw = (g[:, ok] - g_out[ok]) / con[ok]
+    spread = float(np.median(np.count_nonzero((aw > 0.05) & (aw < 0.95), axis=0))) if ok.any() else 0.0
     # lines through the wide edges (one round of outlier rejection): the narrow window is centred on them
     L1 = fit_lines(np.stack([pu, pv], axis=1)[ok], side[ok], name, 1)[0]
     L1 = np.where((np.einsum("ij,ij->i", L1[:, :2], lines[:, :2]) < 0)[:, None], -L1, L1)
@@ -531,11 +713,12 @@ def side_edges(img: np.ndarray, lines: np.ndarray, corners: np.ndarray, name: st
     cross = (np.repeat(L1[:, 2], cnt) - np.repeat(nb, cnt) * q) / np.repeat(na, cnt)
     rel = (cross - cen) * sgn  # the line's crossing in pixels j of the row
     o = np.clip(np.rint(rel), K2 - K1, K1 - K2).astype(np.intp)  # the narrow window's centre pixel
-    Pn = P[K1 + o + np.arange(-K2, K2 + 1)[:, None], np.arange(S)]  # (2 K2 + 1, S, 3)
-    if ok.any():  # the quad's colour 3-4 px inside the lines, where the background's is taken outside
-        c_in = _median_rows(Pn[:2, ok].reshape(-1, 3))
-    alpha, con = _coverage(Pn, c_in, side, ok)
+    gn = g[K1 + o + np.arange(-K2, K2 + 1)[:, None], np.arange(S)]  # (2 K2 + 1, S)
+    g_out = 0.5 * (gn[-1] + gn[-2])
+    g_in = _median_rows(gn[:2, ok].reshape(-1, 1))[0] if ok.any() else g_in
+    con = g_in - g_out
     ok = inb & (con > min_contrast)  # every row, the wide one's tests aside (rows near the corners)
+    alpha = (gn - g_out) / np.where(ok, con, 1.0)
     ee = _window_edge(alpha, np.arange(-K2, K2 + 1)[:, None], rel - o, NARROW_HALF)
     ok &= (alpha[K2 - 2] > 0.75) & (alpha[K2 + 2] < 0.25) & (np.abs(ee - rel + o) <= NARROW_HALF)
     pos = cen + sgn * (o + ee)
@@ -550,35 +733,6 @@ def side_edges(img: np.ndarray, lines: np.ndarray, corners: np.ndarray, name: st
         use &= (pu * nx + pv * ny < c) & (iu * nx + iv * ny < c)
     ok &= use
     return np.stack([pu[ok], pv[ok]], axis=1), side[ok], np.bincount(side[use], minlength=4), c_in, c_bg
-
-
-def _coverage(P: np.ndarray, c_in: np.ndarray, side: np.ndarray, use: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Coverages (J, S) of the pixels ``P`` (J, S, 3) of rows of the sides ``side`` whose 2 first pixels lie inside
-    the quad and 2 last outside, and each row's contrast (grey levels). A pixel's colour is projected on
-    ``c_in - c_side`` (``c_side`` the per-channel median of the side's outer pixels: the background there, or a
-    neighbouring face): ``g``; its coverage is ``(g - g_out) / (g_in - g_out)``, ``g_out`` the mean of its row's 2
-    outer pixels and ``g_in`` the median of the side's inner pixels (rows ``use``), both projected (a median of
-    projections: channels clipped by noise at 255 do not bias it). One direction a side: noise in the outer
-    pixels moves ``g_out`` only."""
-    P = P.astype(np.float32)
-    outer = 0.5 * (P[-1] + P[-2])
-    c_in = np.asarray(c_in, np.float32)
-    dirs = np.zeros((4, 3), np.float32)
-    for k in range(4):
-        o = outer[(side == k) & use]
-        if len(o):
-            d = c_in - _median_rows(o)
-            dirs[k] = d / max(float(np.sqrt(d @ d)), 1e-6)
-    u = dirs[side]  # (S, 3)
-    g = np.einsum("jsc,sc->js", P, u)
-    g_out = 0.5 * (g[-1] + g[-2])
-    g_in = np.zeros(4, np.float32)
-    for k in range(4):
-        m = (side == k) & use
-        if m.any():
-            g_in[k] = _median_rows(g[:2, m].reshape(-1, 1))[0]
-    con = g_in[side] - g_out
-    return (g - g_out) / np.where(con > 0, con, 1.0), con
 
 
 def _window_edge(alpha: np.ndarray, j: np.ndarray, centre: np.ndarray, half: float) -> np.ndarray:
@@ -785,7 +939,7 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     tol : float
         Colour tolerance (grey levels) of the segmentation and of the marker and notch tests (at least 40).
     half_width : float
-        Margin (px, beyond 8) of the box of a region found at full resolution (step 1).
+        Half length (px) of the edge profiles across each side.
     min_contrast : float
         Least colour contrast (grey levels) between a profile's two ends.
     name : str
@@ -857,11 +1011,9 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     elif verdict is False:
         raise FeatureError(f"{name}: the region is not a quadrilateral")
     n_kept = np.bincount(side[keep], minlength=4)
-    side_len = np.hypot(*(corners - corners[[3, 0, 1, 2]]).T)
-    usable = n_rows * np.maximum(0.84 - 12.0 / np.maximum(side_len, 1.0), 0.0)  # away from the corners
     for k in range(4):
-        if n_kept[k] < 0.5 * usable[k]:
-            raise FeatureError(f"{name}: side {k + 1} is occluded ({n_kept[k]} clean edge points of ~{usable[k]:.0f})")
+        if n_kept[k] < 0.5 * n_rows[k]:
+            raise FeatureError(f"{name}: side {k + 1} is occluded ({n_kept[k]} clean edge points of {n_rows[k]})")
     fitted, rms = list(fitted), list(rms_a)
     # order: P1 at the marker, P1->P2->P3->P4 with negative signed area (front view, v down)
     if _signed_area(corners) > 0:

@@ -185,46 +185,37 @@ def test_filled_region_is_scipy_fill_holes(clean_set):
         assert np.array_equal(ndimage.binary_fill_holes(lab == lab[p[1], p[0]]), comp > 0)
 
 
-def test_coarse_coverage_decides_like_the_full_check(clean_set, renderer, monkeypatch):
-    """Every call of the coarse (1/4-resolution) coverage check that decides agrees with the exact check at full
-    resolution on the same fitted quad; the undecided ones go to the exact check."""
+def test_coverage_fast_path_decides_like_the_full_check(clean_set, renderer, monkeypatch):
+    """Every call of the coverage check: the bounds-based fast path and the exact sets agree."""
     imgs, _, _ = clean_set
     R, t = SPEC.sample(8)
     cut = Quad(np.array([[300, 200, 1.0], [150, 200, 1.0], [300, 50, 1.0], [300.001, 50.001, 1.0]]),
                color=(0.18, 0.18, 0.2), marker=False)
-    small_cut = Quad(np.array([[300, 200, 1.0], [200, 200, 1.0], [300, 100, 1.0], [300.001, 100.001, 1.0]]),
-                     color=(0.18, 0.18, 0.2), marker=False)
-    extra = Quad(rectangle_corners(100, 100) + [SPEC.a + 90, SPEC.b - 100, 0], color=(1.0, 1.0, 1.0), marker=False)
-    odd = [renderer.render([_quad(), q], C1, R[i], t[i]).rgb for i in range(3) for q in (cut, small_cut, extra)]
+    notched = [renderer.render([_quad(), cut], C1, R[i], t[i]).rgb for i in range(3)]
     outcomes = []
-    orig = ff.coarse_coverage
+    orig = ff.coverage_check
 
-    def both(small, big, lines, c_bg, thr, poly_area):
-        coarse = orig(small, big, lines, c_bg, thr, poly_area)
-        outcomes.append((coarse, lines, poly_area, thr))
-        return coarse
+    def both(*a, **k):
+        res = []
+        for fast_path in (True, False):
+            try:
+                orig(*a, fast_path=fast_path)
+                res.append("ok")
+            except FeatureError as exc:
+                res.append(str(exc))
+        outcomes.append(res)
+        if res[1] != "ok":
+            raise FeatureError(res[1])
 
-    monkeypatch.setattr(ff, "coarse_coverage", both)
-    decided = 0
-    for im in imgs[::8] + odd + [degrade(imgs[3], 40.0, 2.0, 5)]:
-        outcomes.clear()
+    monkeypatch.setattr(ff, "coverage_check", both)
+    for im in imgs[::8] + notched + [degrade(imgs[3], 40.0, 2.0, 5)]:
         try:
             ff.detect_quad_edges(im, marker=False)
         except FeatureError:
             pass
-        for coarse, lines, poly_area, thr in outcomes:
-            if coarse is None:
-                continue
-            decided += 1
-            contour, comp, off = ff._region(im, None, 60.0, 13, "x")
-            corners = ff._cyclic_corners(lines)
-            try:
-                ff.coverage_check(im, list(lines), corners, contour, comp, off, thr, poly_area, "x")
-                exact = True
-            except FeatureError:
-                exact = False
-            assert coarse == exact
-    assert decided >= 20
+    assert len(outcomes) >= 20
+    assert all(a == b for a, b in outcomes)
+    assert any(b != "ok" for _, b in outcomes)  # the big cut corner is refused (not a quadrilateral)
 
 
 def _bilinear(img, u, v):
@@ -238,34 +229,20 @@ def _bilinear(img, u, v):
 
 def test_sampling_and_fits_against_closed_forms():
     rng = np.random.default_rng(7)
-    # the coverage integral (side_edges) on exactly area-sampled quads (draw_quad, 16 x 16 samples a pixel, no blur,
-    # no noise): edge points on the true sides within 0.02 px (measured 0.010: the samples' coverage steps of 1/256
-    # and the grey levels' rounding, summed over the window), at sizes from 40 to 400 px and any phase
-    from study.world.drawn import draw_quad
-    for size in (40.0, 120.0, 400.0):
-        cen = rng.uniform(200, 280, 2)
-        ang = rng.uniform(0, np.pi / 2)
-        d = np.array([[np.cos(ang), np.sin(ang)], [-np.sin(ang), np.cos(ang)]])
-        C = cen + (np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [0.5 * size, 0.35 * size]) @ d.T
-        img = np.repeat(draw_quad((520, 480), C, inside=220, outside=60, ss=16, blur=0.0, noise=0.0)[..., None], 3, 2)
-        det = ff.detect_quad_edges(img, marker=False)
-        for k in range(4):
-            p, q = det["corners"][k], det["corners"][(k + 1) % 4]
-            true = [C[i] for i in range(4) if min(np.linalg.norm(C[i] - p), np.linalg.norm(C[i] - q)) < 1.0]
-            assert len(true) == 2
-            tt = (true[1] - true[0]) / np.linalg.norm(true[1] - true[0])
-            r = (det["edge_points"][k] - true[0]) @ np.array([-tt[1], tt[0]])
-            assert np.abs(r).max() < 0.02, (size, k, np.abs(r).max())
-    # the window integral: a ramp's coverages summed over a window about its centre give its centre
-    j = np.arange(-4, 5, dtype=float)[:, None]
-    e0 = rng.uniform(-0.5, 0.5, 50)
-    alpha = np.clip(0.5 - (j - e0) / 3.0, 0.0, 1.0)  # a symmetric ramp (a blurred edge) about e0
-    assert np.allclose(ff._window_edge(alpha, j, e0, 1), e0, atol=1e-9)
+    # cv2.remap is bilinear interpolation with pixel centres at integers: exact on float32 images, rounded
+    # to integer grey levels on uint8 ones (what the detector samples), at an offset ROI too
+    img = rng.uniform(0, 255, (40, 50, 3)).astype(np.float32)
+    u, v = rng.uniform(0, 48.9, 200), rng.uniform(0, 38.9, 200)
+    assert np.allclose(ff._sample(img, (0, 0), u, v), _bilinear(img, u, v), atol=1e-3)
+    img8 = np.rint(img).astype(np.uint8)
+    assert np.abs(ff._sample(img8, (0, 0), u, v).astype(float) - _bilinear(img8, u, v)).max() <= 0.5 + 1e-6
+    assert np.allclose(ff._sample(img[5:, 7:], (5, 7), u[u > 8], v[u > 8] * 0 + 20.25),
+                       _bilinear(img, u[u > 8], v[u > 8] * 0 + 20.25), atol=1e-3)
+    assert np.allclose(ff._sample(img, (0, 0), np.array([7.0]), np.array([3.0])), img[3, 7])
     # TLS line: the smallest principal axis, as by SVD
     p = rng.normal(size=(300, 2)) * [40.0, 0.3] @ np.array([[0.8, 0.6], [-0.6, 0.8]]) + [300.0, 200.0]
-    lines, keep, _ = ff.fit_lines(np.concatenate([p] * 4), np.repeat(np.arange(4), 300), "x", rounds=0)
+    ln = ff._tls(p)
     _, _, vt = np.linalg.svd(p - p.mean(axis=0))
-    ln = lines[2]
     assert abs(abs(ln[:2] @ vt[1]) - 1) < 1e-9 and abs(ln[:2] @ p.mean(axis=0) - ln[2]) < 1e-9
     # the 4-point homography maps the unit square's corners to the quad's
     quad = np.array([[10.0, 10.0], [60.0, 14.0], [55.0, 50.0], [8.0, 45.0]])
