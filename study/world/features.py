@@ -56,8 +56,6 @@ from study.world.primitives import MARKER_INSET, MARKER_SIZE
 MIN_AREA_PX = 150
 COARSE_STEP = 4  # subsampling of the coarse locate (pixels)
 REGION = 8  # value of the region's pixels in its filled mask
-#: A region whose coarse estimate is below this (px) is found at full resolution (its coarse lines would be px off).
-SMALL_REGION_PX = 20000
 
 
 # ------------------------------------------------------------------------------------------------ helpers
@@ -116,11 +114,13 @@ def _segment(img: np.ndarray, color255: np.ndarray | None, tol: float, grey_leve
     return _color_mask(img, color255, tol)
 
 
-def _coarse_locate(img: np.ndarray, color: Sequence[float] | None, tol: float, name: str, rivals: list):
-    """Module doc, step 1: the region on the 1/:data:`COARSE_STEP` image (every 4th pixel of every 4th row, an
-    exact subsample of the full-resolution segmentation). Returns ``(small, small_mask, big, level, c255, what)``:
-    the subsampled image and mask, the largest outer contour (small pixels), the grey threshold (or None), the
-    colour (or None) and the region's name in messages; ``rivals`` is filled as in :func:`_region`."""
+def _region(img: np.ndarray, color: Sequence[float] | None, tol: float, margin: int,
+            name: str, rivals: list | None = None) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """The region (module doc, steps 1-2): its outer contour (N, 2) in full-image pixels, its filled mask
+    (uint8, :data:`REGION` inside) over the ROI, and the ROI's offset ``(v0, u0)``. ``rivals``, when given, is
+    filled with ``(u, v)`` of the chosen region's centre, ``(u, v)`` of another region's centre and its area
+    ratio, for every other region at least :data:`RIVAL_AREA_RATIO` as large (coarse image)."""
+    rivals = [] if rivals is None else rivals
     H, W = img.shape[:2]
     s = COARSE_STEP
     small = cv2.resize(img, (W // s, H // s), interpolation=cv2.INTER_NEAREST)  # pixel (s*j, s*i)
@@ -140,30 +140,16 @@ def _coarse_locate(img: np.ndarray, color: Sequence[float] | None, tol: float, n
     cs = _outer_contours(small_mask)
     if not cs:
         raise FeatureError(f"{name}: no {what} found")
-    areas = [_filled_px(c) for c in cs]
-    ib = int(np.argmax(areas))
-    big = cs[ib]
+    big = max(cs, key=_filled_px)
     x, y, w, h = cv2.boundingRect(big)
+    # other regions of the same kind nearly as large: the choice of the largest is then a guess (two equal
+    # rectangles in one image); the caller warns, naming the one taken and the others
     rivals.clear()
-    for c, ac in zip(cs, areas):
-        if c is not big and ac >= RIVAL_AREA_RATIO * areas[ib] and ac * s * s >= MIN_AREA_PX:
+    for c in cs:
+        if c is not big and _filled_px(c) >= RIVAL_AREA_RATIO * _filled_px(big) and _filled_px(c) * s * s >= MIN_AREA_PX:
             rx, ry, rw, rh = cv2.boundingRect(c)
             rivals.append(((x + 0.5 * w) * s, (y + 0.5 * h) * s, (rx + 0.5 * rw) * s, (ry + 0.5 * rh) * s,
-                           ac / areas[ib]))
-    return small, small_mask, big, level, c255, what
-
-
-def _region(img: np.ndarray, color: Sequence[float] | None, tol: float, margin: int,
-            name: str, rivals: list | None = None) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
-    """The region at full resolution (module doc, steps 1-2): its outer contour (N, 2) in full-image pixels, its
-    filled mask (uint8, :data:`REGION` inside) over the ROI, and the ROI's offset ``(v0, u0)``. ``rivals``, when
-    given, is filled as by :func:`_coarse_locate`. The detector's exact path (a region near the image border, a
-    small one, an undecided coarse coverage check)."""
-    rivals = [] if rivals is None else rivals
-    H, W = img.shape[:2]
-    s = COARSE_STEP
-    _, _, big, level, c255, what = _coarse_locate(img, color, tol, name, rivals)
-    x, y, w, h = cv2.boundingRect(big)
+                           _filled_px(c) / _filled_px(big)))
     g = s + margin
     box = (max(y * s - g, 0), max(x * s - g, 0), min((y + h) * s + g, H), min((x + w) * s + g, W))
     for _ in range(2):
@@ -211,53 +197,36 @@ def _intersect(l1: np.ndarray, l2: np.ndarray) -> np.ndarray:
     return np.array([(l1[2] * l2[1] - l1[1] * l2[2]) / det, (l1[0] * l2[2] - l1[2] * l2[0]) / det])
 
 
-def _coarse_lines(contour: np.ndarray, name: str, shift: float = 0.0) -> np.ndarray:
-    """Four coarse lines ``[nx, ny, c]`` (4, 3) (module doc, step 3), unoriented and unordered.
+def _coarse_lines(contour: np.ndarray, name: str) -> list[np.ndarray]:
+    """Four coarse lines ``[nx, ny, c]`` (module doc, step 3), unoriented and unordered.
 
     The region's convex hull, simplified by ``cv2.approxPolyDP`` (tolerance 2 % of its perimeter), gives
     candidate sides; like the strongest lines of a Hough transform, the four sides with the most contour
     pixels within 2 px are kept (a cut corner or a short bridge over a notch loses) and refitted by TLS on
-    those pixels away from their ends (all candidates at once). A polygon of four sides (the usual case) gives
-    its four sides, moved outwards by ``shift`` (contour units), without refits.
+    those pixels away from their ends.
     """
     hull = cv2.convexHull(contour.astype(np.int32))
     poly = cv2.approxPolyDP(hull, 0.02 * cv2.arcLength(hull, True), True).reshape(-1, 2).astype(float)
     if len(poly) < 4:
         raise FeatureError(f"{name}: the region is not a quadrilateral (found {len(poly)} sides)")
-    a = poly
-    d = poly[np.r_[1:len(poly), 0]] - a
-    L = np.hypot(d[:, 0], d[:, 1])
-    if len(poly) == 4 and L.min() >= 8 * shift:
-        # the usual case, four vertices: the polygon's sides, moved out by ``shift`` (contour pixels lie inside
-        # the edge); the wide window of :func:`side_edges` absorbs their error
-        n0, n1 = d[:, 1] / L, -d[:, 0] / L
-        c = n0 * a[:, 0] + n1 * a[:, 1]
-        out = n0 * (pts_mean := contour.mean(axis=0))[0] + n1 * pts_mean[1] < c
-        sgn = np.where(out, 1.0, -1.0)
-        return np.stack([n0 * sgn, n1 * sgn, c * sgn + shift], axis=1)
-    a, d, L = a[L >= 2], d[L >= 2], L[L >= 2]
-    if len(L) < 4:
-        raise FeatureError(f"{name}: the region is not a quadrilateral (found {len(L)} sides)")
-    t = d / L[:, None]
     pts = contour.astype(float)
-    qx, qy = pts[None, :, 0] - a[:, None, 0], pts[None, :, 1] - a[:, None, 1]  # (M, N)
-    along = (qx * t[:, None, 0] + qy * t[:, None, 1]) / L[:, None]
-    near = np.abs(qy * t[:, None, 0] - qx * t[:, None, 1]) < 2.0
-    support = np.count_nonzero(near & (along > -0.1) & (along < 1.1), axis=1)
-    w = (near & (along > 0.1) & (along < 0.9)).astype(float)
-    nw = w.sum(axis=1)
-    nw1 = np.maximum(nw, 1.0)
-    mx, my = (w * qx).sum(axis=1) / nw1, (w * qy).sum(axis=1) / nw1
-    sxx = (w * qx * qx).sum(axis=1) / nw1 - mx * mx
-    syy = (w * qy * qy).sum(axis=1) / nw1 - my * my
-    sxy = (w * qx * qy).sum(axis=1) / nw1 - mx * my
-    th = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
-    n0, n1 = -np.sin(th), np.cos(th)
-    fit = nw >= 5
-    n0, n1 = np.where(fit, n0, -t[:, 1]), np.where(fit, n1, t[:, 0])
-    mx, my = np.where(fit, mx, 0.0), np.where(fit, my, 0.0)
-    lines = np.stack([n0, n1, n0 * (a[:, 0] + mx) + n1 * (a[:, 1] + my)], axis=1)
-    return lines[np.argsort(-support, kind="stable")[:4]]
+    cands = []
+    for i in range(len(poly)):  # side i from poly[i] to poly[i + 1]
+        a, b = poly[i], poly[(i + 1) % len(poly)]
+        L = math.hypot(b[0] - a[0], b[1] - a[1])
+        if L < 2:
+            continue
+        t = (b - a) / L
+        q = pts - a
+        along = q @ t
+        near = np.abs(q @ [-t[1], t[0]]) < 2.0
+        support = np.count_nonzero(near & (along > -0.1 * L) & (along < 1.1 * L))
+        inner = near & (along > 0.1 * L) & (along < 0.9 * L)
+        line = _tls(pts[inner]) if np.count_nonzero(inner) >= 5 else np.array([-t[1], t[0], -t[1] * a[0] + t[0] * a[1]])
+        cands.append((support, line))
+    if len(cands) < 4:
+        raise FeatureError(f"{name}: the region is not a quadrilateral (found {len(cands)} sides)")
+    return [ln for _, ln in sorted(cands, key=lambda c: -c[0])[:4]]
 
 
 def _pixel_colors(img: np.ndarray, px: np.ndarray) -> np.ndarray:
@@ -597,330 +566,6 @@ def _marker_corner(img: np.ndarray, lines: Sequence[np.ndarray], corners: np.nda
     return int(order[0]), np.array([u.mean(), v.mean()])
 
 
-#: Most rows (or columns) of pixels sampled across one side (module doc, step 4): a line's precision grows with
-#: the square root of its samples, its cost linearly.
-MAX_SAMPLES = 256
-#: Half-windows (px) of the coverage integral: the wide one (from the coarse lines, +-4 px off) and the narrow
-#: one (from the wide one's lines; a crisp edge spans <= 2 pixels of a row), each with 2 more pixels a side for
-#: the colours.
-WIDE_HALF, NARROW_HALF = 6, 1
-#: A row is used only if its inner end and its crossing of the side lie this far (px) inside both adjacent sides.
-CORNER_CLEARANCE = 1.5
-
-
-def _cyclic_corners(lines: np.ndarray) -> np.ndarray:
-    """Corners (4, 2): ``corners[i]`` joins ``lines[i]`` and ``lines[i + 1]`` (``[nx, ny, c]``, Cramer's rule)."""
-    l2 = lines[_NEXT[4]]
-    det = lines[:, 0] * l2[:, 1] - lines[:, 1] * l2[:, 0]
-    if np.any(np.abs(det) < 1e-6):
-        raise FeatureError("adjacent sides are parallel in the image")
-    return np.stack([(lines[:, 2] * l2[:, 1] - lines[:, 1] * l2[:, 2]) / det,
-                     (lines[:, 0] * l2[:, 2] - lines[:, 2] * l2[:, 0]) / det], axis=1)
-
-
-def side_edges(img: np.ndarray, lines: np.ndarray, corners: np.ndarray, name: str, n_max: int = MAX_SAMPLES,
-               min_contrast: float = 30.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Sub-pixel edge points of the four sides by the coverage integral along pixel rows (module doc, step 4).
-
-    Side ``k`` runs from ``corners[k - 1]`` to ``corners[k]`` on ``lines[k] = [nx, ny, c]`` (outward unit normal,
-    coarse). A side nearer vertical is crossed by pixel rows, one nearer horizontal by pixel columns (the edge
-    crosses at most 2 pixels of each); at most ``n_max`` of them, evenly spread over the side. One gather reads
-    ``2 (WIDE_HALF + 2) + 1`` pixels of each row about the coarse line; pixel ``j`` (positive outwards) has the
-    coverage ``alpha_j = (g_j - g_out) / (g_in - g_out)`` with ``g`` the projection of its colour on
-    ``c_in - c_bg`` (the per-channel medians of the rows' inner and outer 2 pixels), ``g_out`` the mean of the
-    row's 2 outer pixels and ``g_in`` the median of the rows' inner ones. For an area-sampled (anti-aliased)
-    straight edge the coverages of a window ``|j| <= h`` sum to the length of the row inside the quad, so the edge
-    crosses the row's centre line at ``e = sum_j alpha_j - h - 0.5``: exact at any sub-pixel phase (the 50 %
-    crossing of interpolated samples is off by up to 0.08 px at some phases). The wide window
-    (``h = WIDE_HALF``) gives each row's edge within a few tenths of a pixel; about it, the narrow window
-    (``h = NARROW_HALF``, its colours from the pixels 3-4 px inside and outside, alike blurred) gives the edge
-    point. A row is used if its inner end and its edge lie :data:`CORNER_CLEARANCE` (plus ``coarse_error``, how far
-    the coarse lines may be off) inside both adjacent sides (``n_rows``), and kept if its contrast is above
-    ``min_contrast``, ``alpha`` crosses 1/2 once in the narrow window, whose ends are inside (``alpha > 0.75``)
-    and outside (``< 0.25``), and ``|e| <= h - 0.5`` in both windows.
-
-    Returns
-    -------
-    pts : (n, 2) edge points (full-image pixels), sorted by side
-    side : (n,) int, their sides
-    n_rows : (4,) int, the rows used per side
-    c_in, c_bg : (3,) float32, the quad's colour and the background's next to it (medians)
-    """
-    H, W = img.shape[:2]
-    K1, K2 = WIDE_HALF + 4, 4
-    a = corners[[3, 0, 1, 2]]
-    e = corners - a
-    r4 = np.abs(lines[:, 0]) >= np.abs(lines[:, 1])  # crossed by rows (the side nearer vertical)
-    k4 = np.arange(4)
-    ax = r4.astype(np.intp)  # the scanned coordinate: v (1) for rows, u (0) for columns
-    a_s, e_s = a[k4, ax], e[k4, ax]
-    lo, hi = np.ceil(np.minimum(a_s, a_s + e_s)), np.floor(np.maximum(a_s, a_s + e_s))
-    n = np.maximum(hi - lo + 1, 0).astype(np.int64)
-    cnt = np.minimum(n, n_max)
-    side = np.repeat(k4, cnt)
-    S = len(side)
-    i = np.arange(S) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    q = np.repeat(lo, cnt) + (i * np.repeat(n - 1, cnt)) // np.repeat(np.maximum(cnt - 1, 1), cnt)  # rows
-    na, nb = np.where(r4, lines[:, 0], lines[:, 1]), np.where(r4, lines[:, 1], lines[:, 0])
-    cross = (np.repeat(lines[:, 2], cnt) - np.repeat(nb, cnt) * q) / np.repeat(na, cnt)  # coarse line's crossing
-    cen = np.rint(cross)
-    sgn = np.repeat(np.sign(na), cnt)
-    rows = np.repeat(r4, cnt)
-    lim = np.where(rows, W, H)
-    inb = (np.minimum(cen - K1, cen + K1) >= 0) & (np.maximum(cen - K1, cen + K1) < lim)
-    # flat pixel index of pixel j of each row: (2 K1 + 1, S), row-major over j
-    step = np.where(rows, 1, W) * sgn
-    base = np.where(rows, q * W + cen, cen * W + q)
-    idx = (base + np.arange(-K1, K1 + 1)[:, None] * step).astype(np.intp)
-    np.clip(idx, 0, H * W - 1, out=idx)
-    P = np.take(img.reshape(-1, 3), idx, axis=0)  # (2 K1 + 1, S, 3) uint8
-    # the colours: per-channel medians of the rows' 2 inner and 2 outer pixels (7-8 px from the coarse line)
-    c_in = _median_rows(P[:2, inb].reshape(-1, 3))
-    c_bg = _median_rows(P[-2:, inb].reshape(-1, 3))
-    dc = c_in - c_bg
-    nd = float(np.sqrt(dc @ dc))
-    if nd < min_contrast:
-        raise FeatureError(f"{name}: no edge of the quadrilateral has contrast ({nd:.0f} grey levels)")
-    g = P.reshape(-1, 3) @ (dc / nd).astype(np.float32)
-    g = g.reshape(2 * K1 + 1, S)  # grey levels along the colour contrast
-    # wide window about the coarse line
-    g_out = 0.5 * (g[-1] + g[-2])
-    g_in = float(np.dot(c_in, dc) / nd)
-    con = g_in - g_out
-    ok = inb & (con > min_contrast)
-    con = np.where(ok, con, 1.0)
-    aw = (g - g_out) / con
-    jw = np.arange(-K1, K1 + 1)[:, None]
-    ew = _window_edge(aw, jw, np.zeros(S), WIDE_HALF)
-    # again about that edge: a blur's tails cut by the window, off-centre by the coarse line's error, cancel
-    ew = _window_edge(aw, jw, np.clip(ew, -(K1 - 2 - WIDE_HALF), K1 - 2 - WIDE_HALF), WIDE_HALF)
-    ok &= np.abs(ew) <= K1 - 2.5
-    # the wide window must not reach past the adjacent (coarse) sides: its inner end and the edge, 2 px inside
-    pos = cen + sgn * ew
-    pu, pv = np.where(rows, pos, q), np.where(rows, q, pos)
-    iu, iv = np.where(rows, cen - sgn * K1, q), np.where(rows, q, cen - sgn * K1)
-    for nbr in ((k4 - 1) % 4, (k4 + 1) % 4):
-        nx, ny, c = (np.repeat(lines[nbr, m], cnt) for m in range(3))
-        ok &= (pu * nx + pv * ny < c - 2.0) & (iu * nx + iv * ny < c - 2.0)
-    # the edge's width: pixels of a row between 5 % and 95 % coverage (1-2 for a crisp edge); a blurred edge
-    # keeps the rows farther from the corners, where the adjacent side's blur reaches
-    aw = (g[:, ok] - g_out[ok]) / con[ok]
-    spread = float(np.median(np.count_nonzero((aw > 0.05) & (aw < 0.95), axis=0))) if ok.any() else 0.0
-    # lines through the wide edges (one round of outlier rejection): the narrow window is centred on them
-    L1 = fit_lines(np.stack([pu, pv], axis=1)[ok], side[ok], name, 1)[0]
-    L1 = np.where((np.einsum("ij,ij->i", L1[:, :2], lines[:, :2]) < 0)[:, None], -L1, L1)
-    na, nb = np.where(r4, L1[:, 0], L1[:, 1]), np.where(r4, L1[:, 1], L1[:, 0])
-    cross = (np.repeat(L1[:, 2], cnt) - np.repeat(nb, cnt) * q) / np.repeat(na, cnt)
-    rel = (cross - cen) * sgn  # the line's crossing in pixels j of the row
-    o = np.clip(np.rint(rel), K2 - K1, K1 - K2).astype(np.intp)  # the narrow window's centre pixel
-    gn = g[K1 + o + np.arange(-K2, K2 + 1)[:, None], np.arange(S)]  # (2 K2 + 1, S)
-    g_out = 0.5 * (gn[-1] + gn[-2])
-    g_in = _median_rows(gn[:2, ok].reshape(-1, 1))[0] if ok.any() else g_in
-    con = g_in - g_out
-    ok = inb & (con > min_contrast)  # every row, the wide one's tests aside (rows near the corners)
-    alpha = (gn - g_out) / np.where(ok, con, 1.0)
-    ee = _window_edge(alpha, np.arange(-K2, K2 + 1)[:, None], rel - o, NARROW_HALF)
-    ok &= (alpha[K2 - 2] > 0.75) & (alpha[K2 + 2] < 0.25) & (np.abs(ee - rel + o) <= NARROW_HALF)
-    pos = cen + sgn * (o + ee)
-    pu, pv = np.where(rows, pos, q), np.where(rows, q, pos)
-    # clearance from the adjacent sides: the edge point and the narrow window's inner end
-    iu, iv = pu - np.where(rows, sgn * K2, 0), pv - np.where(rows, 0, sgn * K2)
-    use = inb.copy()
-    for nbr in ((k4 - 1) % 4, (k4 + 1) % 4):
-        ln = L1[nbr]
-        nx, ny, c = (np.repeat(ln[:, m], cnt) for m in range(3))
-        c = c - CORNER_CLEARANCE - 2.0 * max(spread - 2.0, 0.0)
-        use &= (pu * nx + pv * ny < c) & (iu * nx + iv * ny < c)
-    ok &= use
-    return np.stack([pu[ok], pv[ok]], axis=1), side[ok], np.bincount(side[use], minlength=4), c_in, c_bg
-
-
-def _window_edge(alpha: np.ndarray, j: np.ndarray, centre: np.ndarray, half: float) -> np.ndarray:
-    """Edge position of each column of coverages ``alpha`` (J, S) of pixels ``j`` (J, 1) by the coverage integral
-    over the window ``centre +- (half + 0.5)`` (pixel ``j`` covers ``[j - 0.5, j + 0.5]``, weighted by its overlap):
-    ``w0 + sum_j w_j alpha_j``, ``w0`` the window's inner end. Centred on the edge, a blur's tails cut by the window
-    cancel to first order."""
-    w0 = centre - half - 0.5
-    wt = np.clip(np.minimum(j + 0.5, w0 + 2 * half + 1) - np.maximum(j - 0.5, w0), 0.0, 1.0)
-    return w0 + (wt * alpha).sum(axis=0)
-
-
-def _median_rows(x: np.ndarray) -> np.ndarray:
-    """Per-column median (upper median for an even count) of an (n, m) array, as float32 (``np.partition``)."""
-    if len(x) == 0:
-        return np.zeros(x.shape[1], np.float32)
-    k = len(x) // 2
-    return np.partition(x, k, axis=0)[k].astype(np.float32)
-
-
-_SIDE_KEY = np.arange(4) * 1e6
-
-
-def fit_lines(pts: np.ndarray, side: np.ndarray, name: str, rounds: int = 2
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """TLS lines ``(4, 3)`` of the points ``pts`` of each side (``side``, sorted) with ``rounds`` rounds of
-    outlier rejection: residuals above 3 MADs (``1.4826 median |r|``; floor 0.25 px) are dropped. Returns the
-    lines, the mask of the kept points and each line's RMS (px) over them. All four sides at once."""
-    n_all = np.bincount(side, minlength=4)
-    if n_all.min() < 4:
-        k = int(np.argmin(n_all))
-        raise FeatureError(f"{name}: side {k + 1} has too few clean edge points ({n_all[k]}); occluded or too small")
-    start = np.cumsum(n_all) - n_all
-    ref = pts[start]  # a point of each side: moments about it (no cancellation)
-    q = pts - ref[side]
-    X = np.stack([np.ones(len(q)), q[:, 0], q[:, 1], q[:, 0] * q[:, 0], q[:, 1] * q[:, 1], q[:, 0] * q[:, 1]])
-    onehot = side == np.arange(4)[:, None]  # (4, n)
-    keep = np.ones(len(pts), bool)
-    for rnd in range(rounds + 1):
-        m = (onehot & keep) @ X.T  # (4, 6) sums over the kept points
-        nk = m[:, 0]
-        mx, my = m[:, 1] / nk, m[:, 2] / nk
-        th = 0.5 * np.arctan2(2.0 * (m[:, 5] / nk - mx * my), m[:, 3] / nk - mx * mx - m[:, 4] / nk + my * my)
-        n0, n1 = -np.sin(th), np.cos(th)
-        r = np.abs(q[:, 0] * n0[side] + q[:, 1] * n1[side] - (n0 * mx + n1 * my)[side])
-        if rnd == rounds:
-            break
-        # per-side median of |r| over the kept points: one sort of (side, |r|), dropped points last
-        srt = np.sort(_SIDE_KEY[side] + np.where(keep, np.minimum(r, 1e5), 5e5))
-        med = srt[start + (nk.astype(np.int64) - 1) // 2] - _SIDE_KEY
-        new = r <= np.maximum(3 * 1.4826 * med, 0.25)[side]
-        if np.array_equal(new, keep):
-            break
-        nn = np.count_nonzero(onehot & new, axis=1)
-        if nn.min() < 4:
-            k = int(np.argmin(nn))
-            raise FeatureError(f"{name}: side {k + 1} is not straight (edge points scatter)")
-        keep = new
-    lines = np.stack([n0, n1, n0 * (ref[:, 0] + mx) + n1 * (ref[:, 1] + my)], axis=1)
-    rms = np.sqrt((onehot & keep) @ (r * r) / nk)
-    return lines, keep, rms
-
-
-def _closed_corners(lines: np.ndarray, cen: np.ndarray, H: int, W: int, name: str) -> np.ndarray:
-    """:func:`_cyclic_corners` of four ordered sides, refused if two adjacent sides are parallel or the
-    corners lie far away (the sides do not close around the region)."""
-    try:
-        corners = _cyclic_corners(lines)
-    except FeatureError:
-        raise FeatureError(f"{name}: the region is not a quadrilateral (parallel adjacent sides)") from None
-    if not np.all(np.isfinite(corners)) or np.any(np.abs(corners - cen) > 4 * max(H, W)):
-        raise FeatureError(f"{name}: the region is not a quadrilateral (sides do not close)")
-    return corners
-
-
-#: Grid points per side of each candidate marker patch tested by :func:`marker_corner` (n x n points).
-MARKER_GRID = 8
-
-
-def _marker_grid() -> np.ndarray:
-    """Homogeneous points (4 n^2, 3) of the four candidate marker patches in the unit square of ``corners[0]``
-    as P1 (patch ``i``: corner ``i`` as P1, the square turned by ``i`` quarter turns, ``(x, y) -> (1 - y, x)``)."""
-    lo, hi = MARKER_INSET + 0.15 * MARKER_SIZE, MARKER_INSET + 0.85 * MARKER_SIZE
-    g = lo + (hi - lo) * (np.arange(MARKER_GRID) + 0.5) / MARKER_GRID
-    x, y = np.meshgrid(g, g)
-    pat = np.empty((4, MARKER_GRID * MARKER_GRID, 2))
-    pat[0, :, 0], pat[0, :, 1] = x.ravel(), y.ravel()
-    for i in range(1, 4):
-        pat[i, :, 0], pat[i, :, 1] = 1.0 - pat[i - 1, :, 1], pat[i - 1, :, 0]
-    return np.c_[pat.reshape(-1, 2), np.ones(pat.shape[0] * pat.shape[1])]
-
-
-_MARKER_PTS = _marker_grid()
-
-
-def marker_corner(img: np.ndarray, corners: np.ndarray, c_quad: np.ndarray, thr: float,
-                  name: str) -> tuple[int, np.ndarray]:
-    """Index of the corner that carries the P1 marker and the marker's centroid (full-image pixels).
-
-    For each corner taken as P1, the quad's homography maps a :data:`MARKER_GRID` x :data:`MARKER_GRID` grid
-    of the marker patch ``s, t`` in ``[MARKER_INSET, MARKER_INSET + MARKER_SIZE]`` (shrunk by 15 % of its size;
-    cell centres) to the image; the score is the fraction of those points where the mean colour of the 2 x 2
-    pixels about the point differs from the quad's colour by more than ``thr`` grey levels (the mean halves the
-    noise). Best >= 0.6 and runner-up < 0.35, else refused.
-    """
-    H, W = img.shape[:2]
-    q = _MARKER_PTS @ homography_unit_square(corners).T
-    uv = q[:, :2] / q[:, 2:]
-    px = np.floor(uv).astype(np.intp)  # the 2 x 2 pixels about each point, averaged (noise / 2)
-    flat = np.clip(px[:, 1], 0, H - 2) * W + np.clip(px[:, 0], 0, W - 2)
-    flat = flat + np.array([[0], [1], [W], [W + 1]])
-    col = np.take(img.reshape(-1, 3), flat, axis=0).astype(np.float32).mean(axis=0) - np.asarray(c_quad, np.float32)
-    hit = (np.einsum("ij,ij->i", col, col) > thr * thr).reshape(4, -1)
-    scores = hit.mean(axis=1)
-    order = np.argsort(-scores, kind="stable")
-    best, second = scores[order[0]], scores[order[1]]
-    if best < 0.6:
-        raise FeatureError(f"{name}: no P1 marker inside the quadrilateral (seen from the back, or unmarked)")
-    if second >= 0.35:
-        raise FeatureError(f"{name}: the P1 marker is ambiguous (off-colour patches at two corners)")
-    i = int(order[0])
-    return i, uv.reshape(4, -1, 2)[i][hit[i]].mean(axis=0)
-
-
-#: The coarse coverage check decides when its estimate is below LOW or above HIGH times the limit; between,
-#: the exact check at full resolution decides (:func:`coverage_check`).
-COVERAGE_LOW, COVERAGE_HIGH = 0.5, 2.0
-
-
-def coarse_coverage(small: np.ndarray, big: np.ndarray, lines: np.ndarray, c_bg: np.ndarray,
-                    thr: float, poly_area: float) -> bool | None:
-    """The coverage check (:func:`coverage_check`) on the 1/:data:`COARSE_STEP` subsample: True (the fitted
-    quad explains the region), False (it does not) or None (undecided: the estimate is near the limit).
-
-    ``small`` is the subsampled image, ``big`` the region's outer contour on it, ``lines`` (4, 3) the fitted
-    sides (cyclic, outward normals). The filled region's subsampled pixels with ``dist > 1.5`` (``extra``) and
-    those outside it with ``dist < -1.5`` within ``thr`` of the background colour ``c_bg`` (``notch``), each
-    standing for ``COARSE_STEP**2`` full-resolution pixels, estimate the two sets' area, compared with the
-    limit, 2 % of the quad's area + 10 px. The sets are found from rasters of offset quads (supersets,
-    :data:`RASTER_SLACK`) and tested by their exact distance.
-    """
-    s = COARSE_STEP
-    h, w = small.shape[:2]
-    x, y, bw, bh = cv2.boundingRect(big)
-    x0, y0 = max(x - 2, 0), max(y - 2, 0)
-    shp = (min(y + bh + 2, h) - y0, min(x + bw + 2, w) - x0)
-    filled = np.zeros(shp, np.uint8)
-    cv2.drawContours(filled, [big], -1, 1, cv2.FILLED, offset=(-x0, -y0))
-    core = np.zeros(shp, np.uint8)  # a subset of {dist <= 1.5}: outside it, a region pixel may be extra
-    shrunk = np.zeros(shp, np.uint8)  # a superset of {dist < -1.5}: a non-region pixel in it may be a notch
-    for m, delta in ((core, 1.5 - s * RASTER_SLACK), (shrunk, -1.5)):
-        pts = _cyclic_corners(lines + [0.0, 0.0, delta]) / s - [x0, y0]
-        cv2.fillConvexPoly(m, np.rint(pts * 256).astype(np.int32), 1, cv2.LINE_8, 8)
-    n = 0
-    for cand, d_lo, d_hi, colour in ((cv2.subtract(filled, core), 1.5, np.inf, False),
-                                     (cv2.subtract(shrunk, filled), -np.inf, -1.5, True)):
-        nz = cv2.findNonZero(cand)
-        if nz is None:
-            continue
-        nz = nz.reshape(-1, 2) + [x0, y0]
-        d = _dist(lines, nz[:, 0] * float(s), nz[:, 1] * float(s))
-        nz = nz[(d > d_lo) & (d < d_hi)]
-        if colour and len(nz):
-            c = small[nz[:, 1], nz[:, 0]].astype(np.float32) - c_bg
-            nz = nz[np.einsum("ij,ij->i", c, c) < thr * thr]
-        n += len(nz)
-    est, limit = n * s * s, 0.02 * poly_area + 10
-    if est <= COVERAGE_LOW * limit:
-        return True
-    if est > COVERAGE_HIGH * limit:
-        return False
-    return None
-
-
-def _ring_ok(img: np.ndarray, lines: np.ndarray, corners: np.ndarray, c255: np.ndarray | None,
-             tol: float, level: int | None) -> bool:
-    """True if >= 10 of 40 probe pixels 3.5 px outside the sides (10 per side, 10-90 % of its length) are
-    outside the segmentation (background around the quad: :func:`coverage_check`'s ring)."""
-    H, W = img.shape[:2]
-    a = corners[[3, 0, 1, 2]]
-    probe = np.rint((a[:, None] + _PROBE_F * (corners - a)[:, None] + 3.5 * lines[:, None, :2]).reshape(-1, 2))
-    probe = probe[(probe >= 0).all(axis=1) & (probe[:, 0] < W) & (probe[:, 1] < H)].astype(np.intp)
-    if len(probe) < 10:
-        return False
-    px = np.ascontiguousarray(img[probe[:, 1], probe[:, 0]][None])
-    return int(np.count_nonzero(_segment(px, c255, tol, level) == 0)) >= 10
-
-
 # ------------------------------------------------------------------------------------------- public API
 def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, marker: bool = True,
                       tol: float = 60.0, half_width: float = 5.0, min_contrast: float = 30.0,
@@ -962,65 +607,58 @@ def detect_quad_edges(rgb: np.ndarray, color: Sequence[float] | None = None, *, 
     """
     img = _check_image(rgb, name)
     H, W = img.shape[:2]
-    s = COARSE_STEP
+    margin = 8 + int(np.ceil(half_width))
     rivals: list = []
-    small, _, big, level, c255, what = _coarse_locate(img, color, tol, name, rivals)
-    x, y, bw, bh = cv2.boundingRect(big)
-    exact = None  # the full-resolution region, when the coarse one does not suffice
-    border = x == 0 or y == 0 or x + bw >= small.shape[1] or y + bh >= small.shape[0]
-    if border or _filled_px(big) * s * s < SMALL_REGION_PX:
-        # near the image border (it may touch it between the subsampled pixels), or small (a few coarse pixels a
-        # side: coarse lines pixels off): the region at full resolution
-        exact = _region(img, color, tol, 8 + int(np.ceil(half_width)), name)
-        contour, scale = exact[0], 1
-    else:
-        contour, scale = big.reshape(-1, 2), s
-    cen = contour.mean(axis=0) * scale
-    L = _coarse_lines(contour, name, 0.5) * [1.0, 1.0, scale]
-    L = np.where((L[:, :2] @ cen > L[:, 2])[:, None], -L, L)  # outward normals (the region inside)
-    L = L[np.argsort(np.arctan2(L[:, 1], L[:, 0]))]  # ordered by the normal's direction
-    corners = _closed_corners(L, cen, H, W, name)
+    contour, comp, off = _region(img, color, tol, margin, name, rivals)
+    cen = contour.mean(axis=0)
+    # outward normals (region inside), lines ordered by the normal's direction
+    L = []
+    for ln in _coarse_lines(contour, name):
+        L.append(-ln if ln[:2] @ cen > ln[2] else ln)
+    L = [L[i] for i in np.argsort([np.arctan2(ln[1], ln[0]) for ln in L])]
+    try:
+        corners = np.array([_intersect(L[i], L[(i + 1) % 4]) for i in range(4)])
+    except FeatureError:
+        raise FeatureError(f"{name}: the region is not a quadrilateral (parallel adjacent sides)") from None
+    # corners[i] joins lines i and i+1; side k (line k) runs from corners[k-1] to corners[k]
+    if not np.all(np.isfinite(corners)) or np.any(np.abs(corners - cen) > 4 * max(H, W)):
+        raise FeatureError(f"{name}: the region is not a quadrilateral (sides do not close)")
     if (corners[:, 0].min() < 0 or corners[:, 1].min() < 0 or corners[:, 0].max() > W - 1
             or corners[:, 1].max() > H - 1):
         raise FeatureError(f"{name}: a corner is out of the image")
-    pts, side, n_rows, c_quad, c_bg = side_edges(img, L, corners, name, min_contrast=min_contrast)
-    fitted, keep, rms_a = fit_lines(pts, side, name)
-    fitted = np.where((np.einsum("ij,ij->i", fitted[:, :2], L[:, :2]) < 0)[:, None], -fitted, fitted)
-    epts = np.split(pts[keep], np.searchsorted(side[keep], [1, 2, 3]))
+    # sub-pixel edges and least-squares lines
+    normals = np.array([ln[:2] for ln in L])
+    pts, c_quad = edge_points(img, (0, 0), corners, normals, half_width=half_width, min_contrast=min_contrast)
+    fitted, epts, rms = [], [], []
+    for k in range(4):
+        ln, kept, r = _fit_line(pts[k], name, f"{k + 1}")
+        fitted.append(-ln if ln[:2] @ normals[k] < 0 else ln)
+        epts.append(kept)
+        rms.append(r)
     # a side whose edge points do not lie on one line as well as the others' do took in another edge (an occluder's
     # side run along it, as a tool over a corner): its line, and the two corners on it, would be off by pixels
+    rms_a = np.array(rms)
     worst = int(np.argmax(rms_a))
     med_rms = 0.5 * float(np.partition(rms_a, (1, 2))[1:3].sum())  # the median of the four
     if rms_a[worst] > max(SIDE_RMS_MIN_PX, SIDE_RMS_RATIO * med_rms):
         raise FeatureError(f"{name}: side {worst + 1} is not one straight edge (line RMS {rms_a[worst]:.2f} px against "
                            f"{med_rms:.2f} px of the others): occluded or not a quadrilateral")
-    corners = _cyclic_corners(fitted)
+    corners = np.array([_intersect(fitted[i], fitted[(i + 1) % 4]) for i in range(4)])
     # coverage check: the quad must explain the region; occluders are tolerated if every side keeps at
-    # least half of its edge points, background-coloured notches are not
+    # least half of its edge points, background-coloured notches (not a quadrilateral) are not
     poly_area = abs(_signed_area(corners))
     thr = max(tol, 40.0)
-    verdict = None
-    if not border:
-        verdict = coarse_coverage(small, big, fitted, c_bg, thr, poly_area)
-        if verdict is True and not _ring_ok(img, fitted, corners, c255, tol, level):
-            verdict = None
-    if verdict is None:
-        if exact is None:
-            exact = _region(img, color, tol, 8 + int(np.ceil(half_width)), name)
-        coverage_check(img, list(fitted), corners, exact[0], exact[1], exact[2], thr, poly_area, name)
-    elif verdict is False:
-        raise FeatureError(f"{name}: the region is not a quadrilateral")
-    n_kept = np.bincount(side[keep], minlength=4)
+    coverage_check(img, fitted, corners, contour, comp, off, thr, poly_area, name)
     for k in range(4):
-        if n_kept[k] < 0.5 * n_rows[k]:
-            raise FeatureError(f"{name}: side {k + 1} is occluded ({n_kept[k]} clean edge points of {n_rows[k]})")
-    fitted, rms = list(fitted), list(rms_a)
+        usable = max(float(np.linalg.norm(corners[k] - corners[k - 1])) * 0.84 - 12.0, 1.0)
+        if len(epts[k]) < 0.5 * usable:
+            raise FeatureError(f"{name}: side {k + 1} is occluded ({len(epts[k])} clean edge points of ~{usable:.0f})")
     # order: P1 at the marker, P1->P2->P3->P4 with negative signed area (front view, v down)
     if _signed_area(corners) > 0:
         corners = corners[::-1].copy()
     marker_uv = None
     if marker:
-        start, marker_uv = marker_corner(img, corners, c_quad, thr, name)
+        start, marker_uv = _marker_corner(img, fitted, corners, c_quad, thr, name)
     else:
         start = int(np.argmin(corners.sum(axis=1)))
     corners = corners[[(start + i) % 4 for i in range(4)]]
