@@ -1,7 +1,7 @@
 """Benchmark: the rectangle detector against two OpenCV pipelines on the same images, same run
 (:mod:`study.experiments.benchmarks`): results/bench/detection.csv on the 128 rendered 768x576 views of
 render_corners (:func:`~study.experiments.benchmarks.detection_benchmark`), and results/bench/detection_sizes.csv on
-the paper's calibration geometry (C1) with the rectangle at three sizes, 60-120, 140-300 and 280-600 px across
+the paper's calibration geometry (C1) with the rectangle at four sizes, 55-120, 140-300, 280-600 and 320-690 px across
 (:func:`~study.experiments.benchmarks.size_benchmark`): frames/s, corner accuracy, and the ratios to the package's
 detector."""
 from __future__ import annotations

@@ -10,8 +10,8 @@ against the analytic truth on the same inputs.
   coarse contour quad, a length-weighted total-least-squares line per side, corners as intersections).
 * :func:`size_benchmark`: the same detectors on the paper's calibration geometry (C1 of
   scenes/calibration_c1.toml, kx 2500, its views at 2.8-3.6 m) with the rectangle scaled so that it spans about
-  60-120, 140-300 and 280-600 px across (the last is the paper's 300 x 200 mm half-sides, ~470 x 310 px), to show
-  how each detector's cost grows with the rectangle's size.
+  55-120, 140-300, 280-600 and 320-690 px across (the third is the paper's 300 x 200 mm half-sides, ~470 x 310 px), to
+  show how each detector's cost grows with the rectangle's size.
 * The refinement's peer (``cv2.calibrateCamera`` on the same views, the metric rectangle given) is measured by
   scripts/bench_calibration.py (results/bench/calibration.csv).
 * :func:`photo_benchmark`: ``calibrate_images`` on OpenCV's 14 chessboard photographs (files read, the chessboard
@@ -178,8 +178,9 @@ def _time_detectors(imgs, truths, passes: int) -> pd.DataFrame:
     return df
 
 
-#: Scales of the paper's rectangle in :func:`size_benchmark` (1.0: 300 x 200 mm half-sides, ~470 x 310 px in C1).
-SIZE_SCALES = (0.2, 0.5, 1.0)
+#: Scales of the paper's rectangle in :func:`size_benchmark` (1.0: 300 x 200 mm half-sides, ~470 x 310 px in C1;
+#: 1.15: up to ~690 px across, the top of issue 20's 60-700 px range).
+SIZE_SCALES = (0.2, 0.5, 1.0, 1.15)
 
 
 def size_benchmark(passes: int = 5, n_views: int = 20, scales: tuple[float, ...] = SIZE_SCALES,
