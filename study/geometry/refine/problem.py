@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
 
 from study.geometry.distortion import undistort_normalized
@@ -18,7 +20,7 @@ _DIST_NAMES = ("k1", "k2", "p1", "p2", "k3")
 
 
 # ------------------------------------------------------------------------------------------ geometry
-_SKI = np.array([[3, 2, 1], [2, 3, 0], [1, 0, 3]])
+_SKC = np.array([[0, 2, 1], [2, 0, 0], [1, 0, 0]])  # [c]x = c[_SKC] * _SKS
 _SKS = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 1.0, 0.0]])
 _EYE3 = np.eye(3)
 _PM = np.array([[1.0, 1.0], [1.0, -1.0]])
@@ -30,7 +32,7 @@ def _cayley(w: np.ndarray) -> np.ndarray:
     The pose update ``R <- cayley(w) R``: an exact rotation for every ``w`` and ``exp([w]x) + O(|w|^3)``,
     so its derivative at ``w = 0`` is the ``d x_c / d w = -[R X]x`` of the Jacobian."""
     c = 0.5 * w
-    C = np.concatenate([c, np.zeros(c.shape[:-1] + (1,))], -1)[..., _SKI] * _SKS
+    C = c[..., _SKC] * _SKS  # [c]x (the diagonal c_0 * 0)
     f = 2.0 / (1.0 + np.einsum("...i,...i->...", c, c))
     return _EYE3 + f[..., None, None] * (C + C @ C)
 
@@ -131,6 +133,7 @@ class _Problem:
     nl: int = 0  # extra lines (shared offsets)
     rho_free: bool = True  # False: the aspect b / a is known (fixed at its start value)
     tmpl: dict = field(default_factory=dict)  # Jacobian templates (constant columns) by shape
+    reference: bool = False  # True: evaluate with _evaluate_general also without edge points (tests)
     # edge points (single problem only; T == 1): (n, me) arrays; None when absent
     e_obs: np.ndarray | None = None  # (n, me, 2)
     e_yfix: np.ndarray | None = None  # True: the line is y_w = c (parallel to X), the point's free coordinate is x_w
@@ -140,13 +143,26 @@ class _Problem:
     e_w: np.ndarray | None = None  # sqrt weight (0 = padding)
     e_onehot: np.ndarray | None = None  # (n, me, nl)
 
-    @property
-    def q(self) -> int:
-        return _NQ[self.model]
+    def __post_init__(self):
+        self.q = _NQ[self.model]
+        self.ct = np.swapaxes(self.c, -1, -2)  # corners per coordinate (T, n, 2, 4)
 
     @property
     def g(self) -> int:
         return self.q + self.rho_free + len(self.dfree) + self.nl
+
+    def jtmpl(self, name: str, shape: tuple) -> np.ndarray:
+        """A fresh copy of the constant template ``name`` of :func:`_evaluate_corners` (filled once per shape)."""
+        key = (name, shape)
+        a = self.tmpl.get(key)
+        if a is None:
+            a = np.zeros(shape)
+            if name == "B":
+                a[..., 0, 0] = a[..., 1, 1] = 1.0
+            elif self.model != 1:
+                a[..., 0, self.q - 2] = a[..., 1, self.q - 1] = 1.0
+            self.tmpl[key] = a
+        return a.copy()
 
     @property
     def edges(self) -> bool:
@@ -168,7 +184,83 @@ class _State:
                       self.t.copy(), None if self.s is None else self.s.copy())
 
 
-def _evaluate(pb: _Problem, st: _State, vw: np.ndarray):
+def _evaluate(pb: _Problem, st: _State, vw: np.ndarray, vflags: tuple[bool, bool] | None = None):
+    """Weighted Jacobian and residuals ``Ja = [J | r] (T, n, m, 6 + g + 1)``, per-view feasibility ``ok (T, n)``
+    and the updated edge positions ``s`` (None without edge points): :func:`_evaluate_corners` for corners only
+    and no distortion (the common case, in fewer array operations), else :func:`_evaluate_general` (both the
+    same model; the problem's ``reference`` flag forces the general one, which the tests compare). ``vflags``:
+    see :func:`_evaluate_corners`."""
+    if pb.edges or pb.reference or pb.dist_on:
+        return _evaluate_general(pb, st, vw)
+    return _evaluate_corners(pb, st, vw, vflags)
+
+
+_SKN = -_SKS  # -[p]x = p[_SKC] * _SKN
+_ST = np.array([_S, _T])
+_DI = np.array([0, 1])  # the corners' world coordinates [S_j; T_j] (the second row scaled by rho)
+
+
+def _evaluate_corners(pb: _Problem, st: _State, vw: np.ndarray, vflags: tuple[bool, bool] | None = None):
+    """:func:`_evaluate_general` for corners only (no edge points, no distortion), with the Jacobian's rows
+    assembled from whole blocks: per corner the image motion per unit camera coordinate ``M = d (u, v) / d x_c =
+    diag(kx, ky) / z [[1, 0, -x], [0, 1, -y]]`` (2 x 3), the rotation and aspect columns ``M [-[R X]x | R[:, 1]
+    T_j]`` in one product, the translation columns ``M``, the intrinsics' columns and the residual, joined in
+    one concatenation. Same columns, rows and weights. ``vflags``: ``(vw all one, vw all non-zero)`` when the
+    caller knows them."""
+    R, t = st.R, st.t
+    Tn, n = R.shape[:2]
+    kin = st.kin
+    if Tn == 1:
+        XT = _ST.copy()
+        XT[1] *= st.rho[0]
+    else:
+        XT = np.broadcast_to(_ST, (Tn, 1, 2, 4)).copy()
+        XT[:, :, 1] *= st.rho[:, None, None]
+    P = R[..., :2] @ XT  # R X (T, n, 3, 4)
+    Xc = P + t[..., None]
+    zc = Xc[..., 2, :]
+    allone, nonzero = vflags if vflags is not None else ((vw == 1.0).all(), bool(vw.all()))
+    zmin = float(zc.min())
+    if zmin > 0 and nonzero:
+        ok = np.ones((Tn, n), dtype=bool)
+        iz = 1.0 / zc
+    else:
+        pos = zc > 0
+        ok = pos.all(2) if nonzero else (pos | (vw[..., None] == 0)).all(2)
+        iz = 1.0 / np.where(pos, zc, 1.0)
+    if not min(float(kin[:, :2].min()), float(st.rho.min())) > 0:
+        ok &= ((kin[:, :2] > 0).all(1) & (st.rho > 0))[:, None]
+    xy = Xc[..., :2, :] * iz[..., None, :]  # (T, n, 2, 4)
+    kz = kin[:, None, :2, None] * iz[..., None, :]  # kx / z, ky / z
+    r = xy * kin[:, None, :2, None] + kin[:, None, 2:, None] - pb.ct  # residuals (T, n, 2, 4)
+    xyp, kzp = np.swapaxes(xy, -1, -2), np.swapaxes(kz, -1, -2)  # per corner (T, n, 4, 2)
+    B = pb.jtmpl("B", (Tn, n, 4, 2, 3))  # [[1, 0, -x], [0, 1, -y]]
+    np.negative(xyp, out=B[..., 2])
+    M = B * kzp[..., None]  # d (u, v) / d x_c (T, n, 4, 2, 3)
+    q = pb.q
+    Pp = np.swapaxes(P, -1, -2)  # (T, n, 4, 3)
+    if pb.rho_free:  # [-[P]x | R[:, 1] T_j]
+        A = np.empty((Tn, n, 4, 3, 4))
+        np.multiply(Pp[..., _SKC], _SKN, out=A[..., :3])
+        np.multiply(R[:, :, None, :, 1], _T[:, None], out=A[..., 3])
+    else:
+        A = Pp[..., _SKC] * _SKN
+    WA = M @ A  # the rotation (and aspect) columns
+    Jk = pb.jtmpl("K", (Tn, n, 4, 2, q))  # intrinsics: model 4 [[x, 0, 1, 0], [0, y, 0, 1]], 3 [[x, 1, 0], [y, 0, 1]]
+    if pb.model == 4:
+        Jk[..., _DI, _DI] = xyp
+    else:
+        Jk[..., 0] = xyp
+    parts = [WA[..., :3], M, Jk] + ([WA[..., 3:]] if pb.rho_free else []) + [np.swapaxes(r, -1, -2)[..., None]]
+    Ja = np.concatenate(parts, -1).reshape(Tn, n, 8, 7 + pb.g)
+    if not allone:
+        Ja = Ja * vw[..., None, None]
+    if not math.isfinite(float(r.sum())):
+        ok &= np.isfinite(Ja[..., -1]).all(2)
+    return Ja, ok, None
+
+
+def _evaluate_general(pb: _Problem, st: _State, vw: np.ndarray):
     """Weighted Jacobian and residuals ``Ja = [J | r] (T, n, m, 6 + g + 1)`` (columns: w, t of the view, the
     global unknowns, then the residual), per-view feasibility ``ok (T, n)`` (every point in front of the
     camera, finite residuals, kx, ky, rho > 0) and the updated edge positions ``s``.

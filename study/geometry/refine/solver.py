@@ -84,6 +84,47 @@ def _lm_step(Ga, lam, off):
     return dg, dp, pred, ok, (S, Y, Cv, lam is not None)
 
 
+try:  # numpy's stacked LAPACK solver without np.linalg.solve's wrapper (its checks cost more than a small solve)
+    from numpy.linalg import _umath_linalg as _ulinalg
+
+    _gsolve, _gsolve1 = _ulinalg.solve, _ulinalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy layout: the public function
+    _gsolve = _gsolve1 = None
+
+
+def _lm_step1(Ga: np.ndarray, lam: float | None, off: np.ndarray | None):
+    """:func:`_lm_step` for a single problem (``Ga`` (1, n, K + 1, K + 1), ``lam`` a float or None, ``off`` (1, n)
+    or None when every view is on): the same arithmetic, with LAPACK's solver called directly; ``pred`` and
+    ``ok`` are Python scalars. A singular block (a non-finite solution; the caller holds ``np.errstate(all=
+    "ignore")``) goes to :func:`_lm_step`, whose handling of singular blocks it shares."""
+    G = Ga[0]
+    D = G[:, :6, :6]
+    if off is not None:
+        D = np.where(off[0, :, None, None], _EYE6, D)
+    if _gsolve is None:
+        X = np.linalg.solve(D, G[:, :6, 6:])
+    else:
+        X = _gsolve(D, G[:, :6, 6:], signature="dd->d")
+    Y = G[:, 6:, :6] @ X
+    Cv = G[:, 6:, 6:]
+    Ys = Y.sum(0)
+    Cs = Cv.sum(0)
+    g = Cs.shape[-1] - 1
+    S = Cs[:g, :g] - Ys[:g, :g]
+    if lam is not None:
+        S = S * (1.0 + lam * _eye(g))
+    rhs = Ys[:g, g] - Cs[:g, g]
+    dg = np.linalg.solve(S, rhs) if _gsolve1 is None else _gsolve1(S, rhs, signature="dd->d")
+    pred = float(Y[:, g, g].sum() + (dg * rhs).sum())
+    if lam is not None:
+        pred += lam / (1.0 + lam) * float((S.diagonal() * dg * dg).sum())
+    if not (np.isfinite(pred) and np.isfinite(X).all()):  # a singular block: the general step's handling
+        dga, dpa, pa, oka, sch = _lm_step(Ga, None if lam is None else np.array([lam]), off)
+        return dga, dpa, float(pa[0]), bool(oka[0]), sch
+    dp = -(X[..., :g] @ dg[:, None])[..., 0] - X[..., g]
+    return dg[None], dp[None], pred, True, (S[None], Y[None], Cv[None], lam is not None)
+
+
 @dataclass
 class _Fit:
     st: _State
@@ -280,8 +321,15 @@ def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int
     acceptance, Nielsen's damping, the blind last step, variable projection on demand, statuses)."""
     lo0, hi0 = k0[0, 0] / max_change, k0[0, 0] * max_change
     lo1, hi1 = k0[0, 1] / max_change, k0[0, 1] * max_change
+    with np.errstate(all="ignore"):  # singular blocks are detected by their non-finite results
+        return _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1)
+
+
+def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1) -> _Fit:
     off = vw == 0
-    Ja, okv, snew = _evaluate(pb, st, vw)
+    offs = off if off.any() else None
+    vflags = (bool((vw == 1.0).all()), offs is None)
+    Ja, okv, snew = _evaluate(pb, st, vw, vflags)
     if pb.edges:
         for _ in range(2):
             st.s = snew
@@ -300,8 +348,7 @@ def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int
     while status == _RUNNING and it < max_iter:
         it += 1
         small = lam <= 1e-6
-        dg, dp, pred_a, sok_a, schur = _lm_step(Ga, None if small else np.array([lam]), off)
-        pred, sok = float(pred_a[0]), bool(sok_a[0])
+        dg, dp, pred, sok, schur = _lm_step1(Ga, None if small else lam, offs)
         if sok and small and pred <= ftol * cost + floor:  # the last step, applied blindly
             # the residuals stay those before the step (they change by <= ftol of the cost); the cost is
             # lowered by the predicted decrease
@@ -310,7 +357,7 @@ def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int
             status = _CONV
             break
         cand = _apply(pb, st, dg, dp, snew)
-        Ja2, okv2, snew2 = _evaluate(pb, cand, vw)
+        Ja2, okv2, snew2 = _evaluate(pb, cand, vw, vflags)
         Ga2 = _gram(Ja2)
         nfev += 1
         if vp:
@@ -337,8 +384,8 @@ def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int
                 cost = float(Ga[0, :, -1, -1].sum())
                 lam *= 0.1
         if lam > 1e12:  # no step lowers the cost: a minimum if the undamped step predicts no decrease
-            _, _, pu, su, _ = _lm_step(Ga, None, off)
-            status = _RANOFF if hit else (_CONV if su[0] and pu[0] <= ftol * cost + floor else _STALL)
+            _, _, pu, su, _ = _lm_step1(Ga, None, offs)
+            status = _RANOFF if hit else (_CONV if su and pu <= ftol * cost + floor else _STALL)
     if status == _RUNNING:
         status = _MAXIT
     if snew is not None:
