@@ -7,6 +7,11 @@ import numpy as np
 from study.geometry.refine.problem import _DIST_NAMES, _INTR_NAMES, _NQ
 from study.geometry.refine.solver import _eye, _schur
 
+try:  # LAPACK's symmetric eigensolver without np.linalg.eigh's wrapper (as np.linalg.eigh(UPLO="L") calls it)
+    from numpy.linalg._umath_linalg import eigh_lo as _eigh
+except ImportError:  # pragma: no cover - another numpy layout
+    _eigh = None
+
 #: Largest accepted condition number of the unit-diagonal information matrix of the global unknowns
 #: (poses eliminated). Exactly unobservable geometry gives ~1e16 or an indefinite matrix.
 INFO_COND_MAX = 1e10
@@ -39,6 +44,8 @@ def _covariance(S: np.ndarray, C: np.ndarray):
     must keep more than :data:`INFO_RETAINED_MIN` of the information ``C_ii`` the parameter has with the
     poses held fixed (else ``S_ii`` is the rounding error of ``C_ii - B D^-1 B^T``, which the scaling would
     hide). The inverse is taken from the eigen-decomposition of the scaled matrix."""
+    if S.shape[0] == 1:
+        return _covariance1(S, C)
     g = S.shape[-1]
     ig = np.arange(g)
     d = S[..., ig, ig]
@@ -65,6 +72,39 @@ def _covariance(S: np.ndarray, C: np.ndarray):
     ie = 1.0 / np.where(ev > 0, ev, 1.0)
     cov = ((V * ie[..., None, :]) @ np.swapaxes(V, -1, -2)) / ss
     return cov, ok, why, cond, ret
+
+
+def _covariance1(S: np.ndarray, C: np.ndarray):
+    """:func:`_covariance` of a single problem (``S``, ``C`` (1, g, g)): the same arithmetic on the 2-D matrices,
+    the tests in Python scalars, LAPACK's symmetric eigensolver called directly."""
+    S0 = S[0]
+    d = S0.diagonal()
+    dC = C[0].diagonal()
+    ret = d / np.where(dC > 0, dC, np.inf)
+    ok = bool(np.isfinite(S0).all()) and bool(ret.min() > INFO_RETAINED_MIN)
+    sd = np.sqrt(d) if ok else np.ones(len(d))
+    ss = sd[:, None] * sd[None, :]
+    if ok:
+        Sn = S0 / ss
+        Sn = 0.5 * (Sn + Sn.T)
+    else:
+        Sn = _eye(len(d))
+    ev, V = np.linalg.eigh(Sn) if _eigh is None else _eigh(Sn, signature="d->dd")
+    pos = bool(ev[0] > 0)
+    cond = float(ev[-1] / ev[0]) if pos else np.inf
+    why = ""
+    if not ok:
+        rmin = float(np.min(ret))
+        why = (f"a parameter keeps {rmin:.2g} of its information once the poses are free" if not rmin > INFO_RETAINED_MIN
+               else "the information matrix is not positive definite" if not pos
+               else f"scaled condition number {cond:.3g} >= {INFO_COND_MAX:g}")
+    elif not pos:
+        ok, why = False, "the information matrix is not positive definite"
+    elif not cond < INFO_COND_MAX:
+        ok, why = False, f"scaled condition number {cond:.3g} >= {INFO_COND_MAX:g}"
+    ie = 1.0 / np.where(ev > 0, ev, 1.0)
+    cov = ((V * ie) @ V.T) / ss
+    return cov[None], np.array([ok]), why, np.array([cond]), ret[None]
 
 
 def _param_names(model: int, dfree, line_keys=(), rho_free: bool = True) -> tuple[str, ...]:

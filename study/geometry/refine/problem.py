@@ -23,6 +23,7 @@ _DIST_NAMES = ("k1", "k2", "p1", "p2", "k3")
 _SKC = np.array([[0, 2, 1], [2, 0, 0], [1, 0, 0]])  # [c]x = c[_SKC] * _SKS
 _SKS = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 1.0, 0.0]])
 _EYE3 = np.eye(3)
+_ROT_A, _ROT_B = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a x b)_k = a[A_k] b[B_k] - a[B_k] b[A_k]
 _PM = np.array([[1.0, 1.0], [1.0, -1.0]])
 
 
@@ -41,6 +42,8 @@ def _cayley(w: np.ndarray) -> np.ndarray:
 _HM = np.array([[1, 1, 0, 0, -1, 0], [0, 0, 1, 1, 0, -1], [1, -1, 0, 0, 1, 0], [0, 0, 1, -1, 0, 1],
                 [-1, -1, 0, 0, -1, 0], [0, 0, -1, -1, 0, -1], [-1, 1, 0, 0, 1, 0], [0, 0, -1, 1, 0, 1]], float)
 _HW = np.array([[1.0, 1.0, 1.0, 1.0], [1.0, -1.0, -1.0, 1.0], [1.0, 1.0, -1.0, -1.0]])  # w_i = [1, m31, m32] . col
+_HDA, _HDB, _HDS = np.array([0, 2, 0, 2]), np.array([1, 3, 1, 3]), np.array([1.0, 1.0, -1.0, -1.0])
+_HNA, _HNB, _HNC, _HND = np.array([4, 0]), np.array([3, 5]), np.array([1, 2]), np.array([5, 4])
 _HQ = 0.25 * np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, 1.0], [-1.0, -1.0, 1.0], [1.0, -1.0, 1.0]])  # -> m'11, m'12, m'14
 
 
@@ -53,29 +56,28 @@ def _homographies(c: np.ndarray):
     t_i m'32 > 0`` (the corner's depth / m34: all in front of the camera) and ``m'11, m'12, m'14`` (row u;
     likewise row v) by the least squares of (4)-(11) (the derivation is in :mod:`study.geometry.calibration`). The
     quadrilateral's area is ``|(P1 - P3) x (P2 - P4)| / 2 = |det| / 4``."""
-    c8 = c.reshape(c.shape[:-2] + (8,))
-    a = c8 @ _HM
-    a11, a12, a21, a22, r1, r2 = (a[..., i] for i in range(6))
+    a = c.reshape(c.shape[:-2] + (8,)) @ _HM
+    a11, a12, a21, a22 = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     det = a11 * a22 - a12 * a21
     adet = np.abs(det)
     ext = np.sqrt(0.25 * adet)
     # the diagonals (a11 + a12) / 2 = P1 - P3 etc.: degenerate when their cross product vanishes relative to them
-    good = adet > 5e-10 * np.sqrt(((a11 + a12) ** 2 + (a21 + a22) ** 2) * ((a11 - a12) ** 2 + (a21 - a22) ** 2))
+    dg = a[..., _HDA] + _HDS * a[..., _HDB]  # a11 + a12, a21 + a22, a11 - a12, a21 - a22
+    dg *= dg
+    good = adet > 5e-10 * np.sqrt((dg[..., 0] + dg[..., 1]) * (dg[..., 2] + dg[..., 3]))
     m = np.empty(c.shape[:-2] + (3,))
     m[..., 0] = 1.0
+    num = a[..., _HNA] * a[..., _HNB] - a[..., _HNC] * a[..., _HND]  # r1 a22 - a12 r2, a11 r2 - a21 r1 (Cramer)
     if good.all():
-        m[..., 1] = (r1 * a22 - a12 * r2) / det
-        m[..., 2] = (a11 * r2 - a21 * r1) / det
+        m[..., 1:] = num / det[..., None]
     else:
-        sdet = np.where(good, det, 1.0)
-        m[..., 1] = np.where(good, (r1 * a22 - a12 * r2) / sdet, 0.0)
-        m[..., 2] = np.where(good, (a11 * r2 - a21 * r1) / sdet, 0.0)
+        m[..., 1:] = np.where(good[..., None], num / np.where(good, det, 1.0)[..., None], 0.0)
     w = m @ _HW  # (..., 4)
     good &= (w > 0).all(-1)
     H = np.empty(c.shape[:-2] + (3, 3))
-    H[..., 0, :] = (w * c[..., 0]) @ _HQ
-    H[..., 1, :] = (w * c[..., 1]) @ _HQ
-    H[..., 2, 0], H[..., 2, 1], H[..., 2, 2] = m[..., 1], m[..., 2], 1.0
+    H[..., :2, :] = (w[..., None, :] * c.swapaxes(-1, -2)) @ _HQ
+    H[..., 2, :2] = m[..., 1:]
+    H[..., 2, 2] = 1.0
     return H, good, ext
 
 
@@ -95,8 +97,7 @@ def _initial_poses(c: np.ndarray, k4: np.ndarray, dist: np.ndarray | None = None
                       p[..., 1] * k4[:, None, None, 1] + k4[:, None, None, 3]], -1)
     H, ok = _homographies(c)[:2] if Hok is None or undist else Hok
     G = H.copy()  # K^-1 H'
-    G[..., 0, :] = (H[..., 0, :] - k4[:, None, 2, None] * H[..., 2, :]) / k4[:, None, 0, None]
-    G[..., 1, :] = (H[..., 1, :] - k4[:, None, 3, None] * H[..., 2, :]) / k4[:, None, 1, None]
+    G[..., :2, :] = (H[..., :2, :] - k4[:, None, 2:, None] * H[..., 2:, :]) / k4[:, None, :2, None]
     nrm = np.sqrt((G[..., :2] ** 2).sum(-2))  # norms of the first two columns (..., 2)
     ok = ok & (nrm > 0).all(-1)
     allok = ok.all()
@@ -113,9 +114,7 @@ def _initial_poses(c: np.ndarray, k4: np.ndarray, dist: np.ndarray | None = None
     Rm = np.empty(H.shape)
     Rm[..., :2] = ab @ _PM  # r1 = a + b, r2 = a - b
     r1, r2 = Rm[..., 0], Rm[..., 1]
-    Rm[..., 0, 2] = r1[..., 1] * r2[..., 2] - r1[..., 2] * r2[..., 1]
-    Rm[..., 1, 2] = r1[..., 2] * r2[..., 0] - r1[..., 0] * r2[..., 2]
-    Rm[..., 2, 2] = r1[..., 0] * r2[..., 1] - r1[..., 1] * r2[..., 0]
+    Rm[..., 2] = r1[..., _ROT_A] * r2[..., _ROT_B] - r1[..., _ROT_B] * r2[..., _ROT_A]  # r3 = r1 x r2
     if not allok:
         Rm = np.where(ok[..., None, None], Rm, _EYE3)
     return Rm, G[..., 2] / nrm[..., :1], nrm[..., 1] / nrm[..., 0], ok
@@ -159,6 +158,8 @@ class _Problem:
             a = np.zeros(shape)
             if name == "B":
                 a[..., 0, 0] = a[..., 1, 1] = 1.0
+            elif name == "ok":
+                a = np.ones(shape, dtype=bool)
             elif self.model != 1:
                 a[..., 0, self.q - 2] = a[..., 1, self.q - 1] = 1.0
             self.tmpl[key] = a
@@ -220,25 +221,25 @@ def _evaluate_corners(pb: _Problem, st: _State, vw: np.ndarray, vflags: tuple[bo
     Xc = P + t[..., None]
     zc = Xc[..., 2, :]
     allone, nonzero = vflags if vflags is not None else ((vw == 1.0).all(), bool(vw.all()))
-    zmin = float(zc.min())
-    if zmin > 0 and nonzero:
-        ok = np.ones((Tn, n), dtype=bool)
+    if nonzero and np.minimum.reduce(zc, None) > 0:
+        ok = pb.jtmpl("ok", (Tn, n))
         iz = 1.0 / zc
     else:
         pos = zc > 0
         ok = pos.all(2) if nonzero else (pos | (vw[..., None] == 0)).all(2)
         iz = 1.0 / np.where(pos, zc, 1.0)
-    if not min(float(kin[:, :2].min()), float(st.rho.min())) > 0:
+    if not (kin[0, 0] > 0 and kin[0, 1] > 0 and st.rho[0] > 0 if Tn == 1
+            else min(float(kin[:, :2].min()), float(st.rho.min())) > 0):
         ok &= ((kin[:, :2] > 0).all(1) & (st.rho > 0))[:, None]
     xy = Xc[..., :2, :] * iz[..., None, :]  # (T, n, 2, 4)
     kz = kin[:, None, :2, None] * iz[..., None, :]  # kx / z, ky / z
     r = xy * kin[:, None, :2, None] + kin[:, None, 2:, None] - pb.ct  # residuals (T, n, 2, 4)
-    xyp, kzp = np.swapaxes(xy, -1, -2), np.swapaxes(kz, -1, -2)  # per corner (T, n, 4, 2)
+    xyp, kzp = xy.swapaxes(-1, -2), kz.swapaxes(-1, -2)  # per corner (T, n, 4, 2)
     B = pb.jtmpl("B", (Tn, n, 4, 2, 3))  # [[1, 0, -x], [0, 1, -y]]
     np.negative(xyp, out=B[..., 2])
     M = B * kzp[..., None]  # d (u, v) / d x_c (T, n, 4, 2, 3)
     q = pb.q
-    Pp = np.swapaxes(P, -1, -2)  # (T, n, 4, 3)
+    Pp = P.swapaxes(-1, -2)  # (T, n, 4, 3)
     if pb.rho_free:  # [-[P]x | R[:, 1] T_j]
         A = np.empty((Tn, n, 4, 3, 4))
         np.multiply(Pp[..., _SKC], _SKN, out=A[..., :3])
@@ -251,11 +252,11 @@ def _evaluate_corners(pb: _Problem, st: _State, vw: np.ndarray, vflags: tuple[bo
         Jk[..., _DI, _DI] = xyp
     else:
         Jk[..., 0] = xyp
-    parts = [WA[..., :3], M, Jk] + ([WA[..., 3:]] if pb.rho_free else []) + [np.swapaxes(r, -1, -2)[..., None]]
+    parts = [WA[..., :3], M, Jk] + ([WA[..., 3:]] if pb.rho_free else []) + [r.swapaxes(-1, -2)[..., None]]
     Ja = np.concatenate(parts, -1).reshape(Tn, n, 8, 7 + pb.g)
     if not allone:
         Ja = Ja * vw[..., None, None]
-    if not math.isfinite(float(r.sum())):
+    if not math.isfinite(float(np.add.reduce(r, None))):
         ok &= np.isfinite(Ja[..., -1]).all(2)
     return Ja, ok, None
 
@@ -432,7 +433,7 @@ def _evaluate_general(pb: _Problem, st: _State, vw: np.ndarray):
 
 def _gram(Ja: np.ndarray) -> np.ndarray:
     """Per-view ``[J | r]^T [J | r]`` (T, n, K + 1, K + 1): ``J^T J``, ``J^T r`` and ``r^T r`` in one product."""
-    return np.swapaxes(Ja, -1, -2) @ Ja
+    return Ja.swapaxes(-1, -2) @ Ja
 
 
 def _apply(pb: _Problem, st: _State, dg: np.ndarray, dp: np.ndarray, snew: np.ndarray | None) -> _State:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from study.geometry.refine.problem import _apply, _evaluate, _gram, _Problem, _select, _State
+from study.geometry.refine.problem import _apply, _cayley, _evaluate, _gram, _Problem, _select, _State
 
 #: Per-trial status codes of :func:`refine_batch` (and of the internal fits).
 STATUS = {0: "converged", 1: "iteration limit reached", 2: "ran off: kx or ky left [start / max_change, "
@@ -17,6 +17,7 @@ STATUS = {0: "converged", 1: "iteration limit reached", 2: "ran off: kx or ky le
           "(a poor start)"}
 _RUNNING, _CONV, _MAXIT, _RANOFF, _BADSTART, _SINGULAR, _FEW, _STALL = -1, 0, 1, 2, 3, 4, 5, 6
 _EYE6 = np.eye(6)
+_sum, _all = np.add.reduce, np.logical_and.reduce  # ndarray.sum / .all without their Python wrappers
 _EYES = {g: np.eye(g) for g in range(1, 12)}
 
 
@@ -107,18 +108,18 @@ def _lm_step1(Ga: np.ndarray, lam: float | None, off: np.ndarray | None):
         X = _gsolve(D, G[:, :6, 6:], signature="dd->d")
     Y = G[:, 6:, :6] @ X
     Cv = G[:, 6:, 6:]
-    Ys = Y.sum(0)
-    Cs = Cv.sum(0)
+    Ys = _sum(Y, 0)
+    Cs = _sum(Cv, 0)
     g = Cs.shape[-1] - 1
     S = Cs[:g, :g] - Ys[:g, :g]
     if lam is not None:
         S = S * (1.0 + lam * _eye(g))
     rhs = Ys[:g, g] - Cs[:g, g]
     dg = np.linalg.solve(S, rhs) if _gsolve1 is None else _gsolve1(S, rhs, signature="dd->d")
-    pred = float(Y[:, g, g].sum() + (dg * rhs).sum())
+    pred = float(_sum(Y[:, g, g]) + _sum(dg * rhs))
     if lam is not None:
-        pred += lam / (1.0 + lam) * float((S.diagonal() * dg * dg).sum())
-    if not (np.isfinite(pred) and np.isfinite(X).all()):  # a singular block: the general step's handling
+        pred += lam / (1.0 + lam) * float(_sum(S.diagonal() * dg * dg))
+    if not (np.isfinite(pred) and _all(np.isfinite(X), None)):  # a singular block: the general step's handling
         dga, dpa, pa, oka, sch = _lm_step(Ga, None if lam is None else np.array([lam]), off)
         return dga, dpa, float(pa[0]), bool(oka[0]), sch
     dp = -(X[..., :g] @ dg[:, None])[..., 0] - X[..., g]
@@ -176,6 +177,52 @@ def _polish(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.nda
         if np.all(pc - np.where(bv, pc2, pc) <= 1e-12 * (pc.sum(1, keepdims=True) + 1e-300)):
             break
     return st, Ja, Ga, okv, snew, nev
+
+
+_EYE6D = 1.0 + 1e-10 * _EYE6
+
+
+def _polish1(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.ndarray, okv: np.ndarray,
+             vflags: tuple[bool, bool], iters: int = 30):
+    """:func:`_polish` of a single problem without edge points (the same steps and acceptance; only the poses
+    change, LAPACK's solver called directly; the caller holds ``np.errstate(all="ignore")``). A non-finite step
+    goes to :func:`_polish`, which handles it."""
+    nev = 0
+    off = vw == 0
+    offany = not vflags[1]
+    okall = bool(okv.all())
+    for it in range(iters):
+        D = Ga[..., :6, :6] * _EYE6D
+        if offany:
+            D = np.where(off[..., None, None], _EYE6, D)
+        dp = -(np.linalg.solve(D, Ga[..., :6, -1:]) if _gsolve is None else _gsolve(D, Ga[..., :6, -1:],
+                                                                                    signature="dd->d"))[..., 0]
+        if not np.isfinite(dp).all():
+            st, Ja, Ga, okv, _, nv = _polish(pb, st, vw, Ja, Ga, okv, None, np.ones(1, dtype=bool), iters - it)
+            return st, Ja, Ga, okv, None, nev + nv
+        if not okall:
+            dp = np.where(okv[..., None], dp, 0.0)
+        cand = _State(st.kin, st.rho, st.dist, st.lines, _cayley(dp[..., :3]) @ st.R, st.t + dp[..., 3:], None)
+        Ja2, ok2, _ = _evaluate(pb, cand, vw, vflags)
+        Ga2 = _gram(Ja2)
+        nev += 1
+        pc, pc2 = Ga[..., -1, -1], Ga2[..., -1, -1]
+        bv = ok2 & (pc2 < pc)
+        if not bv.any():
+            break
+        if bv.all():
+            st, Ja, Ga, okv, okall = cand, Ja2, Ga2, ok2, bool(ok2.all())
+        else:
+            m2 = bv[..., None, None]
+            st = _State(st.kin, st.rho, st.dist, st.lines, np.where(m2, cand.R, st.R),
+                        np.where(bv[..., None], cand.t, st.t), None)
+            Ja = np.where(m2, Ja2, Ja)
+            Ga = np.where(m2, Ga2, Ga)
+            okv = np.where(bv, ok2, okv)
+            okall = bool(okv.all())
+        if np.all(pc - np.where(bv, pc2, pc) <= 1e-12 * (pc.sum(1, keepdims=True) + 1e-300)):
+            break
+    return st, Ja, Ga, okv, None, nev
 
 
 def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int = 100, ftol: float = 1e-6,
@@ -335,8 +382,8 @@ def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1) -> _Fit:
             st.s = snew
             Ja, okv, snew = _evaluate(pb, st, vw)
     Ga = _gram(Ja)
-    ok = bool(okv.all())
-    cost = float(Ga[0, :, -1, -1].sum()) if ok else np.inf
+    ok = bool(_all(okv, None))
+    cost = float(_sum(Ga[0, :, -1, -1])) if ok else np.inf
     cost0 = cost
     status = _RUNNING if ok else _BADSTART
     nfev = 1
@@ -361,10 +408,12 @@ def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1) -> _Fit:
         Ga2 = _gram(Ja2)
         nfev += 1
         if vp:
-            cand, Ja2, Ga2, okv2, snew2, nev = _polish(pb, cand, vw, Ja2, Ga2, okv2, snew2, np.ones(1, dtype=bool))
+            cand, Ja2, Ga2, okv2, snew2, nev = (
+                _polish(pb, cand, vw, Ja2, Ga2, okv2, snew2, np.ones(1, dtype=bool)) if pb.edges
+                else _polish1(pb, cand, vw, Ja2, Ga2, okv2, vflags))
             nfev += nev
-        ok2 = bool(okv2.all())
-        c2 = float(Ga2[0, :, -1, -1].sum()) if ok2 else np.inf
+        ok2 = bool(_all(okv2, None))
+        c2 = float(_sum(Ga2[0, :, -1, -1])) if ok2 else np.inf
         kx, ky = cand.kin[0, 0], cand.kin[0, 1]
         inb = lo0 < kx < hi0 and lo1 < ky < hi1
         if not inb and ok2 and c2 < cost:
@@ -379,9 +428,10 @@ def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1) -> _Fit:
             nu = min(nu * 2.0, 1e3)
             if not vp and ok2:  # first refused step: switch to variable projection, polish the poses now
                 vp = True
-                st, Ja, Ga, okv, snew, nev = _polish(pb, st, vw, Ja, Ga, okv, snew, np.ones(1, dtype=bool))
+                st, Ja, Ga, okv, snew, nev = (_polish(pb, st, vw, Ja, Ga, okv, snew, np.ones(1, dtype=bool)) if pb.edges
+                                              else _polish1(pb, st, vw, Ja, Ga, okv, vflags))
                 nfev += nev
-                cost = float(Ga[0, :, -1, -1].sum())
+                cost = float(_sum(Ga[0, :, -1, -1]))
                 lam *= 0.1
         if lam > 1e12:  # no step lowers the cost: a minimum if the undamped step predicts no decrease
             _, _, pu, su, _ = _lm_step1(Ga, None, offs)
