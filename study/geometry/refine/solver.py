@@ -277,20 +277,26 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
         if not act.any():
             break
         na = int(act.sum())
-        if Tn >= 16 and na <= Tn // 4 and not pb.edges:
+        if Tn > 1 and na == 1 and not pb.edges:
+            # one trial left: continue it with the scalar bookkeeping of _lm1 (the same steps), then merge back
+            ix = np.flatnonzero(act)
+            sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free,
+                           reference=pb.reference)
+            init = {"Ja": Ja[ix], "okv": okv[ix], "Ga": Ga[ix], "cost": cost[ix], "cost0": cost0[ix],
+                    "nfev": nfev[ix], "lam": lam[ix], "nu": nu[ix], "hit": hit[ix], "vp": vp[ix]}
+            sf = _lm1(sub, _State(st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix]), vw[ix],
+                      k0[ix], max_iter - it, ftol, max_change, init)
+            return _merge(st, Ja, Ga, cost, status, nfev, vw, cost0, ix, sf)
+        if Tn >= 8 and na <= Tn // 4 and not pb.edges:
             # few trials left: continue on the compacted subset (the others are done), then merge back
             ix = np.flatnonzero(act)
-            sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free)
+            sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free,
+                           reference=pb.reference)
             init = {"Ja": Ja[ix], "okv": okv[ix], "snew": None, "Ga": Ga[ix], "cost": cost[ix], "cost0": cost0[ix],
                     "status": status[ix], "nfev": nfev[ix], "lam": lam[ix], "nu": nu[ix], "hit": hit[ix], "vp": vp[ix]}
             sf = _lm(sub, _State(st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix]), vw[ix], k0[ix],
                      max_iter - it, ftol, max_change, init)
-            st = _State(st.kin.copy(), st.rho.copy(), st.dist.copy(), st.lines.copy(), st.R.copy(), st.t.copy())
-            st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix] = (
-                sf.st.kin, sf.st.rho, sf.st.dist, sf.st.lines, sf.st.R, sf.st.t)
-            Ja, Ga, cost, status, nfev = Ja.copy(), Ga.copy(), cost.copy(), status.copy(), nfev.copy()
-            Ja[ix], Ga[ix], cost[ix], status[ix], nfev[ix] = sf.Ja, sf.Ga, sf.cost, sf.status, sf.nfev
-            return _Fit(st, Ja, Ga, cost, status, nfev, vw, cost0, None)
+            return _merge(st, Ja, Ga, cost, status, nfev, vw, cost0, ix, sf)
         small = lam <= 1e-6
         dg, dp, pred, sok, schur = _lm_step(Ga, None if small[act].all() else lam, off)
         conv = act & sok & small & (pred <= ftol * cost + floor)
@@ -362,33 +368,52 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
     return _Fit(st, Ja, Ga, cost, status, nfev, vw, cost0, sch)
 
 
+def _merge(st: _State, Ja, Ga, cost, status, nfev, vw, cost0, ix: np.ndarray, sf: _Fit) -> _Fit:
+    """The fit of all trials from theirs and that of the subset ``ix`` continued on its own (``sf``)."""
+    st = _State(st.kin.copy(), st.rho.copy(), st.dist.copy(), st.lines.copy(), st.R.copy(), st.t.copy())
+    st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix] = (
+        sf.st.kin, sf.st.rho, sf.st.dist, sf.st.lines, sf.st.R, sf.st.t)
+    Ja, Ga, cost, status, nfev = Ja.copy(), Ga.copy(), cost.copy(), status.copy(), nfev.copy()
+    Ja[ix], Ga[ix], cost[ix], status[ix], nfev[ix] = sf.Ja, sf.Ga, sf.cost, sf.status, sf.nfev
+    return _Fit(st, Ja, Ga, cost, status, nfev, vw, cost0, None)
+
+
 def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int = 100, ftol: float = 1e-6,
-         max_change: float = 10.0) -> _Fit:
+         max_change: float = 10.0, _init: dict | None = None) -> _Fit:
     """:func:`_lm` for a single problem (T = 1), with the bookkeeping in Python scalars (the same algorithm:
-    acceptance, Nielsen's damping, the blind last step, variable projection on demand, statuses)."""
+    acceptance, Nielsen's damping, the blind last step, variable projection on demand, statuses).
+
+    ``_init``: the state of one trial of :func:`_lm`'s loop (the last one running), continued here with the
+    loop's own last step (its residuals updated to first order, as :func:`_lm` does)."""
     lo0, hi0 = k0[0, 0] / max_change, k0[0, 0] * max_change
     lo1, hi1 = k0[0, 1] / max_change, k0[0, 1] * max_change
     with np.errstate(all="ignore"):  # singular blocks are detected by their non-finite results
-        return _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1)
+        return _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1, _init)
 
 
-def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1) -> _Fit:
+def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1, init=None) -> _Fit:
     off = vw == 0
     offs = off if off.any() else None
     vflags = (bool((vw == 1.0).all()), offs is None)
-    Ja, okv, snew = _evaluate(pb, st, vw, vflags)
-    if pb.edges:
-        for _ in range(2):
-            st.s = snew
-            Ja, okv, snew = _evaluate(pb, st, vw)
-    Ga = _gram(Ja)
-    ok = bool(_all(okv, None))
-    cost = float(_sum(Ga[0, :, -1, -1])) if ok else np.inf
-    cost0 = cost
-    status = _RUNNING if ok else _BADSTART
-    nfev = 1
-    lam, nu = 1e-8, 2.0
-    hit = vp = False
+    if init is None:
+        Ja, okv, snew = _evaluate(pb, st, vw, vflags)
+        if pb.edges:
+            for _ in range(2):
+                st.s = snew
+                Ja, okv, snew = _evaluate(pb, st, vw)
+        Ga = _gram(Ja)
+        ok = bool(_all(okv, None))
+        cost = float(_sum(Ga[0, :, -1, -1])) if ok else np.inf
+        cost0 = cost
+        status = _RUNNING if ok else _BADSTART
+        nfev = 1
+        lam, nu = 1e-8, 2.0
+        hit = vp = False
+    else:
+        Ja, okv, Ga, snew = init["Ja"], init["okv"], init["Ga"], None
+        cost, cost0, nfev = float(init["cost"][0]), init["cost0"][0], int(init["nfev"][0])
+        lam, nu, hit, vp = float(init["lam"][0]), float(init["nu"][0]), bool(init["hit"][0]), bool(init["vp"][0])
+        status = _RUNNING
     floor = 1e-24 * Ja.shape[1] * Ja.shape[2]
     schur = None
     it = 0
@@ -400,7 +425,13 @@ def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1) -> _Fit:
             # the residuals stay those before the step (they change by <= ftol of the cost); the cost is
             # lowered by the predicted decrease
             st = _apply(pb, st, dg, dp, snew)
-            cost = max(cost - pred, 0.0)
+            if init is None:
+                cost = max(cost - pred, 0.0)
+            else:  # as _lm: the residuals to first order, r + J d
+                d = np.concatenate([dp, np.broadcast_to(dg[:, None, :], dp.shape[:2] + dg.shape[-1:])], -1)
+                Ja = Ja.copy()
+                Ja[..., -1] += (Ja[..., :-1] @ d[..., None])[..., 0]
+                cost = float(np.einsum("tnm,tnm->t", Ja[..., -1], Ja[..., -1])[0])
             status = _CONV
             break
         cand = _apply(pb, st, dg, dp, snew)
