@@ -35,6 +35,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from study.errors import DegenerateGeometryError
 from study.geometry.calibration import calibrate
 from study.geometry.camera import rectangle_corners
 from study.geometry.refine import cramer_rao_bound, refine, refine_batch
@@ -131,6 +132,23 @@ def refinement_rows(trials: int, rounds: int) -> list[dict]:
 SCALING_VIEWS = (6, 12, 24, 40)
 
 
+def _usable_draws(seq, rng, n: int, trials: int, w: float, h: float) -> np.ndarray:
+    """``trials`` fresh draws of ``n`` views (poses and 0.2 px noise) whose closed form is valid with its principal
+    point inside the image: OpenCV refuses a guess outside it (about 1 draw in 100 at 6 views), so such a draw is
+    replaced by the next one, for every method alike."""
+    out = []
+    while len(out) < trials:
+        R, t = seq.sample(n, rng)
+        c = seq.project(R, t) + rng.normal(0.0, 0.2, (n, 4, 2))
+        try:
+            k = calibrate(c, 4)
+        except DegenerateGeometryError:
+            continue
+        if 0 <= k.u0 < w and 0 <= k.v0 < h:
+            out.append(c)
+    return np.array(out)
+
+
 def scaling_rows(trials: int, rounds: int, views=SCALING_VIEWS) -> list[dict]:
     """Where the time goes: ``refine``, ``refine_batch`` and OpenCV on ``trials`` fresh draws (new poses and
     noise per draw, 0.2 px) of each number of views, interleaved in ``rounds`` rounds (median rate per round
@@ -140,12 +158,10 @@ def scaling_rows(trials: int, rounds: int, views=SCALING_VIEWS) -> list[dict]:
     rng = np.random.default_rng([seq.seed, 4040])
     crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-6)
     rows, times = [], {}
+    w, h = (float(x) for x in seq.image_size)
     for n in views:
-        poses = [seq.sample(n, rng) for _ in range(trials)]
-        cs = np.array([seq.project(R, t) for R, t in poses]) + rng.normal(0.0, 0.2, (trials, n, 4, 2))
+        cs = _usable_draws(seq, rng, n, trials, w, h)
         cf = calibrate(cs, 4)
-        if not cf.valid.all():
-            raise SystemExit(f"bench_calibration: a closed form failed on the {n}-view scaling draws")
         singles = [calibrate(c, 4) for c in cs]
 
         def per_call(cs=cs, singles=singles) -> np.ndarray:

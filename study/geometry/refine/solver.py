@@ -182,6 +182,25 @@ def _polish(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.nda
 _EYE6D = 1.0 + 1e-10 * _EYE6
 
 
+def _polish_some(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.ndarray, okv: np.ndarray,
+                 snew, which: np.ndarray):
+    """:func:`_polish` of the trials ``which`` on those trials only (the others are not evaluated; the same
+    steps: the polish of a trial depends only on the trials polished with it, all of ``which``)."""
+    if pb.edges or which.all():
+        return _polish(pb, st, vw, Ja, Ga, okv, snew, which)
+    ix = np.flatnonzero(which)
+    sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free,
+                   reference=pb.reference)
+    s2, Ja2, Ga2, ok2, _, nev = _polish(sub, _State(st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix],
+                                                    st.t[ix]), vw[ix], Ja[ix], Ga[ix], okv[ix], None,
+                                        np.ones(len(ix), dtype=bool))
+    R, t = st.R.copy(), st.t.copy()
+    R[ix], t[ix] = s2.R, s2.t
+    Ja, Ga, okv = Ja.copy(), Ga.copy(), okv.copy()
+    Ja[ix], Ga[ix], okv[ix] = Ja2, Ga2, ok2
+    return _State(st.kin, st.rho, st.dist, st.lines, R, t, st.s), Ja, Ga, okv, snew, nev
+
+
 def _polish1(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.ndarray, okv: np.ndarray,
              vflags: tuple[bool, bool], iters: int = 30):
     """:func:`_polish` of a single problem without edge points (the same steps and acceptance; only the poses
@@ -323,7 +342,7 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
         nfev += act
         cost_prev = cost
         if (vp & act).any():
-            cand, Ja2, Ga2, okv2, snew2, nev = _polish(pb, cand, vw, Ja2, Ga2, okv2, snew2, vp & act)
+            cand, Ja2, Ga2, okv2, snew2, nev = _polish_some(pb, cand, vw, Ja2, Ga2, okv2, snew2, vp & act)
             nfev += nev * (vp & act)
         ok2 = okv2.all(1)
         c2 = np.where(ok2, Ga2[..., -1, -1].sum(1), np.inf)
@@ -351,7 +370,7 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
         sw = act & ~better & ~vp & ok2
         if sw.any():
             vp |= sw
-            st, Ja, Ga, okv, snew, nev = _polish(pb, st, vw, Ja, Ga, okv, snew, sw)
+            st, Ja, Ga, okv, snew, nev = _polish_some(pb, st, vw, Ja, Ga, okv, snew, sw)
             nfev += nev * sw
             cost = np.where(sw, Ga[..., -1, -1].sum(1), cost)
             lam = np.where(sw, lam * 0.1, lam)
