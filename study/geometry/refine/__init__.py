@@ -38,7 +38,13 @@ Levenberg-Marquardt (Marquardt's diagonal scaling) on all unknowns jointly, with
 and the block structure: each view's 6 pose parameters touch only its own residuals, so the normal
 equations ``[[D, B], [B^T, C]]`` (``D`` block-diagonal 6 x 6) are reduced by the Schur complement
 ``S = C - sum_i B_i^T D_i^-1 B_i`` to the few global unknowns; the pose steps follow by back-substitution.
-Every operation is vectorized over views and over independent trials (:func:`refine_batch`).
+Every operation is vectorized over views and over independent trials (:func:`refine_batch`). A single problem
+(:func:`refine`) runs the same steps with its bookkeeping in Python scalars and LAPACK's solvers called directly
+(its cost is almost all the fixed cost of numpy calls on small arrays, so each call saved counts), and with
+corners only the Jacobian is assembled from whole blocks, ``M [-[R X]x | R[:, 1] T_j]`` with ``M = d (u, v) / d x_c``,
+in one concatenation; the column-by-column evaluation serves edge points and distortion. A batch continues its
+last running trial with the single-problem loop and compacts few running trials, so that a hard draw does not
+drag the whole batch through its extra steps. The tests hold every fast path to the general one (1e-9 relative).
 
 Screening and error bars (:func:`refine`)
 -----------------------------------------

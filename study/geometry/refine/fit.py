@@ -150,7 +150,8 @@ def refine_batch(corners: np.ndarray, initial: np.ndarray | CalibrationResult, m
     -----
     Every trial runs the Levenberg-Marquardt of :func:`refine`, vectorized over the trials (each with its own
     damping, convergence, variable projection and status); once fewer than a quarter are running the loop
-    continues on those only. Views that are no convex quadrilateral are left out of their trial (``view_ok``).
+    continues on those only, and the last one running continues alone with the bookkeeping of :func:`refine`
+    (the same steps: the results are those of :func:`refine` on each trial). Views that are no convex quadrilateral are left out of their trial (``view_ok``).
     No duplicate, extent or outlier screening: use :func:`refine` for that. Failures never raise (only
     malformed input does: :class:`InputError`).
 

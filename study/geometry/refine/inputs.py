@@ -46,8 +46,8 @@ def _as_k4(initial: object, name: str = "initial") -> np.ndarray:
     if isinstance(initial, CalibrationResult):
         if initial.valid is not None:
             raise InputError(f"{name}: a batched calibration result holds many cameras (refine_batch takes it)")
-        k = initial.array
-        if not (np.all(np.isfinite(k)) and np.all(k[:2] > 0)):
+        k = np.array([initial.kx, initial.ky, initial.u0, initial.v0], dtype=float)
+        if not (np.isfinite(k).all() and k[0] > 0 and k[1] > 0):
             raise InputError(f"{name}: the closed form holds no valid camera (kx, ky must be positive)")
         return k
     k = as_k(initial, name)

@@ -260,7 +260,9 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
     from a poor start crosses a corner behind the camera; such a start once came back "converged" at
     73 px RMS).
 
-    Single problems (T = 1) go to :func:`_lm1` (the same algorithm with scalar bookkeeping).
+    Single problems (T = 1) go to :func:`_lm1` (the same algorithm with scalar bookkeeping). Once fewer than a
+    quarter of 8 or more trials are running, the loop continues on those only; the last running trial continues
+    in :func:`_lm1` (its state handed over; the same steps).
 
     Variable projection on demand: the joint step crawls along the curved valley between the
     magnifications and the views' distances when the start is poor. After the first refused step, a trial
