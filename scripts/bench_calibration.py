@@ -16,7 +16,8 @@ OpenCV's default, so that the machine's load cancels. Accuracy of the same estim
 divided by the Cramer-Rao bound of the same views (aspect unknown, or known for OpenCV and ``aspect=b/a``).
 
 View-count rows (``views_*``, ``--scaling-trials`` fresh draws of 6, 12, 24 and 40 views: new poses and noise
-per draw; CPU time, interleaved in ``--scaling-rounds`` rounds): ``refine`` (closed form excluded, as above),
+per draw, a draw whose closed form puts the principal point outside the image replaced, as OpenCV refuses such
+a guess; CPU time, interleaved in ``--scaling-rounds`` rounds): ``refine`` (closed form excluded, as above),
 ``refine_with_closed_form`` (the closed form of every draw included), ``refine_batch`` and the two OpenCV settings,
 with their RMS errors; ``time_model_*`` rows give per method the least-squares ``fixed_ms + per_view_ms * views``
 over the view counts: the fixed overhead of a call and the cost of one more view.
