@@ -16,7 +16,8 @@ OpenCV's default, so that the machine's load cancels. Accuracy of the same estim
 divided by the Cramer-Rao bound of the same views (aspect unknown, or known for OpenCV and ``aspect=b/a``).
 
 View-count rows (``views_*``, ``--scaling-trials`` fresh draws of 6, 12, 24 and 40 views: new poses and noise
-per draw; CPU time, interleaved in ``--scaling-rounds`` rounds): ``refine`` (closed form excluded, as above),
+per draw, a draw whose closed form puts the principal point outside the image replaced, as OpenCV refuses such
+a guess; CPU time, interleaved in ``--scaling-rounds`` rounds): ``refine`` (closed form excluded, as above),
 ``refine_with_closed_form`` (the closed form of every draw included), ``refine_batch`` and the two OpenCV settings,
 with their RMS errors; ``time_model_*`` rows give per method the least-squares ``fixed_ms + per_view_ms * views``
 over the view counts: the fixed overhead of a call and the cost of one more view.
@@ -35,6 +36,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
+from study.errors import DegenerateGeometryError
 from study.geometry.calibration import calibrate
 from study.geometry.camera import rectangle_corners
 from study.geometry.refine import cramer_rao_bound, refine, refine_batch
@@ -131,6 +133,23 @@ def refinement_rows(trials: int, rounds: int) -> list[dict]:
 SCALING_VIEWS = (6, 12, 24, 40)
 
 
+def _usable_draws(seq, rng, n: int, trials: int, w: float, h: float) -> np.ndarray:
+    """``trials`` fresh draws of ``n`` views (poses and 0.2 px noise) whose closed form is valid with its principal
+    point inside the image: OpenCV refuses a guess outside it (about 1 draw in 100 at 6 views), so such a draw is
+    replaced by the next one, for every method alike."""
+    out = []
+    while len(out) < trials:
+        R, t = seq.sample(n, rng)
+        c = seq.project(R, t) + rng.normal(0.0, 0.2, (n, 4, 2))
+        try:
+            k = calibrate(c, 4)
+        except DegenerateGeometryError:
+            continue
+        if 0 <= k.u0 < w and 0 <= k.v0 < h:
+            out.append(c)
+    return np.array(out)
+
+
 def scaling_rows(trials: int, rounds: int, views=SCALING_VIEWS) -> list[dict]:
     """Where the time goes: ``refine``, ``refine_batch`` and OpenCV on ``trials`` fresh draws (new poses and
     noise per draw, 0.2 px) of each number of views, interleaved in ``rounds`` rounds (median rate per round
@@ -140,12 +159,10 @@ def scaling_rows(trials: int, rounds: int, views=SCALING_VIEWS) -> list[dict]:
     rng = np.random.default_rng([seq.seed, 4040])
     crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 30, 1e-6)
     rows, times = [], {}
+    w, h = (float(x) for x in seq.image_size)
     for n in views:
-        poses = [seq.sample(n, rng) for _ in range(trials)]
-        cs = np.array([seq.project(R, t) for R, t in poses]) + rng.normal(0.0, 0.2, (trials, n, 4, 2))
+        cs = _usable_draws(seq, rng, n, trials, w, h)
         cf = calibrate(cs, 4)
-        if not cf.valid.all():
-            raise SystemExit(f"bench_calibration: a closed form failed on the {n}-view scaling draws")
         singles = [calibrate(c, 4) for c in cs]
 
         def per_call(cs=cs, singles=singles) -> np.ndarray:

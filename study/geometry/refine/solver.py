@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from study.geometry.refine.problem import _apply, _evaluate, _gram, _Problem, _select, _State
+from study.geometry.refine.problem import _apply, _cayley, _evaluate, _gram, _Problem, _select, _State
 
 #: Per-trial status codes of :func:`refine_batch` (and of the internal fits).
 STATUS = {0: "converged", 1: "iteration limit reached", 2: "ran off: kx or ky left [start / max_change, "
@@ -17,6 +17,7 @@ STATUS = {0: "converged", 1: "iteration limit reached", 2: "ran off: kx or ky le
           "(a poor start)"}
 _RUNNING, _CONV, _MAXIT, _RANOFF, _BADSTART, _SINGULAR, _FEW, _STALL = -1, 0, 1, 2, 3, 4, 5, 6
 _EYE6 = np.eye(6)
+_sum, _all = np.add.reduce, np.logical_and.reduce  # ndarray.sum / .all without their Python wrappers
 _EYES = {g: np.eye(g) for g in range(1, 12)}
 
 
@@ -84,6 +85,47 @@ def _lm_step(Ga, lam, off):
     return dg, dp, pred, ok, (S, Y, Cv, lam is not None)
 
 
+try:  # numpy's stacked LAPACK solver without np.linalg.solve's wrapper (its checks cost more than a small solve)
+    from numpy.linalg import _umath_linalg as _ulinalg
+
+    _gsolve, _gsolve1 = _ulinalg.solve, _ulinalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy layout: the public function
+    _gsolve = _gsolve1 = None
+
+
+def _lm_step1(Ga: np.ndarray, lam: float | None, off: np.ndarray | None):
+    """:func:`_lm_step` for a single problem (``Ga`` (1, n, K + 1, K + 1), ``lam`` a float or None, ``off`` (1, n)
+    or None when every view is on): the same arithmetic, with LAPACK's solver called directly; ``pred`` and
+    ``ok`` are Python scalars. A singular block (a non-finite solution; the caller holds ``np.errstate(all=
+    "ignore")``) goes to :func:`_lm_step`, whose handling of singular blocks it shares."""
+    G = Ga[0]
+    D = G[:, :6, :6]
+    if off is not None:
+        D = np.where(off[0, :, None, None], _EYE6, D)
+    if _gsolve is None:
+        X = np.linalg.solve(D, G[:, :6, 6:])
+    else:
+        X = _gsolve(D, G[:, :6, 6:], signature="dd->d")
+    Y = G[:, 6:, :6] @ X
+    Cv = G[:, 6:, 6:]
+    Ys = _sum(Y, 0)
+    Cs = _sum(Cv, 0)
+    g = Cs.shape[-1] - 1
+    S = Cs[:g, :g] - Ys[:g, :g]
+    if lam is not None:
+        S = S * (1.0 + lam * _eye(g))
+    rhs = Ys[:g, g] - Cs[:g, g]
+    dg = np.linalg.solve(S, rhs) if _gsolve1 is None else _gsolve1(S, rhs, signature="dd->d")
+    pred = float(_sum(Y[:, g, g]) + _sum(dg * rhs))
+    if lam is not None:
+        pred += lam / (1.0 + lam) * float(_sum(S.diagonal() * dg * dg))
+    if not (np.isfinite(pred) and _all(np.isfinite(X), None)):  # a singular block: the general step's handling
+        dga, dpa, pa, oka, sch = _lm_step(Ga, None if lam is None else np.array([lam]), off)
+        return dga, dpa, float(pa[0]), bool(oka[0]), sch
+    dp = -(X[..., :g] @ dg[:, None])[..., 0] - X[..., g]
+    return dg[None], dp[None], pred, True, (S[None], Y[None], Cv[None], lam is not None)
+
+
 @dataclass
 class _Fit:
     st: _State
@@ -137,6 +179,71 @@ def _polish(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.nda
     return st, Ja, Ga, okv, snew, nev
 
 
+_EYE6D = 1.0 + 1e-10 * _EYE6
+
+
+def _polish_some(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.ndarray, okv: np.ndarray,
+                 snew, which: np.ndarray):
+    """:func:`_polish` of the trials ``which`` on those trials only (the others are not evaluated; the same
+    steps: the polish of a trial depends only on the trials polished with it, all of ``which``)."""
+    if pb.edges or which.all():
+        return _polish(pb, st, vw, Ja, Ga, okv, snew, which)
+    ix = np.flatnonzero(which)
+    sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free,
+                   reference=pb.reference)
+    s2, Ja2, Ga2, ok2, _, nev = _polish(sub, _State(st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix],
+                                                    st.t[ix]), vw[ix], Ja[ix], Ga[ix], okv[ix], None,
+                                        np.ones(len(ix), dtype=bool))
+    R, t = st.R.copy(), st.t.copy()
+    R[ix], t[ix] = s2.R, s2.t
+    Ja, Ga, okv = Ja.copy(), Ga.copy(), okv.copy()
+    Ja[ix], Ga[ix], okv[ix] = Ja2, Ga2, ok2
+    return _State(st.kin, st.rho, st.dist, st.lines, R, t, st.s), Ja, Ga, okv, snew, nev
+
+
+def _polish1(pb: _Problem, st: _State, vw: np.ndarray, Ja: np.ndarray, Ga: np.ndarray, okv: np.ndarray,
+             vflags: tuple[bool, bool], iters: int = 30):
+    """:func:`_polish` of a single problem without edge points (the same steps and acceptance; only the poses
+    change, LAPACK's solver called directly; the caller holds ``np.errstate(all="ignore")``). A non-finite step
+    goes to :func:`_polish`, which handles it."""
+    nev = 0
+    off = vw == 0
+    offany = not vflags[1]
+    okall = bool(okv.all())
+    for it in range(iters):
+        D = Ga[..., :6, :6] * _EYE6D
+        if offany:
+            D = np.where(off[..., None, None], _EYE6, D)
+        dp = -(np.linalg.solve(D, Ga[..., :6, -1:]) if _gsolve is None else _gsolve(D, Ga[..., :6, -1:],
+                                                                                    signature="dd->d"))[..., 0]
+        if not np.isfinite(dp).all():
+            st, Ja, Ga, okv, _, nv = _polish(pb, st, vw, Ja, Ga, okv, None, np.ones(1, dtype=bool), iters - it)
+            return st, Ja, Ga, okv, None, nev + nv
+        if not okall:
+            dp = np.where(okv[..., None], dp, 0.0)
+        cand = _State(st.kin, st.rho, st.dist, st.lines, _cayley(dp[..., :3]) @ st.R, st.t + dp[..., 3:], None)
+        Ja2, ok2, _ = _evaluate(pb, cand, vw, vflags)
+        Ga2 = _gram(Ja2)
+        nev += 1
+        pc, pc2 = Ga[..., -1, -1], Ga2[..., -1, -1]
+        bv = ok2 & (pc2 < pc)
+        if not bv.any():
+            break
+        if bv.all():
+            st, Ja, Ga, okv, okall = cand, Ja2, Ga2, ok2, bool(ok2.all())
+        else:
+            m2 = bv[..., None, None]
+            st = _State(st.kin, st.rho, st.dist, st.lines, np.where(m2, cand.R, st.R),
+                        np.where(bv[..., None], cand.t, st.t), None)
+            Ja = np.where(m2, Ja2, Ja)
+            Ga = np.where(m2, Ga2, Ga)
+            okv = np.where(bv, ok2, okv)
+            okall = bool(okv.all())
+        if np.all(pc - np.where(bv, pc2, pc) <= 1e-12 * (pc.sum(1, keepdims=True) + 1e-300)):
+            break
+    return st, Ja, Ga, okv, None, nev
+
+
 def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int = 100, ftol: float = 1e-6,
         max_change: float = 10.0, _init: dict | None = None) -> _Fit:
     """Levenberg-Marquardt over all trials at once (each with its own damping and status).
@@ -153,7 +260,9 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
     from a poor start crosses a corner behind the camera; such a start once came back "converged" at
     73 px RMS).
 
-    Single problems (T = 1) go to :func:`_lm1` (the same algorithm with scalar bookkeeping).
+    Single problems (T = 1) go to :func:`_lm1` (the same algorithm with scalar bookkeeping). Once fewer than a
+    quarter of 8 or more trials are running, the loop continues on those only; the last running trial continues
+    in :func:`_lm1` (its state handed over; the same steps).
 
     Variable projection on demand: the joint step crawls along the curved valley between the
     magnifications and the views' distances when the start is poor. After the first refused step, a trial
@@ -189,20 +298,26 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
         if not act.any():
             break
         na = int(act.sum())
-        if Tn >= 16 and na <= Tn // 4 and not pb.edges:
+        if Tn > 1 and na == 1 and not pb.edges:
+            # one trial left: continue it with the scalar bookkeeping of _lm1 (the same steps), then merge back
+            ix = np.flatnonzero(act)
+            sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free,
+                           reference=pb.reference)
+            init = {"Ja": Ja[ix], "okv": okv[ix], "Ga": Ga[ix], "cost": cost[ix], "cost0": cost0[ix],
+                    "nfev": nfev[ix], "lam": lam[ix], "nu": nu[ix], "hit": hit[ix], "vp": vp[ix]}
+            sf = _lm1(sub, _State(st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix]), vw[ix],
+                      k0[ix], max_iter - it, ftol, max_change, init)
+            return _merge(st, Ja, Ga, cost, status, nfev, vw, cost0, ix, sf)
+        if Tn >= 8 and na <= Tn // 4 and not pb.edges:
             # few trials left: continue on the compacted subset (the others are done), then merge back
             ix = np.flatnonzero(act)
-            sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free)
+            sub = _Problem(c=pb.c[ix], model=pb.model, dfree=pb.dfree, dist_on=pb.dist_on, rho_free=pb.rho_free,
+                           reference=pb.reference)
             init = {"Ja": Ja[ix], "okv": okv[ix], "snew": None, "Ga": Ga[ix], "cost": cost[ix], "cost0": cost0[ix],
                     "status": status[ix], "nfev": nfev[ix], "lam": lam[ix], "nu": nu[ix], "hit": hit[ix], "vp": vp[ix]}
             sf = _lm(sub, _State(st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix]), vw[ix], k0[ix],
                      max_iter - it, ftol, max_change, init)
-            st = _State(st.kin.copy(), st.rho.copy(), st.dist.copy(), st.lines.copy(), st.R.copy(), st.t.copy())
-            st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix] = (
-                sf.st.kin, sf.st.rho, sf.st.dist, sf.st.lines, sf.st.R, sf.st.t)
-            Ja, Ga, cost, status, nfev = Ja.copy(), Ga.copy(), cost.copy(), status.copy(), nfev.copy()
-            Ja[ix], Ga[ix], cost[ix], status[ix], nfev[ix] = sf.Ja, sf.Ga, sf.cost, sf.status, sf.nfev
-            return _Fit(st, Ja, Ga, cost, status, nfev, vw, cost0, None)
+            return _merge(st, Ja, Ga, cost, status, nfev, vw, cost0, ix, sf)
         small = lam <= 1e-6
         dg, dp, pred, sok, schur = _lm_step(Ga, None if small[act].all() else lam, off)
         conv = act & sok & small & (pred <= ftol * cost + floor)
@@ -229,7 +344,7 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
         nfev += act
         cost_prev = cost
         if (vp & act).any():
-            cand, Ja2, Ga2, okv2, snew2, nev = _polish(pb, cand, vw, Ja2, Ga2, okv2, snew2, vp & act)
+            cand, Ja2, Ga2, okv2, snew2, nev = _polish_some(pb, cand, vw, Ja2, Ga2, okv2, snew2, vp & act)
             nfev += nev * (vp & act)
         ok2 = okv2.all(1)
         c2 = np.where(ok2, Ga2[..., -1, -1].sum(1), np.inf)
@@ -257,7 +372,7 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
         sw = act & ~better & ~vp & ok2
         if sw.any():
             vp |= sw
-            st, Ja, Ga, okv, snew, nev = _polish(pb, st, vw, Ja, Ga, okv, snew, sw)
+            st, Ja, Ga, okv, snew, nev = _polish_some(pb, st, vw, Ja, Ga, okv, snew, sw)
             nfev += nev * sw
             cost = np.where(sw, Ga[..., -1, -1].sum(1), cost)
             lam = np.where(sw, lam * 0.1, lam)
@@ -274,50 +389,83 @@ def _lm(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int 
     return _Fit(st, Ja, Ga, cost, status, nfev, vw, cost0, sch)
 
 
+def _merge(st: _State, Ja, Ga, cost, status, nfev, vw, cost0, ix: np.ndarray, sf: _Fit) -> _Fit:
+    """The fit of all trials from theirs and that of the subset ``ix`` continued on its own (``sf``)."""
+    st = _State(st.kin.copy(), st.rho.copy(), st.dist.copy(), st.lines.copy(), st.R.copy(), st.t.copy())
+    st.kin[ix], st.rho[ix], st.dist[ix], st.lines[ix], st.R[ix], st.t[ix] = (
+        sf.st.kin, sf.st.rho, sf.st.dist, sf.st.lines, sf.st.R, sf.st.t)
+    Ja, Ga, cost, status, nfev = Ja.copy(), Ga.copy(), cost.copy(), status.copy(), nfev.copy()
+    Ja[ix], Ga[ix], cost[ix], status[ix], nfev[ix] = sf.Ja, sf.Ga, sf.cost, sf.status, sf.nfev
+    return _Fit(st, Ja, Ga, cost, status, nfev, vw, cost0, None)
+
+
 def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int = 100, ftol: float = 1e-6,
-         max_change: float = 10.0) -> _Fit:
+         max_change: float = 10.0, _init: dict | None = None) -> _Fit:
     """:func:`_lm` for a single problem (T = 1), with the bookkeeping in Python scalars (the same algorithm:
-    acceptance, Nielsen's damping, the blind last step, variable projection on demand, statuses)."""
+    acceptance, Nielsen's damping, the blind last step, variable projection on demand, statuses).
+
+    ``_init``: the state of one trial of :func:`_lm`'s loop (the last one running), continued here with the
+    loop's own last step (its residuals updated to first order, as :func:`_lm` does)."""
     lo0, hi0 = k0[0, 0] / max_change, k0[0, 0] * max_change
     lo1, hi1 = k0[0, 1] / max_change, k0[0, 1] * max_change
+    with np.errstate(all="ignore"):  # singular blocks are detected by their non-finite results
+        return _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1, _init)
+
+
+def _lm1_loop(pb, st, vw, max_iter, ftol, lo0, hi0, lo1, hi1, init=None) -> _Fit:
     off = vw == 0
-    Ja, okv, snew = _evaluate(pb, st, vw)
-    if pb.edges:
-        for _ in range(2):
-            st.s = snew
-            Ja, okv, snew = _evaluate(pb, st, vw)
-    Ga = _gram(Ja)
-    ok = bool(okv.all())
-    cost = float(Ga[0, :, -1, -1].sum()) if ok else np.inf
-    cost0 = cost
-    status = _RUNNING if ok else _BADSTART
-    nfev = 1
-    lam, nu = 1e-8, 2.0
-    hit = vp = False
+    offs = off if off.any() else None
+    vflags = (bool((vw == 1.0).all()), offs is None)
+    if init is None:
+        Ja, okv, snew = _evaluate(pb, st, vw, vflags)
+        if pb.edges:
+            for _ in range(2):
+                st.s = snew
+                Ja, okv, snew = _evaluate(pb, st, vw)
+        Ga = _gram(Ja)
+        ok = bool(_all(okv, None))
+        cost = float(_sum(Ga[0, :, -1, -1])) if ok else np.inf
+        cost0 = cost
+        status = _RUNNING if ok else _BADSTART
+        nfev = 1
+        lam, nu = 1e-8, 2.0
+        hit = vp = False
+    else:
+        Ja, okv, Ga, snew = init["Ja"], init["okv"], init["Ga"], None
+        cost, cost0, nfev = float(init["cost"][0]), init["cost0"][0], int(init["nfev"][0])
+        lam, nu, hit, vp = float(init["lam"][0]), float(init["nu"][0]), bool(init["hit"][0]), bool(init["vp"][0])
+        status = _RUNNING
     floor = 1e-24 * Ja.shape[1] * Ja.shape[2]
     schur = None
     it = 0
     while status == _RUNNING and it < max_iter:
         it += 1
         small = lam <= 1e-6
-        dg, dp, pred_a, sok_a, schur = _lm_step(Ga, None if small else np.array([lam]), off)
-        pred, sok = float(pred_a[0]), bool(sok_a[0])
+        dg, dp, pred, sok, schur = _lm_step1(Ga, None if small else lam, offs)
         if sok and small and pred <= ftol * cost + floor:  # the last step, applied blindly
             # the residuals stay those before the step (they change by <= ftol of the cost); the cost is
             # lowered by the predicted decrease
             st = _apply(pb, st, dg, dp, snew)
-            cost = max(cost - pred, 0.0)
+            if init is None:
+                cost = max(cost - pred, 0.0)
+            else:  # as _lm: the residuals to first order, r + J d
+                d = np.concatenate([dp, np.broadcast_to(dg[:, None, :], dp.shape[:2] + dg.shape[-1:])], -1)
+                Ja = Ja.copy()
+                Ja[..., -1] += (Ja[..., :-1] @ d[..., None])[..., 0]
+                cost = float(np.einsum("tnm,tnm->t", Ja[..., -1], Ja[..., -1])[0])
             status = _CONV
             break
         cand = _apply(pb, st, dg, dp, snew)
-        Ja2, okv2, snew2 = _evaluate(pb, cand, vw)
+        Ja2, okv2, snew2 = _evaluate(pb, cand, vw, vflags)
         Ga2 = _gram(Ja2)
         nfev += 1
         if vp:
-            cand, Ja2, Ga2, okv2, snew2, nev = _polish(pb, cand, vw, Ja2, Ga2, okv2, snew2, np.ones(1, dtype=bool))
+            cand, Ja2, Ga2, okv2, snew2, nev = (
+                _polish(pb, cand, vw, Ja2, Ga2, okv2, snew2, np.ones(1, dtype=bool)) if pb.edges
+                else _polish1(pb, cand, vw, Ja2, Ga2, okv2, vflags))
             nfev += nev
-        ok2 = bool(okv2.all())
-        c2 = float(Ga2[0, :, -1, -1].sum()) if ok2 else np.inf
+        ok2 = bool(_all(okv2, None))
+        c2 = float(_sum(Ga2[0, :, -1, -1])) if ok2 else np.inf
         kx, ky = cand.kin[0, 0], cand.kin[0, 1]
         inb = lo0 < kx < hi0 and lo1 < ky < hi1
         if not inb and ok2 and c2 < cost:
@@ -332,13 +480,14 @@ def _lm1(pb: _Problem, st: _State, vw: np.ndarray, k0: np.ndarray, max_iter: int
             nu = min(nu * 2.0, 1e3)
             if not vp and ok2:  # first refused step: switch to variable projection, polish the poses now
                 vp = True
-                st, Ja, Ga, okv, snew, nev = _polish(pb, st, vw, Ja, Ga, okv, snew, np.ones(1, dtype=bool))
+                st, Ja, Ga, okv, snew, nev = (_polish(pb, st, vw, Ja, Ga, okv, snew, np.ones(1, dtype=bool)) if pb.edges
+                                              else _polish1(pb, st, vw, Ja, Ga, okv, vflags))
                 nfev += nev
-                cost = float(Ga[0, :, -1, -1].sum())
+                cost = float(_sum(Ga[0, :, -1, -1]))
                 lam *= 0.1
         if lam > 1e12:  # no step lowers the cost: a minimum if the undamped step predicts no decrease
-            _, _, pu, su, _ = _lm_step(Ga, None, off)
-            status = _RANOFF if hit else (_CONV if su[0] and pu[0] <= ftol * cost + floor else _STALL)
+            _, _, pu, su, _ = _lm_step1(Ga, None, offs)
+            status = _RANOFF if hit else (_CONV if su and pu <= ftol * cost + floor else _STALL)
     if status == _RUNNING:
         status = _MAXIT
     if snew is not None:
