@@ -28,6 +28,7 @@ results/figures/fig5_configuration.png: $(call py,scripts/fig5_configuration.py)
 # line-pose error against noise, the cross-ratio exponents, ...): study/output/derived.py.
 results/values/derived.json: $(call py,scripts/report_derived.py) \
 		results/tables/exp1_trajectory.csv results/tables/exp2_trajectory.csv scenes/experiment1.toml scenes/experiment2.toml \
+		scenes/calibration_c1.toml scenes/calibration_c2.toml \
 		results/tables/pose_line_direction_noise.csv results/tables/pose_relative_rotation.csv \
 		results/tables/sensitivity_linearization_cross_ratio.csv results/tables/robustness.csv \
 		results/tables/claims_control.csv $(wildcard results/tables/robustness_10k.csv)

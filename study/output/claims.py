@@ -9,6 +9,13 @@ a particular way, our ``reading`` of it), the paper's value ``paper`` (number, l
   (``source = "AREA:VALUE_ID"``, or a list of them, read from ``results/values/AREA.json``, see
   :mod:`study.output.values`) against the paper's value with a ``tolerance`` -> ``"reproduced"`` or
   ``"differs"``;
+- ``"verified"``: an exact, noise-free property of the paper's derivation (a count, an identity, an exact
+  recovery), computed from data, which fails only if the printed equations or our reading of them are wrong
+  (``v_eq41_printed`` shows such a check can fail) -> ``"verified"`` or ``"differs"``; a number or behaviour the
+  paper prints, compared under noise or at its printed digits, is ``"measured"`` (-> ``"reproduced"``);
+- ``"erratum"``: an erratum of the paper or a departure of ours (a printed equation that cannot be right, a range the
+  paper itself contradicts, a rule we replace); the value is shown, the verdict is ``"erratum/departure"``,
+  ``why`` says what is wrong and what we use; never counted as a difference;
 - ``"setting"``: a parameter or rule the paper sets and the reproduction uses (the value read from the spec or the
   run) -> ``"setting"`` when it equals the paper's, ``"differs"`` (a departure) when it does not;
 - ``"by construction"``: true by definition or arithmetic; the value is shown, the verdict is fixed, ``why`` says
@@ -53,6 +60,8 @@ from study.errors import InputError
 from study.io import read_toml
 
 REPRODUCED = "reproduced"
+VERIFIED = "verified"
+ERRATUM = "erratum/departure"
 DIFFERS = "differs"
 SETTING = "setting"
 BY_CONSTRUCTION = "by construction"
@@ -61,8 +70,10 @@ NOT_REPRODUCIBLE = "not reproducible in simulation"
 #: a "beyond" row with no threshold: our value shown, nothing judged
 SHOWN = "shown"
 #: the verdicts of the paper's statements, in the order the report counts them
-VERDICTS = (REPRODUCED, DIFFERS, SETTING, BY_CONSTRUCTION, MISSING, NOT_REPRODUCIBLE)
-KINDS = ("measured", "setting", "by construction", "not reproducible", "beyond")
+VERDICTS = (REPRODUCED, VERIFIED, DIFFERS, SETTING, BY_CONSTRUCTION, ERRATUM, MISSING, NOT_REPRODUCIBLE)
+#: the verdicts of a judged claim that holds (the flip and power tests move their values)
+PASSING = (REPRODUCED, VERIFIED, SETTING)
+KINDS = ("measured", "verified", "setting", "by construction", "erratum", "not reproducible", "beyond")
 COMPARES = ("within", "at_most", "at_least")
 #: where a tolerance comes from (``tolerance.basis``, required): the paper's printed digits (half a unit of the last
 #: digit), k standard deviations of a measured spread (the reason says which), a binomial standard error or
@@ -165,7 +176,7 @@ class Claim:
     @property
     def fixed(self) -> bool:
         """A verdict that no value changes (by construction, not reproducible)."""
-        return self.kind in ("by construction", "not reproducible")
+        return self.kind in ("by construction", "not reproducible", "erratum")
 
     def compare_at(self, i: int) -> str:
         return self.compare[i] if isinstance(self.compare, tuple) else self.compare
@@ -239,7 +250,9 @@ def _tolerance(v: Any, name: str) -> Tolerance:
         raise InputError(f"{name}.tolerance: give a 'reason' for the tolerance")
     sd = v.get("sd", "")
     sds = sd if isinstance(sd, list) else [sd] if sd else []
-    if not all(isinstance(x, str) and _SOURCE.match(x) for x in sds):
+    # in a list, "" is an element without a standard deviation (its fixed part alone)
+    if not all(isinstance(x, str) and (_SOURCE.match(x) or (x == "" and isinstance(sd, list))) for x in sds) or (
+            isinstance(sd, list) and not any(sds)):
         raise InputError(f"{name}.tolerance.sd: expected 'AREA:VALUE_ID' (or a list of them), got {sd!r}")
     sd = tuple(sds) if isinstance(sd, list) else sd
     k = v.get("k", 3.0)
@@ -297,7 +310,7 @@ def parse_claim(d: Any, index: int) -> Claim:
     source = _strs(d, "source", name, _SOURCE, "'AREA:VALUE_ID'")
     baseline = _strs(d, "baseline", name, _SOURCE, "'AREA:VALUE_ID'")
     why = _str(d, "why", name, required=False)
-    fixed = kind in ("by construction", "not reproducible")
+    fixed = kind in ("by construction", "not reproducible", "erratum")
     if fixed and not why:
         raise InputError(f"{name}: kind {kind!r} needs a 'why'")
     if not source and kind != "not reproducible":
@@ -459,8 +472,11 @@ def _effective(claim: Claim, values: dict[str, Any]) -> tuple[Claim, str, str | 
     sds = tol.sd if isinstance(tol.sd, tuple) else (tol.sd,)
     absv, notes = [], []
     for i, name in enumerate(sds):
-        sd = _value_entry(values, name)
         fixed = tol.part("abs", i)
+        if not name:  # this element has no standard deviation: its fixed part alone
+            absv.append(fixed)
+            continue
+        sd = _value_entry(values, name)
         if sd is None or not _is_number(sd[0]) or not math.isfinite(sd[0]) or sd[0] < 0:
             if not (fixed or tol.part("rel", i)):
                 return claim, "", f"no standard deviation {name} for the tolerance in results/values/"
@@ -470,9 +486,10 @@ def _effective(claim: Claim, values: dict[str, Any]) -> tuple[Claim, str, str | 
         else:
             extra = tol.k * float(sd[0])
             absv.append(max(fixed, extra))
-            notes.append(f"{tol.k:g} sd = {extra:.3g}")
+            notes.append(f"{tol.k:g} sd = {extra:.3g}" if tol.basis != "threshold" else
+                         f"{tol.k:g} x {name.split(':', 1)[1]} = {extra:.3g}")
     new_abs = tuple(absv) if isinstance(tol.sd, tuple) else absv[0]
-    note = "tolerance " + ", ".join(notes) if all(n[0].isdigit() for n in notes) else "; ".join(notes)
+    note = "tolerance " + ", ".join(notes) if notes and all(n[0].isdigit() for n in notes) else "; ".join(notes)
     return replace(claim, tolerance=replace(tol, abs=new_abs)), note, None
 
 
@@ -524,6 +541,8 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         return Judgement(claim, None, MISSING, f"no value for {absent} in results/values/")
     if claim.kind == "by construction":
         return Judgement(claim, reproduced, BY_CONSTRUCTION, note(claim.why, vnote))
+    if claim.kind == "erratum":
+        return Judgement(claim, reproduced, ERRATUM, note(claim.why, vnote))
     if claim.kind == "beyond" and claim.tolerance is None and not claim.baseline and not _is_numeric(claim.paper):
         return Judgement(claim, reproduced, SHOWN, note(vnote))
     eff, tol_note, err = _effective(claim, values)
@@ -538,8 +557,10 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         rel = {"at_most": "≤", "at_least": "≥"}.get(claim.compare if isinstance(claim.compare, str) else "", "vs")
         head = f"{fmt_number(reproduced)} {rel} {fmt_number(ref)} (baseline {', '.join(claim.baseline)})"
     if ok:
-        verdict = SETTING if claim.kind == "setting" else REPRODUCED
-        return Judgement(claim, reproduced, verdict, note(head, tol_note, vnote), ref if claim.baseline else None)
+        verdict = {"setting": SETTING, "verified": VERIFIED}.get(claim.kind, REPRODUCED)
+        # a setting's ``why`` says why it is one (and what is found about it): shown in the note
+        why = claim.why if claim.kind == "setting" else ""
+        return Judgement(claim, reproduced, verdict, note(why, head, tol_note, vnote), ref if claim.baseline else None)
     why = fill(claim.explanation, values) or vnote or "no explanation recorded"
     return Judgement(claim, reproduced, DIFFERS,
                      note(head + (" does not hold" if head else ""), detail, tol_note, why), ref if claim.baseline else None)

@@ -312,9 +312,29 @@ def sweep_values(tables: Path) -> dict:
     return vals
 
 
-def derived_values(tables: str | Path = "results/tables", specs: dict[int, str | Path] | None = None) -> dict:
+#: the calibration scenes whose cameras carry the paper's printed calibration results (Sec. VI-A) as their truth
+CALIBRATION_SPECS = ("scenes/calibration_c1.toml", "scenes/calibration_c2.toml")
+
+
+def planted_intrinsics(specs: tuple[str | Path, ...] = CALIBRATION_SPECS) -> dict:
+    """``calibration_planted_intrinsics``: [kx, ky, u0, v0] of each calibration scene's camera, in order (the
+    setting of claim vi_a_intrinsics: the paper's printed values are our simulated cameras' truth)."""
+    from study.world.specs import load_spec
+
+    vals: list[float] = []
+    for p in specs:
+        cam = load_spec(p).camera
+        vals += [float(cam.kx), float(cam.ky), float(cam.u0), float(cam.v0)]
+    names = ", ".join(Path(p).as_posix() for p in specs)
+    return {"calibration_planted_intrinsics": {
+        "value": vals, "note": f"kx, ky, u0, v0 of the simulated cameras of {names}, in order: the planted truth"}}
+
+
+def derived_values(tables: str | Path = "results/tables", specs: dict[int, str | Path] | None = None,
+                   calibration_specs: tuple[str | Path, ...] = CALIBRATION_SPECS) -> dict:
     """Everything of this module as values (``{id: {"value", "note"}}``)."""
     specs = {1: "scenes/experiment1.toml", 2: "scenes/experiment2.toml"} if specs is None else specs
     vals = trajectory_values(Path(tables), {k: Path(v) for k, v in specs.items()})
+    vals.update(planted_intrinsics(calibration_specs))
     vals.update(sweep_values(Path(tables)))
     return vals

@@ -31,7 +31,7 @@ from typing import Any
 import study
 from study.errors import InputError
 from study.io import read_toml, write_text
-from study.output.claims import (BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
+from study.output.claims import (PASSING, BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
                                  VERDICTS, Judgement, fill, judge_all, load_claims, margins, one_line_reason,
                                  worst_margin)
 from study.output.values import read_values
@@ -334,7 +334,7 @@ def _tolerance_amount(j: Judgement, short: bool = False) -> str:
 def _no_tolerance_cell(j: Judgement) -> str | None:
     """The cell of a claim without a tolerance to describe ("—" or "exact"), else None."""
     c = j.claim
-    if c.kind in ("by construction", "not reproducible"):
+    if c.fixed:
         return "—"
     if c.tolerance is None:
         return "exact" if c.source and c.kind != "beyond" else "—"
@@ -371,7 +371,7 @@ def _tolerance_cell(j: Judgement) -> str:
 
 
 def _margin_cell(j: Judgement, values: dict[str, Any]) -> str:
-    m = worst_margin(j.claim, values) if j.verdict in (REPRODUCED, DIFFERS, SETTING) else None
+    m = worst_margin(j.claim, values) if j.verdict in PASSING + (DIFFERS,) else None
     if m is None:
         return "—"
     n = len(margins(j.claim, values))
@@ -417,7 +417,7 @@ def claim_details(js: list[Judgement], inp: ReportInputs, values: dict[str, Any]
                          + (" against the baseline " + ", ".join(f"`{s}`" for s in c.baseline) if c.baseline else ""))
         if c.tolerance is not None and not c.fixed:
             items.append(f"**Tolerance:** {_tolerance_text(j)} (basis: {c.tolerance.basis})")
-        ms = margins(c, values) if j.verdict in (REPRODUCED, DIFFERS, SETTING) else []
+        ms = margins(c, values) if j.verdict in PASSING + (DIFFERS,) else []
         if len(ms) > 1:
             items.append("**Margins:** " + ", ".join(f"element {m.element}: {m.text()}" for m in ms))
         if c.power:
@@ -640,16 +640,24 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
         f"{len(beyond_js)} additions of ours in a separate section.")
     parts.append(scope + "\n")
     parts.append("## Verdicts\n")
-    parts.append("**reproduced** / **differs**: a value computed by the reproduction, which could have come out "
-                 "otherwise, within / outside the stated tolerance of the paper's; **setting**: a parameter or rule "
-                 "the paper sets and the reproduction uses (a departure is a *differs*); **by construction**: true by "
-                 "definition or arithmetic; **missing**: no reproduced value; **not reproducible in simulation**: "
-                 "about the authors' hardware or judgement. Every tolerance names its basis: the paper's printed "
+    parts.append("**reproduced** / **differs**: a number or behaviour the paper prints, computed by the "
+                 "reproduction in a way that could have come out otherwise, under noise (over seeded runs) or at its "
+                 "printed digits, within / outside the stated tolerance of the paper's; **verified**: an exact, "
+                 "noise-free property of the paper's derivation (an equation or view count found by a numerical rank, "
+                 "an exact recovery, an identity of the printed equations) computed from data, which fails only if the "
+                 "printed equations or our reading of them are wrong (one that fails is a *differs*, or an *erratum* "
+                 "where the printed equation is shown wrong: the printed (41), claim v_eq41_printed); **setting**: a parameter or rule the paper sets "
+                 "and the reproduction uses (the paper's calibrated intrinsics are our cameras' planted truth); "
+                 "**by construction**: holds whatever the paper's equations say (definition or arithmetic); "
+                 "**erratum/departure**: a printed equation or range that cannot be right, or a rule of the paper we "
+                 "replace, with what we use instead (not counted as a difference); **missing**: no reproduced value; "
+                 "**not reproducible in simulation**: about the authors' hardware or judgement. One sentence of the "
+                 "paper is one claim, however many numbers it prints (a list claim fails when any element does). Every tolerance names its basis: the paper's printed "
                  "digits, k standard deviations of a measured spread (sd), a binomial error or test for a fraction, "
                  "a stated statistical test, an exact count, zero up to rounding (exact), or our own threshold (its "
                  "reason says where the number comes from). The *margin* column says how far inside (+) or outside "
                  "(−) its tolerance a value lies, in tolerances (tol), or for a bare bound as a fraction of the "
-                 "reference; for a list, the element closest to failing. Every *reproduced* value is moved just "
+                 "reference; for a list, the element closest to failing. Every *reproduced*, *verified* or *setting* value is moved just "
                  "outside its tolerance by `tests/output/test_claims_flip.py`, which asserts the verdict flips, and "
                  "by a plausible defect (10 % of the value, 3 of its standard deviations, or one count) by "
                  "`tests/output/test_claims_power.py`, which asserts it flips unless the claim's details say why "

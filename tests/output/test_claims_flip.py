@@ -1,4 +1,4 @@
-"""Every verdict "reproduced" (and "setting") of paper/claims.toml could have failed: moving the reproduced value
+"""Every verdict "reproduced" (and "verified", "setting") of paper/claims.toml could have failed: moving the reproduced value
 just outside the stated tolerance turns it into "differs" (study.output.claims.flipped_values), and a tolerance
 that admits every possible value is an error."""
 from pathlib import Path
@@ -6,14 +6,14 @@ from pathlib import Path
 import pytest
 
 from study.errors import InputError
-from study.output.claims import DIFFERS, REPRODUCED, SETTING, flipped_values, judge, load_claims, parse_claim
+from study.output.claims import DIFFERS, PASSING as PASSING_VERDICTS, REPRODUCED, flipped_values, judge, load_claims, parse_claim
 from study.output.values import read_values
 
 ROOT = Path(__file__).resolve().parents[2]
 CLAIMS = load_claims(ROOT / "paper/claims.toml")
 VALUES = read_values(ROOT / "results/values")
 JUDGED = [(c, judge(c, VALUES)) for c in CLAIMS]
-PASSING = [c for c, j in JUDGED if j.verdict in (REPRODUCED, SETTING)]
+PASSING = [c for c, j in JUDGED if j.verdict in PASSING_VERDICTS]
 
 
 def test_there_are_passing_claims_to_flip():

@@ -1,4 +1,4 @@
-"""The ledger's power, not only its judge: every numeric "reproduced" verdict of paper/claims.toml (the paper's
+"""The ledger's power, not only its judge: every numeric "reproduced" or "verified" verdict of paper/claims.toml (the paper's
 statements and our additions) turns into "differs" when its reproduced value is moved by a plausible defect
 (study.output.claims.defect_values: the larger of 10 % of the value and 3 of the claim's own standard deviations, or
 one unit for a count), or the claim says in its ``power`` why it survives (a one-sided bound met with a margin, an
@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from study.errors import InputError
-from study.output.claims import (DEFECT_REL, DIFFERS, REPRODUCED, _flatten, _is_number, defect_values, judge,
+from study.output.claims import (DEFECT_REL, DIFFERS, REPRODUCED, VERIFIED, _flatten, _is_number, defect_values, judge,
                                  load_claims, parse_claim)
 from study.output.values import read_values
 
@@ -17,12 +17,12 @@ ROOT = Path(__file__).resolve().parents[2]
 CLAIMS = load_claims(ROOT / "paper/claims.toml")
 VALUES = read_values(ROOT / "results/values")
 NUMERIC = [c for c in CLAIMS
-           if (j := judge(c, VALUES)).verdict == REPRODUCED and any(_is_number(x) for x in _flatten(j.reproduced))]
+           if (j := judge(c, VALUES)).verdict in (REPRODUCED, VERIFIED) and any(_is_number(x) for x in _flatten(j.reproduced))]
 
 
 def test_there_are_numeric_reproduced_claims():
     assert len(NUMERIC) >= 30
-    assert {"iii_model4_min_views", "vi_a_a1", "beyond_refined_c1"} <= {c.id for c in NUMERIC}
+    assert {"vi_a_temporaries", "vi_a_L12", "beyond_refined_c1"} <= {c.id for c in NUMERIC}
 
 
 @pytest.mark.parametrize("claim", NUMERIC, ids=[c.id for c in NUMERIC])
@@ -31,7 +31,7 @@ def test_a_plausible_defect_flips_the_verdict_or_the_claim_says_why_not(claim):
     verdict = judge(claim, moved).verdict
     if claim.power:
         # the stated reason must be true: the verdict does survive (else the tolerance is tight and the note stale)
-        assert verdict == REPRODUCED, f"{claim.id}: {what} flips to {verdict}; drop its 'power' note"
+        assert verdict in (REPRODUCED, VERIFIED), f"{claim.id}: {what} flips to {verdict}; drop its 'power' note"
         return
     assert verdict == DIFFERS, (f"{claim.id}: {what} still gives {verdict}: tighten the tolerance or say why in "
                                 f"'power'")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
-from study.output.claims import (BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
+from study.output.claims import (BY_CONSTRUCTION, DIFFERS, ERRATUM, VERIFIED, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
                                  fill, judge, load_claims, parse_claim, parse_claims)
 from study.errors import DegenerateGeometryError, InputError
 from study.output.report import ReportInputs, build_report, fmt_value
@@ -207,14 +207,17 @@ def test_claims_toml_is_well_formed_and_covers_the_worked_example():
     by_source = {s: c for c in claims for s in c.source}
     printed = {"a1": 0.0224, "a2": 0.0676, "a3": -0.0039, "b1": 0.0238, "b2": 0.0670, "b3": -0.0003,
                "Lx": 2.2518, "Ly": -0.8048, "L12x": 0.8688, "L12y": -0.3105, "L12z": 0.3858}
+    # one sentence, one claim: each printed value is one element of its sentence's claim, to its printed digits
     for name, value in printed.items():
         c = by_source[f"sensitivity:{name}"]
-        assert c.paper == value and c.tolerance.abs == pytest.approx(5e-5), name
-    # (59)'s values: the range over the admissible k (issue 15) must hold the printed value
-    for name, value in {"dLx": 0.3064, "dLy": -0.1053}.items():
-        c = by_source[f"sensitivity:{name}_k_lo"]
-        assert c.source == (f"sensitivity:{name}_k_lo", f"sensitivity:{name}_k_hi") and c.paper == [value, value]
-        assert c.compare == ("at_most", "at_least") and c.tolerance.abs == pytest.approx(5e-5), name
+        i = c.source.index(f"sensitivity:{name}")
+        assert c.paper[i] == value and c.tolerance.part("abs", i) == pytest.approx(5e-5), name
+    assert {by_source[f"sensitivity:{n}"].id for n in printed} == {"vi_a_temporaries", "vi_a_Lx_Ly", "vi_a_L12"}
+    # (59)'s values: the range over the admissible k (issue 15) must hold the printed value; one sentence, one claim
+    dl = by_source["sensitivity:dLx_k_lo"]
+    assert dl.source == ("sensitivity:dLx_k_lo", "sensitivity:dLx_k_hi", "sensitivity:dLy_k_lo", "sensitivity:dLy_k_hi")
+    assert dl.paper == [0.3064, 0.3064, -0.1053, -0.1053] and dl.tolerance.abs == pytest.approx(5e-5)
+    assert dl.compare == ("at_most", "at_least", "at_most", "at_least")
     # the one sentence of the maximum errors: (57)'s range over k and the exact maxima, one claim, one verdict
     m = next(c for c in claims if c.id == "vi_a_max_errors")
     for i, (name, value) in enumerate({"dL12x": 0.0180, "dL12y": -0.0048, "dL12z": -0.0445}.items()):
@@ -224,14 +227,14 @@ def test_claims_toml_is_well_formed_and_covers_the_worked_example():
         assert m.compare[6 + i] == "at_most"
     assert all(by_source[s] is m for s in m.source)  # no other claim judges these numbers
     assert m.tolerance.abs == pytest.approx(5e-5)
-    # the printed kx, ky: on the closed form's distribution; the principal points: one claim with the precision
-    for cam, truth in (("c1", C1), ("c2", C2)):
-        for k in ("kx", "ky"):
-            c = by_source[f"evidence:{cam}_{k}_cf_median"]
-            assert c.paper == pytest.approx(getattr(truth, k)) and c.tolerance.sd == f"evidence:{cam}_{k}_cf_sd"
+    # the printed calibration results: one sentence, one setting (our cameras' planted truth, read from the scenes)
+    planted = by_source["derived:calibration_planted_intrinsics"]
+    assert planted.kind == "setting" and planted.id == "vi_a_intrinsics"
+    assert planted.paper == pytest.approx([x for K in (C1, C2) for x in (K.kx, K.ky, K.u0, K.v0)])
+    assert all(f"{k} = {v:g}" in planted.text for cam, K in (("1", C1), ("2", C2))
+               for k, v in ((f"kx{cam}", K.kx), (f"ky{cam}", K.ky), (f"u0{cam}", K.u0), (f"v0{cam}", K.v0)))
     prec = next(c for c in claims if c.id == "vi_a_precision")
-    assert all(f"{k} = {v:g}" in prec.text for cam, K in (("1", C1), ("2", C2))
-               for k, v in ((f"u0{cam}", K.u0), (f"v0{cam}", K.v0)))
+    assert "quite satisfactory" in prec.text and prec.kind == "measured"
     assert by_source["derived:exp1_k_theta"].paper == 0.4 and by_source["derived:exp1_k_theta"].kind == "setting"
     assert by_source["derived:exp1_Kp"].paper == [0.3, 0.5, 0.5]
     assert by_source["claims:eq58_exact_dL"].paper == [0.001, 0.001]
@@ -337,7 +340,7 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
     assert "| **total** | **3** |" in text  # the beyond row is not counted with the paper's statements
     assert "Beyond the paper (not counted above): 1 additions of ours; 1 meet our threshold" in text
-    assert "| VI-A | 1 | 0 | 0 | 0 | 1 | 0 | 2 |" in text and "| VII | 0 | 0 | 0 | 0 | 0 | 1 | 1 |" in text
+    assert "| VI-A | 1 | 0 | 0 | 0 | 0 | 0 | 1 | 0 | 2 |" in text and "| VII | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 1 | 1 |" in text
     assert "`calibration:extra`" in text and "holds" in text  # the beyond row, judged against its threshold
     assert "| `scenes/s.toml` | `seed` | 7 |" in text and "views.noise_seed" in text
     assert "| `results/tables/t.csv` | `seed column` | 11, 12 |" in text
@@ -481,10 +484,12 @@ def test_readme_states_the_verdict_counts_the_generator_produces():
     paper = [j for j in js if j.claim.kind != "beyond"]
     n = Counter(j.verdict for j in paper)
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
-    want = (f"judges {len(paper)} statements of the paper, each once and each by a computation that could have come "
-            f"out otherwise: {n[REPRODUCED]} reproduced, {n[DIFFERS]} differ, {n[SETTING]} are settings the "
-            f"reproduction uses, {n[BY_CONSTRUCTION]} hold{'s' if n[BY_CONSTRUCTION] == 1 else ''} by construction, {n[NOT_REPRODUCIBLE]} are not "
-            f"reproducible in simulation")
+    want = (f"judges {len(paper)} statements of the paper, each once (one sentence, one claim): "
+            f"{n[REPRODUCED]} reproduced, {n[VERIFIED]} verified (exact, noise-free checks of the derivation), "
+            f"{n[DIFFERS]} differ, {n[SETTING]} are settings the reproduction uses, "
+            f"{n[BY_CONSTRUCTION]} hold{'s' if n[BY_CONSTRUCTION] == 1 else ''} by construction, "
+            f"{n[ERRATUM]} {'is an erratum or departure' if n[ERRATUM] == 1 else 'are errata or departures'}, "
+            f"{n[NOT_REPRODUCIBLE]} are not reproducible in simulation")
     assert want in readme, f"README.md should say: {want}"
     assert f"{len(js) - len(paper)} additions of ours" in readme
 
@@ -613,14 +618,15 @@ def test_stochastic_claims_are_judged_on_seeded_distributions_not_on_one_rendere
                       "c2_v0", "c1_v0"}
     by_id = {c.id: c for c in claims}
     assert by_id["vii_b_similar"].kind == "measured" and by_id["vii_b_similar"].tolerance.basis == "binomial"
-    assert by_id["viii_line_matching_robust"].kind == "measured" and len(by_id["viii_line_matching_robust"].source) == 3
+    # the point-correspondence comparison is by construction (iv_b_no_point_matching): context, not judged again
+    assert by_id["viii_line_matching_robust"].kind == "measured" and len(by_id["viii_line_matching_robust"].source) == 2
     assert by_id["v_stop_rule"].kind == "setting" and by_id["vii_a_gain_tuning"].kind == "not reproducible"
     # the single trials of the refinement and of the rendered box are now distributions (median / p90, 32+ seeds)
     assert all(s.startswith("evidence:") and s.endswith("_ml_median") for s in by_id["beyond_refined_c1"].source)
     assert by_id["beyond_box_rendered"].source == ("claims:box_rendered_k_err_pct_p90", "claims:box_rendered_pp_err_px_p90")
     # no bound is a loop parameter or the library's guard: the smoothness bound and the 'correlated' band are measured
     smooth = by_id["vii_a_orientation_smooth"].tolerance
-    assert smooth.basis == "sd" and smooth.sd == "claims:exp1_pose_based_ori_median" and "theta_tol" not in smooth.reason
+    assert smooth.basis == "threshold" and smooth.sd == "claims:exp1_pose_based_ori_median" and "theta_tol" not in smooth.reason
     assert by_id["vii_b_correlated_equations"].source[0] == "claims:correlated_lines_frac"
     # one sentence, one claim: the numbers of VI-A's maximum errors are judged by vi_a_max_errors alone
     assert not ids & {"vi_a_dL12x", "vi_a_dL12y", "vi_a_dL12z"}
