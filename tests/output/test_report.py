@@ -66,6 +66,27 @@ def test_not_reproducible_is_kept_even_with_a_value():
     assert j.verdict == NOT_REPRODUCIBLE and j.reproduced == 7.0
 
 
+def test_verified_errata_and_an_element_without_a_standard_deviation():
+    """A noise-free check of the derivation is "verified" when it holds and "differs" when it does not; an erratum or
+    departure keeps its verdict whatever the value (and is never a difference); in a list of standard deviations, ""
+    leaves an element with its fixed tolerance alone."""
+    v = claim(kind="verified", paper=0.0, tolerance={"abs": 1e-9, "basis": "exact", "reason": "rounding"})
+    assert judge(v, vals(1e-12)).verdict == VERIFIED and judge(v, vals(1e-3)).verdict == DIFFERS
+    e = claim(kind="erratum", why="(41) as printed sends the tool to the base; we use (I - R) T", tolerance=None)
+    j = judge(e, vals(380.0))
+    assert j.verdict == ERRATUM and j.reproduced == 380.0 and "(41)" in j.note
+    with pytest.raises(InputError, match="why"):
+        claim(kind="erratum", tolerance=None)
+    two = claim(source=["a:x", "a:y"], paper=[1.0, 1.0],
+                tolerance={"abs": 0.1, "sd": ["a:sd", ""], "k": 1, "basis": "sd", "reason": "1 sd of the runs"})
+    w = {"a:x": {"value": 1.4}, "a:y": {"value": 1.05}, "a:sd": {"value": 0.5}}
+    assert judge(two, w).verdict == REPRODUCED  # element 0 within its 1 sd = 0.5
+    w["a:y"] = {"value": 1.4}
+    assert judge(two, w).verdict == DIFFERS  # element 1 has no sd: its fixed 0.1 alone
+    with pytest.raises(InputError, match="sd"):
+        claim(tolerance={"abs": 0.1, "sd": ["", ""], "basis": "sd", "reason": "1 sd of the runs"})
+
+
 def test_settings_by_construction_and_beyond():
     s = claim(kind="setting", paper=25.0, tolerance={"abs": 0, "basis": "exact", "reason": "setting"})
     assert judge(s, vals(25.0)).verdict == SETTING
