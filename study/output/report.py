@@ -31,7 +31,7 @@ from typing import Any
 import study
 from study.errors import InputError
 from study.io import read_toml, write_text
-from study.output.claims import (PASSING, BY_CONSTRUCTION, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
+from study.output.claims import (PASSING, BY_CONSTRUCTION, ERRATUM, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
                                  VERDICTS, Judgement, fill, judge_all, load_claims, margins, one_line_reason,
                                  worst_margin)
 from study.output.values import read_values
@@ -677,6 +677,11 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
                                f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in diffs) + "\n")
     else:
         parts.append("_(none)_\n")
+    errata = [j for j in paper_js if j.verdict == ERRATUM]
+    if errata:
+        parts.append(f"### Errata and departures ({len(errata)}, not counted as differences)\n")
+        parts.append("\n".join(f"- [`{j.claim.id}`](#{_anchor('claim', j.claim.id)}) ({md_cell(j.claim.section)}, "
+                               f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in errata) + "\n")
     missing = [j for j in judgements if j.verdict == MISSING]
     if missing:
         parts.append("**Missing values:** " + ", ".join(f"`{j.claim.id}`" for j in missing) + ".\n")

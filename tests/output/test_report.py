@@ -260,11 +260,13 @@ def test_claims_toml_is_well_formed_and_covers_the_worked_example():
     assert by_source["derived:exp1_Kp"].paper == [0.3, 0.5, 0.5]
     assert by_source["claims:eq58_exact_dL"].paper == [0.001, 0.001]
     assert all(c.why for c in claims if c.fixed)
-    # each paper statement once: no source judges two of the paper's statements, except k_s, which two statements
-    # contradict ((42): 0 < k_s < 1; VII-A: k_s = 25 mm), both judged against the one value used
+    # each paper statement once: no source judges two of the paper's statements (k_s, which (42) and VII-A
+    # contradict, is judged once, as VII-A's setting; (42)'s range is an erratum that shows the value)
     from collections import Counter
-    twice = {s for s, n in Counter(s for c in claims if c.kind != "beyond" for s in c.source).items() if n > 1}
-    assert twice <= {"derived:exp1_k_s_mm"}, f"sources counted twice: {sorted(twice)}"
+    twice = {s for s, n in Counter(s for c in claims if c.kind != "beyond" and not c.fixed
+                                   for s in c.source).items() if n > 1}
+    assert not twice, f"sources counted twice: {sorted(twice)}"
+    assert {c.id for c in claims if c.kind == "erratum"} >= {"v_eq41_printed", "v_k_s_range", "v_stop_rule"}
     # every claim names its evidence, and a difference has a one-line reason or an explanation
     assert all(c.evidence for c in claims if c.source and not c.fixed)
     assert all(c.section == "Beyond the paper" for c in claims if c.kind == "beyond")
@@ -641,7 +643,7 @@ def test_stochastic_claims_are_judged_on_seeded_distributions_not_on_one_rendere
     assert by_id["vii_b_similar"].kind == "measured" and by_id["vii_b_similar"].tolerance.basis == "binomial"
     # the point-correspondence comparison is by construction (iv_b_no_point_matching): context, not judged again
     assert by_id["viii_line_matching_robust"].kind == "measured" and len(by_id["viii_line_matching_robust"].source) == 2
-    assert by_id["v_stop_rule"].kind == "setting" and by_id["vii_a_gain_tuning"].kind == "not reproducible"
+    assert by_id["v_stop_rule"].kind == "erratum" and by_id["vii_a_gain_tuning"].kind == "not reproducible"
     # the single trials of the refinement and of the rendered box are now distributions (median / p90, 32+ seeds)
     assert all(s.startswith("evidence:") and s.endswith("_ml_median") for s in by_id["beyond_refined_c1"].source)
     assert by_id["beyond_box_rendered"].source == ("claims:box_rendered_k_err_pct_p90", "claims:box_rendered_pp_err_px_p90")
