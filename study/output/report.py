@@ -633,7 +633,7 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
                  "`paper/claims.toml`, `paper/report.toml`, `paper/figures.toml` and the results under `results/`; "
                  "do not edit by hand.*\n")
     if text["summary"]:
-        parts.append(f"**Summary.** {text['summary']}\n")
+        parts.append(f"**Summary.** {fill(text['summary'], values)}\n")
     also = sum(1 for j in paper_js if j.claim.also)
     scope = (f"**Scope.** {text['scope']} " if text["scope"] else "**Scope.** ") + (
         f"In numbers: {len(paper_js)} statements of the paper, {also} of them repeated elsewhere in it, and "
