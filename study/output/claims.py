@@ -34,6 +34,8 @@ Verdict rules (:func:`judge`), never silently "reproduced":
 - bools and strings: equality (strings ignoring case and surrounding blanks);
 - comparative statements ("similar to", "more robust than") name the competing method's value(s) as ``baseline``:
   the reference is then the baseline's value instead of ``paper`` (which keeps the paper's wording);
+- a one-sided test (basis ``"test"`` or ``"binomial"``) that fails but whose value does not reach ``inconclusive``
+  (per element: where the opposite one-sided test at the same level would reject the claim) -> ``"inconclusive"``;
 - anything else -> ``"differs"``, with the note taken from the claim's ``explanation`` or, failing that, from the
   value's own note.
 
@@ -62,6 +64,9 @@ from study.io import read_toml
 REPRODUCED = "reproduced"
 VERIFIED = "verified"
 ERRATUM = "erratum/departure"
+#: a one-sided test that neither supports the claim nor rejects it at its level (the value lies between the test's
+#: critical value and the opposite test's, ``inconclusive``)
+INCONCLUSIVE = "inconclusive"
 DIFFERS = "differs"
 SETTING = "setting"
 BY_CONSTRUCTION = "by construction"
@@ -70,7 +75,7 @@ NOT_REPRODUCIBLE = "not reproducible in simulation"
 #: a "beyond" row with no threshold: our value shown, nothing judged
 SHOWN = "shown"
 #: the verdicts of the paper's statements, in the order the report counts them
-VERDICTS = (REPRODUCED, VERIFIED, DIFFERS, SETTING, BY_CONSTRUCTION, ERRATUM, MISSING, NOT_REPRODUCIBLE)
+VERDICTS = (REPRODUCED, VERIFIED, DIFFERS, INCONCLUSIVE, SETTING, BY_CONSTRUCTION, ERRATUM, MISSING, NOT_REPRODUCIBLE)
 #: the verdicts of a judged claim that holds (the flip and power tests move their values)
 PASSING = (REPRODUCED, VERIFIED, SETTING)
 KINDS = ("measured", "verified", "setting", "by construction", "erratum", "not reproducible", "beyond")
@@ -94,7 +99,8 @@ _ID = re.compile(r"^[a-z][A-Za-z0-9_]*$")
 _SOURCE = re.compile(r"^[a-z0-9_]+:[A-Za-z0-9_.\-]+$")
 _EVIDENCE = re.compile(r"^results/(tables|figures|values)/[A-Za-z0-9_.\-]+(\?[A-Za-z0-9_]+=[^&=]+(&[A-Za-z0-9_]+=[^&=]+)*)?$")
 _KNOWN = {"id", "section", "location", "equation", "text", "paper", "unit", "source", "tolerance", "compare", "kind",
-          "why", "explanation", "baseline", "reading", "also", "context", "evidence", "reason", "range", "power"}
+          "why", "explanation", "baseline", "reading", "also", "context", "evidence", "reason", "range", "power",
+          "inconclusive"}
 
 
 @dataclass(frozen=True)
@@ -167,6 +173,9 @@ class Claim:
     reason: str = ""
     range: tuple[float, float] | None = None
     power: str = ""
+    #: per element, the value at which the opposite one-sided test (same level) rejects the claim: a failing
+    #: element on the claim's side of it is "inconclusive", not "differs"
+    inconclusive: float | tuple[float, ...] | None = None
 
     @property
     def multi(self) -> bool:
@@ -357,6 +366,14 @@ def parse_claim(d: Any, index: int) -> Claim:
     if power and (power.split(":", 1)[0] not in POWER_CATEGORIES or not power.split(":", 1)[1:] or
                   not power.split(":", 1)[1].strip()):
         raise InputError(f"{name}.power: expected 'CATEGORY: why' with CATEGORY one of {', '.join(POWER_CATEGORIES)}")
+    inc = d.get("inconclusive")
+    if inc is not None:
+        if tol is None or tol.basis not in ("test", "binomial") or "within" in (compare if isinstance(compare, tuple) else (compare,)):
+            raise InputError(f"{name}.inconclusive: only a one-sided test ('test' or 'binomial' basis, at_most/at_least) "
+                             "can be inconclusive")
+        inc = _number_or_list(inc, f"{name}.inconclusive")
+        if isinstance(inc, tuple) and len(inc) != (len(_flatten(paper)) if not baseline else len(source)):
+            raise InputError(f"{name}.inconclusive: expected one bound per element")
     evidence = _strs(d, "evidence", name, _EVIDENCE, "'results/tables/NAME.csv[?column=value&...]' or results/figures/NAME.png")
     if source and not fixed and not evidence:
         raise InputError(f"{name}: name the 'evidence' (tables or figures under results/) behind the value")
@@ -367,7 +384,7 @@ def parse_claim(d: Any, index: int) -> Claim:
                  explanation=_str(d, "explanation", name, required=False), baseline=baseline,
                  reading=_str(d, "reading", name, required=False), also=_strs(d, "also", name),
                  context=_strs(d, "context", name, _SOURCE, "'AREA:VALUE_ID'"), evidence=evidence,
-                 reason=_str(d, "reason", name, required=False), range=rng, power=power)
+                 reason=_str(d, "reason", name, required=False), range=rng, power=power, inconclusive=inc)
 
 
 def parse_claims(doc: Any, name: str = "claims") -> list[Claim]:
@@ -526,6 +543,22 @@ def _elements_ok(claim: Claim, r: Any, ref: Any) -> tuple[bool, str]:
     return ok, ""
 
 
+def _inconclusive(claim: Claim, r: Any, ref: Any) -> bool:
+    """Every element that fails its one-sided tolerance still lies on the claim's side of its ``inconclusive``
+    bound (the opposite test does not reject the claim either)."""
+    tol = claim.tolerance or Tolerance()
+    for i, (p, x) in enumerate(zip(_flatten(ref), _flatten(r))):
+        if not (_is_number(p) and _is_number(x)):
+            return False
+        cmp = claim.compare_at(i)
+        if _excess(cmp, x, p) <= tol.allowed(p, i) * (1 + 1e-12) + 1e-15:
+            continue  # this element holds
+        b = claim.inconclusive[i] if isinstance(claim.inconclusive, tuple) else claim.inconclusive
+        if not ((cmp == "at_least" and x > b) or (cmp == "at_most" and x < b)):
+            return False
+    return True
+
+
 def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
     """Verdict of one claim against ``values`` = :func:`study.output.values.read_values` (``{"area:id": {...}}``)."""
     reproduced, vnote, absent = _reproduced(claim, values) if claim.source else (None, "", None)
@@ -562,6 +595,10 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         why = claim.why if claim.kind == "setting" else ""
         return Judgement(claim, reproduced, verdict, note(why, head, tol_note, vnote), ref if claim.baseline else None)
     why = fill(claim.explanation, values) or vnote or "no explanation recorded"
+    if claim.inconclusive is not None and _inconclusive(eff, reproduced, ref):
+        return Judgement(claim, reproduced, INCONCLUSIVE,
+                         note("the one-sided test neither supports nor rejects it at its level", head, tol_note, why),
+                         ref if claim.baseline else None)
     return Judgement(claim, reproduced, DIFFERS,
                      note(head + (" does not hold" if head else ""), detail, tol_note, why), ref if claim.baseline else None)
 

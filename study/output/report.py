@@ -31,7 +31,7 @@ from typing import Any
 import study
 from study.errors import InputError
 from study.io import read_toml, write_text
-from study.output.claims import (PASSING, BY_CONSTRUCTION, ERRATUM, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
+from study.output.claims import (PASSING, BY_CONSTRUCTION, ERRATUM, INCONCLUSIVE, DIFFERS, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
                                  VERDICTS, Judgement, fill, judge_all, load_claims, margins, one_line_reason,
                                  worst_margin)
 from study.output.values import read_values
@@ -302,7 +302,7 @@ def _location(j: Judgement) -> str:
 
 def _verdict_text(j: Judgement) -> str:
     v = BEYOND_WORDS.get(j.verdict, j.verdict) if j.claim.kind == "beyond" else j.verdict
-    return f"**{v}**" if j.verdict in (DIFFERS, MISSING) else v
+    return f"**{v}**" if j.verdict in (DIFFERS, MISSING, INCONCLUSIVE) else v
 
 
 def _evidence_links(j: Judgement, inp: ReportInputs) -> str:
@@ -646,7 +646,8 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
                  "noise-free property of the paper's derivation (an equation or view count found by a numerical rank, "
                  "an exact recovery, an identity of the printed equations) computed from data, which fails only if the "
                  "printed equations or our reading of them are wrong (one that fails is a *differs*, or an *erratum* "
-                 "where the printed equation is shown wrong: the printed (41), claim v_eq41_printed); **setting**: a parameter or rule the paper sets "
+                 "where the printed equation is shown wrong: the printed (41), claim v_eq41_printed); **inconclusive**: a one-sided test (sign or binomial, 5 %) that neither supports the claim nor rejects it (the "
+                 "value lies between the test's critical value and the opposite test's); **setting**: a parameter or rule the paper sets "
                  "and the reproduction uses (the paper's calibrated intrinsics are our cameras' planted truth); "
                  "**by construction**: holds whatever the paper's equations say (definition or arithmetic); "
                  "**erratum/departure**: a printed equation or range that cannot be right, or a rule of the paper we "
@@ -677,6 +678,11 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
                                f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in diffs) + "\n")
     else:
         parts.append("_(none)_\n")
+    unsure = [j for j in paper_js if j.verdict == INCONCLUSIVE]
+    if unsure:
+        parts.append(f"### Inconclusive ({len(unsure)}: a one-sided test that neither supports nor rejects)\n")
+        parts.append("\n".join(f"- [`{j.claim.id}`](#{_anchor('claim', j.claim.id)}) ({md_cell(j.claim.section)}, "
+                               f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in unsure) + "\n")
     errata = [j for j in paper_js if j.verdict == ERRATUM]
     if errata:
         parts.append(f"### Errata and departures ({len(errata)}, not counted as differences)\n")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from study.geometry.camera import C1, C2, look_at, project_world, rectangle_corners
-from study.output.claims import (BY_CONSTRUCTION, DIFFERS, ERRATUM, VERIFIED, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
+from study.output.claims import (BY_CONSTRUCTION, DIFFERS, ERRATUM, INCONCLUSIVE, VERIFIED, MISSING, NOT_REPRODUCIBLE, REPRODUCED, SETTING, SHOWN,
                                  fill, judge, load_claims, parse_claim, parse_claims)
 from study.errors import DegenerateGeometryError, InputError
 from study.output.report import ReportInputs, build_report, fmt_value
@@ -85,6 +85,20 @@ def test_verified_errata_and_an_element_without_a_standard_deviation():
     assert judge(two, w).verdict == DIFFERS  # element 1 has no sd: its fixed 0.1 alone
     with pytest.raises(InputError, match="sd"):
         claim(tolerance={"abs": 0.1, "sd": ["", ""], "basis": "sd", "reason": "1 sd of the runs"})
+
+
+def test_a_one_sided_test_that_neither_supports_nor_rejects_is_inconclusive():
+    c = claim(paper=0.6875, compare="at_least", range=[0.0, 1.0], inconclusive=0.3125,
+              tolerance={"abs": 0, "basis": "test", "reason": "one-sided sign test at 5 % over 32 runs"})
+    assert judge(c, vals(0.75)).verdict == REPRODUCED
+    assert judge(c, vals(0.5)).verdict == INCONCLUSIVE
+    assert judge(c, vals(0.25)).verdict == DIFFERS  # the opposite test rejects the claim
+    p = claim(source=["a:x", "a:y"], paper=[0.05, 0.05], compare="at_most", inconclusive=[0.95, 0.95],
+              tolerance={"abs": 0, "basis": "binomial", "reason": "one-sided exact sign test at 5 %"})
+    assert judge(p, {"a:x": {"value": 0.01}, "a:y": {"value": 0.5}}).verdict == INCONCLUSIVE
+    assert judge(p, {"a:x": {"value": 0.97}, "a:y": {"value": 0.5}}).verdict == DIFFERS
+    with pytest.raises(InputError, match="one-sided"):
+        claim(inconclusive=0.5)  # a two-sided threshold cannot be inconclusive
 
 
 def test_settings_by_construction_and_beyond():
@@ -363,7 +377,7 @@ def test_report_is_deterministic_and_computes_verdicts(tmp_path):
     assert "| reproduced | 1 |" in text and "| missing | 1 |" in text and "| not reproducible in simulation | 1 |" in text
     assert "| **total** | **3** |" in text  # the beyond row is not counted with the paper's statements
     assert "Beyond the paper (not counted above): 1 additions of ours; 1 meet our threshold" in text
-    assert "| VI-A | 1 | 0 | 0 | 0 | 0 | 0 | 1 | 0 | 2 |" in text and "| VII | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 1 | 1 |" in text
+    assert "| VI-A | 1 | 0 | 0 | 0 | 0 | 0 | 0 | 1 | 0 | 2 |" in text and "| VII | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 1 | 1 |" in text
     assert "`calibration:extra`" in text and "holds" in text  # the beyond row, judged against its threshold
     assert "| `scenes/s.toml` | `seed` | 7 |" in text and "views.noise_seed" in text
     assert "| `results/tables/t.csv` | `seed column` | 11, 12 |" in text
@@ -509,7 +523,8 @@ def test_readme_states_the_verdict_counts_the_generator_produces():
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
     want = (f"judges {len(paper)} statements of the paper, each once (one sentence, one claim): "
             f"{n[REPRODUCED]} reproduced, {n[VERIFIED]} verified (exact, noise-free checks of the derivation), "
-            f"{n[DIFFERS]} differ, {n[SETTING]} are settings the reproduction uses, "
+            f"{n[DIFFERS]} differ, {n[INCONCLUSIVE]} are inconclusive (a one-sided test that neither supports nor rejects), "
+            f"{n[SETTING]} are settings the reproduction uses, "
             f"{n[BY_CONSTRUCTION]} hold{'s' if n[BY_CONSTRUCTION] == 1 else ''} by construction, "
             f"{n[ERRATUM]} {'is an erratum or departure' if n[ERRATUM] == 1 else 'are errata or departures'}, "
             f"{n[NOT_REPRODUCIBLE]} are not reproducible in simulation")
