@@ -18,6 +18,7 @@ import pandas as pd
 from study.errors import InputError
 from study.experiments.claims_control import binomial_diff_se, early_end
 from study.io import read_toml
+from study.world.specs import load_spec
 
 TRAJECTORY_COLUMNS = ("step", "method", "phase", "step_mm", "true_distance_mm", "est_distance_mm", "raw_distance_mm")
 
@@ -319,8 +320,6 @@ CALIBRATION_SPECS = ("scenes/calibration_c1.toml", "scenes/calibration_c2.toml")
 def planted_intrinsics(specs: tuple[str | Path, ...] = CALIBRATION_SPECS) -> dict:
     """``calibration_planted_intrinsics``: [kx, ky, u0, v0] of each calibration scene's camera, in order (the
     setting of claim vi_a_intrinsics: the paper's printed values are our simulated cameras' truth)."""
-    from study.world.specs import load_spec
-
     vals: list[float] = []
     for p in specs:
         cam = load_spec(p).camera
