@@ -9,6 +9,13 @@ a particular way, our ``reading`` of it), the paper's value ``paper`` (number, l
   (``source = "AREA:VALUE_ID"``, or a list of them, read from ``results/values/AREA.json``, see
   :mod:`study.output.values`) against the paper's value with a ``tolerance`` -> ``"reproduced"`` or
   ``"differs"``;
+- ``"verified"``: an exact, noise-free property of the paper's derivation (a count, an identity, an exact
+  recovery), computed from data, which fails only if the printed equations or our reading of them are wrong
+  (``v_eq41_printed`` shows such a check can fail) -> ``"verified"`` or ``"differs"``; a number or behaviour the
+  paper prints, compared under noise or at its printed digits, is ``"measured"`` (-> ``"reproduced"``);
+- ``"erratum"``: an erratum of the paper or a departure of ours (a printed equation that cannot be right, a range the
+  paper itself contradicts, a rule we replace); the value is shown, the verdict is ``"erratum/departure"``,
+  ``why`` says what is wrong and what we use; never counted as a difference;
 - ``"setting"``: a parameter or rule the paper sets and the reproduction uses (the value read from the spec or the
   run) -> ``"setting"`` when it equals the paper's, ``"differs"`` (a departure) when it does not;
 - ``"by construction"``: true by definition or arithmetic; the value is shown, the verdict is fixed, ``why`` says
@@ -27,6 +34,8 @@ Verdict rules (:func:`judge`), never silently "reproduced":
 - bools and strings: equality (strings ignoring case and surrounding blanks);
 - comparative statements ("similar to", "more robust than") name the competing method's value(s) as ``baseline``:
   the reference is then the baseline's value instead of ``paper`` (which keeps the paper's wording);
+- a one-sided test (basis ``"test"`` or ``"binomial"``) that fails but whose value does not reach ``inconclusive``
+  (per element: where the opposite one-sided test at the same level would reject the claim) -> ``"inconclusive"``;
 - anything else -> ``"differs"``, with the note taken from the claim's ``explanation`` or, failing that, from the
   value's own note.
 
@@ -53,6 +62,11 @@ from study.errors import InputError
 from study.io import read_toml
 
 REPRODUCED = "reproduced"
+VERIFIED = "verified"
+ERRATUM = "erratum/departure"
+#: a one-sided test that neither supports the claim nor rejects it at its level (the value lies between the test's
+#: critical value and the opposite test's, ``inconclusive``)
+INCONCLUSIVE = "inconclusive"
 DIFFERS = "differs"
 SETTING = "setting"
 BY_CONSTRUCTION = "by construction"
@@ -61,8 +75,10 @@ NOT_REPRODUCIBLE = "not reproducible in simulation"
 #: a "beyond" row with no threshold: our value shown, nothing judged
 SHOWN = "shown"
 #: the verdicts of the paper's statements, in the order the report counts them
-VERDICTS = (REPRODUCED, DIFFERS, SETTING, BY_CONSTRUCTION, MISSING, NOT_REPRODUCIBLE)
-KINDS = ("measured", "setting", "by construction", "not reproducible", "beyond")
+VERDICTS = (REPRODUCED, VERIFIED, DIFFERS, INCONCLUSIVE, SETTING, BY_CONSTRUCTION, ERRATUM, MISSING, NOT_REPRODUCIBLE)
+#: the verdicts of a judged claim that holds (the flip and power tests move their values)
+PASSING = (REPRODUCED, VERIFIED, SETTING)
+KINDS = ("measured", "verified", "setting", "by construction", "erratum", "not reproducible", "beyond")
 COMPARES = ("within", "at_most", "at_least")
 #: where a tolerance comes from (``tolerance.basis``, required): the paper's printed digits (half a unit of the last
 #: digit), k standard deviations of a measured spread (the reason says which), a binomial standard error or
@@ -83,7 +99,8 @@ _ID = re.compile(r"^[a-z][A-Za-z0-9_]*$")
 _SOURCE = re.compile(r"^[a-z0-9_]+:[A-Za-z0-9_.\-]+$")
 _EVIDENCE = re.compile(r"^results/(tables|figures|values)/[A-Za-z0-9_.\-]+(\?[A-Za-z0-9_]+=[^&=]+(&[A-Za-z0-9_]+=[^&=]+)*)?$")
 _KNOWN = {"id", "section", "location", "equation", "text", "paper", "unit", "source", "tolerance", "compare", "kind",
-          "why", "explanation", "baseline", "reading", "also", "context", "evidence", "reason", "range", "power"}
+          "why", "explanation", "baseline", "reading", "also", "context", "evidence", "reason", "range", "power",
+          "inconclusive"}
 
 
 @dataclass(frozen=True)
@@ -156,6 +173,9 @@ class Claim:
     reason: str = ""
     range: tuple[float, float] | None = None
     power: str = ""
+    #: per element, the value at which the opposite one-sided test (same level) rejects the claim: a failing
+    #: element on the claim's side of it is "inconclusive", not "differs"
+    inconclusive: float | tuple[float, ...] | None = None
 
     @property
     def multi(self) -> bool:
@@ -165,7 +185,7 @@ class Claim:
     @property
     def fixed(self) -> bool:
         """A verdict that no value changes (by construction, not reproducible)."""
-        return self.kind in ("by construction", "not reproducible")
+        return self.kind in ("by construction", "not reproducible", "erratum")
 
     def compare_at(self, i: int) -> str:
         return self.compare[i] if isinstance(self.compare, tuple) else self.compare
@@ -239,7 +259,9 @@ def _tolerance(v: Any, name: str) -> Tolerance:
         raise InputError(f"{name}.tolerance: give a 'reason' for the tolerance")
     sd = v.get("sd", "")
     sds = sd if isinstance(sd, list) else [sd] if sd else []
-    if not all(isinstance(x, str) and _SOURCE.match(x) for x in sds):
+    # in a list, "" is an element without a standard deviation (its fixed part alone)
+    if not all(isinstance(x, str) and (_SOURCE.match(x) or (x == "" and isinstance(sd, list))) for x in sds) or (
+            isinstance(sd, list) and not any(sds)):
         raise InputError(f"{name}.tolerance.sd: expected 'AREA:VALUE_ID' (or a list of them), got {sd!r}")
     sd = tuple(sds) if isinstance(sd, list) else sd
     k = v.get("k", 3.0)
@@ -297,7 +319,7 @@ def parse_claim(d: Any, index: int) -> Claim:
     source = _strs(d, "source", name, _SOURCE, "'AREA:VALUE_ID'")
     baseline = _strs(d, "baseline", name, _SOURCE, "'AREA:VALUE_ID'")
     why = _str(d, "why", name, required=False)
-    fixed = kind in ("by construction", "not reproducible")
+    fixed = kind in ("by construction", "not reproducible", "erratum")
     if fixed and not why:
         raise InputError(f"{name}: kind {kind!r} needs a 'why'")
     if not source and kind != "not reproducible":
@@ -344,6 +366,14 @@ def parse_claim(d: Any, index: int) -> Claim:
     if power and (power.split(":", 1)[0] not in POWER_CATEGORIES or not power.split(":", 1)[1:] or
                   not power.split(":", 1)[1].strip()):
         raise InputError(f"{name}.power: expected 'CATEGORY: why' with CATEGORY one of {', '.join(POWER_CATEGORIES)}")
+    inc = d.get("inconclusive")
+    if inc is not None:
+        if tol is None or tol.basis not in ("test", "binomial") or "within" in (compare if isinstance(compare, tuple) else (compare,)):
+            raise InputError(f"{name}.inconclusive: only a one-sided test ('test' or 'binomial' basis, at_most/at_least) "
+                             "can be inconclusive")
+        inc = _number_or_list(inc, f"{name}.inconclusive")
+        if isinstance(inc, tuple) and len(inc) != (len(_flatten(paper)) if not baseline else len(source)):
+            raise InputError(f"{name}.inconclusive: expected one bound per element")
     evidence = _strs(d, "evidence", name, _EVIDENCE, "'results/tables/NAME.csv[?column=value&...]' or results/figures/NAME.png")
     if source and not fixed and not evidence:
         raise InputError(f"{name}: name the 'evidence' (tables or figures under results/) behind the value")
@@ -354,7 +384,7 @@ def parse_claim(d: Any, index: int) -> Claim:
                  explanation=_str(d, "explanation", name, required=False), baseline=baseline,
                  reading=_str(d, "reading", name, required=False), also=_strs(d, "also", name),
                  context=_strs(d, "context", name, _SOURCE, "'AREA:VALUE_ID'"), evidence=evidence,
-                 reason=_str(d, "reason", name, required=False), range=rng, power=power)
+                 reason=_str(d, "reason", name, required=False), range=rng, power=power, inconclusive=inc)
 
 
 def parse_claims(doc: Any, name: str = "claims") -> list[Claim]:
@@ -459,8 +489,11 @@ def _effective(claim: Claim, values: dict[str, Any]) -> tuple[Claim, str, str | 
     sds = tol.sd if isinstance(tol.sd, tuple) else (tol.sd,)
     absv, notes = [], []
     for i, name in enumerate(sds):
-        sd = _value_entry(values, name)
         fixed = tol.part("abs", i)
+        if not name:  # this element has no standard deviation: its fixed part alone
+            absv.append(fixed)
+            continue
+        sd = _value_entry(values, name)
         if sd is None or not _is_number(sd[0]) or not math.isfinite(sd[0]) or sd[0] < 0:
             if not (fixed or tol.part("rel", i)):
                 return claim, "", f"no standard deviation {name} for the tolerance in results/values/"
@@ -470,9 +503,10 @@ def _effective(claim: Claim, values: dict[str, Any]) -> tuple[Claim, str, str | 
         else:
             extra = tol.k * float(sd[0])
             absv.append(max(fixed, extra))
-            notes.append(f"{tol.k:g} sd = {extra:.3g}")
+            notes.append(f"{tol.k:g} sd = {extra:.3g}" if tol.basis != "threshold" else
+                         f"{tol.k:g} x {name.split(':', 1)[1]} = {extra:.3g}")
     new_abs = tuple(absv) if isinstance(tol.sd, tuple) else absv[0]
-    note = "tolerance " + ", ".join(notes) if all(n[0].isdigit() for n in notes) else "; ".join(notes)
+    note = "tolerance " + ", ".join(notes) if notes and all(n[0].isdigit() for n in notes) else "; ".join(notes)
     return replace(claim, tolerance=replace(tol, abs=new_abs)), note, None
 
 
@@ -509,6 +543,22 @@ def _elements_ok(claim: Claim, r: Any, ref: Any) -> tuple[bool, str]:
     return ok, ""
 
 
+def _inconclusive(claim: Claim, r: Any, ref: Any) -> bool:
+    """Every element that fails its one-sided tolerance still lies on the claim's side of its ``inconclusive``
+    bound (the opposite test does not reject the claim either)."""
+    tol = claim.tolerance or Tolerance()
+    for i, (p, x) in enumerate(zip(_flatten(ref), _flatten(r))):
+        if not (_is_number(p) and _is_number(x)):
+            return False
+        cmp = claim.compare_at(i)
+        if _excess(cmp, x, p) <= tol.allowed(p, i) * (1 + 1e-12) + 1e-15:
+            continue  # this element holds
+        b = claim.inconclusive[i] if isinstance(claim.inconclusive, tuple) else claim.inconclusive
+        if not ((cmp == "at_least" and x > b) or (cmp == "at_most" and x < b)):
+            return False
+    return True
+
+
 def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
     """Verdict of one claim against ``values`` = :func:`study.output.values.read_values` (``{"area:id": {...}}``)."""
     reproduced, vnote, absent = _reproduced(claim, values) if claim.source else (None, "", None)
@@ -524,6 +574,8 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         return Judgement(claim, None, MISSING, f"no value for {absent} in results/values/")
     if claim.kind == "by construction":
         return Judgement(claim, reproduced, BY_CONSTRUCTION, note(claim.why, vnote))
+    if claim.kind == "erratum":
+        return Judgement(claim, reproduced, ERRATUM, note(claim.why, vnote))
     if claim.kind == "beyond" and claim.tolerance is None and not claim.baseline and not _is_numeric(claim.paper):
         return Judgement(claim, reproduced, SHOWN, note(vnote))
     eff, tol_note, err = _effective(claim, values)
@@ -538,9 +590,15 @@ def judge(claim: Claim, values: dict[str, Any]) -> Judgement:
         rel = {"at_most": "≤", "at_least": "≥"}.get(claim.compare if isinstance(claim.compare, str) else "", "vs")
         head = f"{fmt_number(reproduced)} {rel} {fmt_number(ref)} (baseline {', '.join(claim.baseline)})"
     if ok:
-        verdict = SETTING if claim.kind == "setting" else REPRODUCED
-        return Judgement(claim, reproduced, verdict, note(head, tol_note, vnote), ref if claim.baseline else None)
+        verdict = {"setting": SETTING, "verified": VERIFIED}.get(claim.kind, REPRODUCED)
+        # a setting's ``why`` says why it is one (and what is found about it): shown in the note
+        why = claim.why if claim.kind == "setting" else ""
+        return Judgement(claim, reproduced, verdict, note(why, head, tol_note, vnote), ref if claim.baseline else None)
     why = fill(claim.explanation, values) or vnote or "no explanation recorded"
+    if claim.inconclusive is not None and _inconclusive(eff, reproduced, ref):
+        return Judgement(claim, reproduced, INCONCLUSIVE,
+                         note("the one-sided test neither supports nor rejects it at its level", head, tol_note, why),
+                         ref if claim.baseline else None)
     return Judgement(claim, reproduced, DIFFERS,
                      note(head + (" does not hold" if head else ""), detail, tol_note, why), ref if claim.baseline else None)
 
