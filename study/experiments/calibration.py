@@ -15,6 +15,7 @@ whatever the number of workers.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Callable, Iterable
 
 import numpy as np
@@ -34,7 +35,9 @@ COLUMNS = ["camera", "method", "model", "n_views", "sigma_px", "tilt_deg", "tria
 
 @dataclasses.dataclass
 class Cell:
-    """Poses and noisy corners of one study cell: ``R (T, n, 3, 3)``, ``t (T, n, 3)``, ``uv (T, n, 4, 2)``."""
+    """Poses and noisy corners of one study cell: ``R (T, n, 3, 3)``, ``t (T, n, 3)``, ``uv (T, n, 4, 2)``;
+    ``geometry`` is the key of its poses (:func:`cell_geometry`: the cells of one geometry at other sigmas share
+    them)."""
 
     seq: CalibrationSequence
     n_views: int
@@ -43,6 +46,7 @@ class Cell:
     t: np.ndarray
     uv: np.ndarray
     seed: str
+    geometry: tuple | None = None
 
 
 def with_tilt(seq: CalibrationSequence, tilt_deg: tuple[float, float]) -> CalibrationSequence:
@@ -50,15 +54,29 @@ def with_tilt(seq: CalibrationSequence, tilt_deg: tuple[float, float]) -> Calibr
     return dataclasses.replace(seq, views=dataclasses.replace(seq.views, tilt_deg=tuple(tilt_deg)))
 
 
-def make_cell(seq: CalibrationSequence, n_views: int, sigma: float, trials: int, tilt_code: int = 0) -> Cell:
-    geo = [seq.seed, n_views, tilt_code]
-    R, t = seq.sample(trials * n_views, np.random.default_rng(geo))
+@functools.lru_cache(maxsize=32)
+def cell_geometry(seq: CalibrationSequence, n_views: int, trials: int, tilt_code: int = 0
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The poses ``R (T, n, 3, 3)``, ``t (T, n, 3)`` and exact corners ``(T, n, 4, 2)`` of the cells of one
+    geometry, drawn from ``default_rng([seq.seed, n_views, tilt_code])`` (read-only arrays). They do not depend on
+    the noise: the sweep's cells at the other sigmas of a geometry reuse them (cached; the sweep visits a
+    geometry's sigmas one after the other, and the noise-free sweep its sigma = 0 cells) instead of drawing the same
+    poses again."""
+    R, t = seq.sample(trials * n_views, np.random.default_rng([seq.seed, n_views, tilt_code]))
     R = R.reshape(trials, n_views, 3, 3)
     t = t.reshape(trials, n_views, 3)
     uv = seq.project(R.reshape(-1, 3, 3), t.reshape(-1, 3)).reshape(trials, n_views, 4, 2)
-    noise_seed = geo + [int(round(1000 * sigma))]
+    for x in (R, t, uv):
+        x.setflags(write=False)
+    return R, t, uv
+
+
+def make_cell(seq: CalibrationSequence, n_views: int, sigma: float, trials: int, tilt_code: int = 0) -> Cell:
+    R, t, uv = cell_geometry(seq, n_views, trials, tilt_code)
+    noise_seed = [seq.seed, n_views, tilt_code, int(round(1000 * sigma))]
     uv = uv + np.random.default_rng(noise_seed).normal(0.0, sigma, uv.shape)
-    return Cell(seq, n_views, sigma, R, t, uv, "/".join(str(s) for s in noise_seed))
+    return Cell(seq, n_views, sigma, R, t, uv, "/".join(str(s) for s in noise_seed),
+                geometry=(seq, n_views, trials, tilt_code))
 
 
 def _errors(est: np.ndarray, K: Intrinsics) -> np.ndarray:
@@ -99,12 +117,44 @@ def closed_form_rows(cell: Cell, models: Iterable[int]) -> list[dict]:
     return rows
 
 
+@functools.lru_cache(maxsize=8)
+def _unit_bound(seq: CalibrationSequence, n_views: int, trials: int, tilt_code: int, model: int
+                ) -> tuple[np.ndarray, dict[str, int | None]]:
+    """The Cramer-Rao covariance at 1 px of the poses :func:`cell_geometry` and, for each of kx, ky, u0, v0, its
+    index on the covariance's diagonal (None: fixed by the model, standard deviation 0), read off
+    :func:`cramer_rao_bound`'s own standard deviations at 1 px."""
+    R, t, _ = cell_geometry(seq, n_views, trials, tilt_code)
+    b = cramer_rao_bound(seq.camera, R, t, seq.a, seq.b, 1.0, model=model)
+    cov = b["cov"]
+    d = np.sqrt(np.clip(np.einsum("tii->ti", cov), 0.0, None))
+    where: dict[str, int | None] = {}
+    for k in ("kx", "ky", "u0", "v0"):
+        hit = [j for j in range(d.shape[-1]) if np.array_equal(d[:, j], b[k])]
+        where[k] = hit[0] if hit else None
+        if not hit and np.any(b[k] != 0):
+            raise AssertionError(f"cramer_rao_bound: the standard deviation of {k} is on no diagonal entry")
+    cov.setflags(write=False)
+    return cov, where
+
+
+def cell_bound(cell: Cell, model: int) -> dict[str, np.ndarray]:
+    """:func:`cramer_rao_bound`'s standard deviations of kx, ky, u0, v0 per trial of ``cell`` (model ``model``), the
+    same bits: the bound is ``sigma^2`` times the covariance at 1 px, computed once per geometry
+    (:func:`_unit_bound`) for the sweep's sigmas, then scaled and square-rooted as :func:`cramer_rao_bound` does."""
+    if cell.geometry is None:
+        b = cramer_rao_bound(cell.seq.camera, cell.R, cell.t, cell.seq.a, cell.seq.b, cell.sigma, model=model)
+        return {k: b[k] for k in ("kx", "ky", "u0", "v0")}
+    cov1, where = _unit_bound(*cell.geometry, model)
+    d = np.sqrt(np.clip(np.einsum("tii->ti", cov1 * cell.sigma ** 2), 0.0, None))
+    return {k: d[:, j] if j is not None else np.zeros(d.shape[0]) for k, j in where.items()}
+
+
 def bound_rows(cell: Cell, models: Iterable[int]) -> list[dict]:
     """RMS over trials of the per-trial Cramer-Rao standard deviations (relative for kx, ky)."""
     K = cell.seq.camera
     rows = []
     for m in models:
-        b = cramer_rao_bound(K, cell.R, cell.t, cell.seq.a, cell.seq.b, cell.sigma, model=m)
+        b = cell_bound(cell, m)
         rms = lambda x: float(np.sqrt(np.mean(np.square(x))))  # noqa: E731
         summ = {"rms_rel_kx": rms(b["kx"]) / K.kx, "p95_rel_kx": np.nan, "rms_rel_ky": rms(b["ky"]) / K.ky,
                 "p95_rel_ky": np.nan, "rms_u0_px": rms(b["u0"]), "p95_u0_px": np.nan,
@@ -160,6 +210,11 @@ REFINE_CELLS = {(n, s) for n in N_VIEWS for s in SIGMAS}
 #: between runs at the 1e-7 level (numpy's SIMD sums round differently with memory alignment)
 FMT = "%.6g"
 TILT_SIGMA = 0.2  # in the regime where the refinement reaches the bound (see the sigma sweep)
+#: trials refined per cell, from the standard error the verdicts need (README, "What the time is spent on"): the one
+#: cell a verdict reads (20 views, 0.2 px: RMS at most 1 % in kx, 10 px in u0, v0, claim beyond_precision_refined)
+#: has its RMS errors' standard errors below a quarter of their distance to those bounds from 19 trials on (v0 the
+#: closest: 5.9 px, standard error 0.31 px at 200 trials), so the ledger's minimum for a stochastic statement, 32
+REFINE_TRIALS = 32
 TILTS = ((5.0, 10.0), (10.0, 20.0), (20.0, 30.0), (30.0, 40.0), (40.0, 50.0), (50.0, 60.0), (60.0, 70.0))
 
 
@@ -317,7 +372,7 @@ def headline(df: pd.DataFrame) -> dict:
 
 
 def accuracy_study(c1: CalibrationSequence, c2: CalibrationSequence, c1sq: CalibrationSequence, trials: int = 1000,
-                   refine_trials: int = 200, tilt_refine_trials: int = 200,
+                   refine_trials: int = REFINE_TRIALS, tilt_refine_trials: int = REFINE_TRIALS,
                    progress: Callable[[str], None] | None = None,
                    engine: Engine | None = None) -> tuple[dict[str, pd.DataFrame], dict]:
     """The whole calibration-accuracy study: ``({table name: DataFrame}, values)``.
