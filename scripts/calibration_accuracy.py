@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from study.experiments.calibration import FMT, accuracy_study
+from study.experiments.calibration import FMT, REFINE_TRIALS, accuracy_study
 from study.experiments.engine import add_engine_arguments, engine_from_args
 from study.io import write_csv
 from study.output.values import write_values
@@ -23,8 +23,9 @@ from study.world.specs import load_spec
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=1000, help="trials per cell for closed forms and bound (>= 200)")
-    ap.add_argument("--refine-trials", type=int, default=200, help="trials per refined cell")
-    ap.add_argument("--tilt-refine-trials", type=int, default=200, help="trials per refined cell of the tilt sweep")
+    ap.add_argument("--refine-trials", type=int, default=REFINE_TRIALS, help="trials per refined cell")
+    ap.add_argument("--tilt-refine-trials", type=int, default=REFINE_TRIALS,
+                    help="trials per refined cell of the tilt sweep")
     ap.add_argument("--out", default="results/tables")
     ap.add_argument("--values", default="calibration", help="area of results/values/ to write ('' = none)")
     add_engine_arguments(ap)

@@ -1,4 +1,4 @@
-"""Robustness sweep (analytic observer, >= 50 seeds per cell; :func:`study.experiments.robustness.robustness_study`):
+"""Robustness sweep (analytic observer, 32 seeds per cell, 50 in the cells a verdict reads; :func:`study.experiments.robustness.robustness_study`):
 results/tables/robustness.csv and the robust_* values. Experiment 2's geometry for both methods against pixel
 noise, intrinsic and extrinsic calibration error; Experiment 1 (pose-based) at 0.1/0.2 px and with C1 misaligned
 from W_r."""
@@ -11,14 +11,15 @@ import time
 import pandas as pd
 
 from study.experiments.engine import add_engine_arguments, engine_from_args
-from study.experiments.robustness import robustness_study, run_cells, study_cells
+from study.experiments.robustness import cell_seeds, robustness_study, run_cells, study_cells
 from study.io import write_csv
 from study.output.values import write_values
 
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seeds", type=int, default=50)
+    p.add_argument("--seeds", type=int, default=None,
+                   help="seeds per cell (default: the study's sizes, study.experiments.robustness.cell_seeds)")
     p.add_argument("--base-seed", type=int, default=5000)
     p.add_argument("--out", default=None, help="the table (default results/tables/robustness.csv; required with a "
                                                  "subset of the cells, which must not replace the study's table)")
@@ -32,7 +33,7 @@ def main() -> int:
                         "a subset writes the table only, no values)")
     add_engine_arguments(p)
     args = p.parse_args()
-    if args.seeds < 1:
+    if args.seeds is not None and args.seeds < 1:
         p.error(f"--seeds: expected a positive integer, got {args.seeds}")
     cells = [c for c in study_cells() if (not args.experiment or c[0].number in args.experiment)
              and (not args.axis or c[1] in args.axis) and (not args.level or c[2] in args.level)]
@@ -43,17 +44,18 @@ def main() -> int:
         p.error("--out: required with --experiment/--axis/--level (a subset must not replace results/tables/robustness.csv)")
     out = args.out or "results/tables/robustness.csv"
     t0 = time.perf_counter()
+    sizes = [cell_seeds(c) if args.seeds is None else args.seeds for c in cells]
     with engine_from_args(args) as eng:
-        print(f"robustness: {len(cells)} cells x {args.seeds} seeds on {eng.describe()}", flush=True)
+        print(f"robustness: {len(cells)} cells, {sum(sizes)} runs on {eng.describe()}", flush=True)
         if subset:
-            df, values = pd.DataFrame(run_cells(cells, args.seeds, args.base_seed, eng)), {}
+            df, values = pd.DataFrame(run_cells(cells, sizes, args.base_seed, eng)), {}
         else:
             df, values = robustness_study(args.seeds, args.base_seed, progress=lambda m: print(m, flush=True),
                                           engine=eng)
     write_csv(out, df)
     if args.values and values:
         write_values(args.values, values)
-    print(f"robustness: {len(cells) * args.seeds} runs in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    print(f"robustness: {sum(sizes)} runs in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     print(df[["experiment", "axis", "level", "method", "accept_frac", "pos_median_mm", "ori_median_deg"]].to_string())
     return 0
 

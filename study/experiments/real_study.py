@@ -416,23 +416,34 @@ def opencv_peer_cell(task: tuple[str, int, float, int, list[int]]) -> list[dict]
     return rows
 
 
+#: trials of the cells no verdict reads (the figure's): the ledger's minimum for a stochastic statement. The values'
+#: cell (12 views, 0.5 px; claims beyond_peer_no_metric and beyond_peer_wrong_shape) keeps ``trials`` (40): the
+#: paired bootstrap standard error of the ratio of the two kx RMS errors there is 0.056 at 40 trials, a quarter of
+#: its distance to the claim's 30 % tolerance (0.245) needs at most 0.061: 40 trials pass, 32 do not (0.061 > 0.058).
+PEER_OTHER_TRIALS = 32
+
+
 def opencv_peer_study(spec: str = "scenes/calibration_c1.toml", sigmas: Sequence[float] = (0.1, 0.5, 1.0),
                       n_views: Sequence[int] = (6, 12, 20), trials: int = 40, seed: int = 20061001,
-                      engine: Engine | None = None) -> tuple[pd.DataFrame, dict]:
+                      engine: Engine | None = None, other_trials: int | None = PEER_OTHER_TRIALS
+                      ) -> tuple[pd.DataFrame, dict]:
     """Our closed form and refinement against OpenCV on the same synthetic views (module doc).
 
     Per cell (noise sigma, number of views) and method: RMS over the trials of the kx, ky errors (%) and
     principal-point errors (px) and the failure count. Each cell is a seeded task (``[seed, views, 1000 sigma]``,
-    recorded in the table) of ``engine`` (:class:`study.experiments.engine.Engine`; ``None``: serial). (Times are not
-    part of a reproduced table, whose bytes must not change between runs: ``make bench`` measures the refinement
-    against ``cv2.calibrateCamera``, scripts/bench_calibration.py.)"""
-    tasks = [(spec, int(n), float(sigma), int(trials), [int(seed), int(n), int(round(1000 * sigma))])
+    recorded in the table) of ``engine`` (:class:`study.experiments.engine.Engine`; ``None``: serial). The values'
+    cell (the middle view count and sigma) runs ``trials`` trials, the others ``other_trials`` (``None``: ``trials``;
+    the first trials of the same seeded sequence). (Times are not part of a reproduced table, whose bytes must not
+    change between runs: ``make bench`` measures the refinement against ``cv2.calibrateCamera``,
+    scripts/bench_calibration.py.)"""
+    n0, s0 = list(n_views)[len(n_views) // 2], list(sigmas)[len(sigmas) // 2]  # the values' cell: 12 views, 0.5 px
+    other = int(trials) if other_trials is None else int(other_trials)
+    tasks = [(spec, int(n), float(sigma), int(trials) if (n, sigma) == (n0, s0) else other,
+              [int(seed), int(n), int(round(1000 * sigma))])
              for n in n_views for sigma in sigmas]
     eng = Engine(workers=1) if engine is None else engine
     rows = [r for cell in eng.map(opencv_peer_cell, tasks, desc="OpenCV peer") for r in cell]
     df = pd.DataFrame(rows)
-
-    n0, s0 = list(n_views)[len(n_views) // 2], list(sigmas)[len(sigmas) // 2]  # the values' cell: 12 views, 0.5 px
 
     def cell(m):
         return df[(df.method == m) & (df.views == n0) & (df.sigma_px == s0)].iloc[0]

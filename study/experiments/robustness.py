@@ -18,7 +18,7 @@ same whatever the number of workers.
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -96,18 +96,24 @@ def cells_of(spec: ExperimentSpec, axes: dict[str, tuple[float, ...]] | None = N
     return [(spec, axis, level, m) for axis, levels in axes.items() for level in levels for m in methods]
 
 
-def run_cells(cells: list[Cell], n_seeds: int, base_seed: int, engine: Engine | None = None,
+def run_cells(cells: list[Cell], n_seeds: int | Sequence[int], base_seed: int, engine: Engine | None = None,
               progress: Callable[[str], None] | None = None) -> list[dict]:
     """Rows ``{experiment, axis, level, unit, method, observer, ...cell_stats}`` of every cell, each from the
-    runs of the seeds ``base_seed .. base_seed + n_seeds - 1``; all runs of all cells are the tasks of one
-    map of ``engine`` (default: serial), so the rows do not depend on the number of workers."""
-    seeds = [base_seed + k for k in range(n_seeds)]
-    tasks = [(spec, axis, level, m, s) for spec, axis, level, m in cells for s in seeds]
+    runs of the seeds ``base_seed .. base_seed + n - 1`` (``n``: ``n_seeds``, or its entry for the cell when it
+    is a sequence, one per cell); all runs of all cells are the tasks of one map of ``engine`` (default:
+    serial), so the rows do not depend on the number of workers."""
+    sizes = [int(n_seeds)] * len(cells) if np.ndim(n_seeds) == 0 else [int(n) for n in n_seeds]
+    if len(sizes) != len(cells):
+        raise ValueError(f"n_seeds: expected one size per cell ({len(cells)}), got {len(sizes)}")
+    tasks = [(spec, axis, level, m, base_seed + k) for (spec, axis, level, m), n in zip(cells, sizes)
+             for k in range(n)]
     eng = engine or Engine(workers=1)
-    runs = eng.map(run_one, tasks, desc=f"robustness ({len(cells)} cells x {n_seeds} seeds)")
+    what = f"{sizes[0]} seeds" if len(set(sizes)) == 1 else f"{min(sizes)}-{max(sizes)} seeds"
+    runs = eng.map(run_one, tasks, desc=f"robustness ({len(cells)} cells x {what})")
     rows = []
+    ends = np.cumsum([0] + sizes)
     for i, (spec, axis, level, m) in enumerate(cells):
-        st = cell_stats(runs[i * n_seeds:(i + 1) * n_seeds])
+        st = cell_stats(runs[ends[i]:ends[i + 1]])
         rows.append({"experiment": spec.number, "axis": axis, "level": level, "unit": UNITS[axis],
                      "method": m, "observer": "analytic", **st})
         if progress is not None:
@@ -133,32 +139,50 @@ def study_cells() -> list[Cell]:
     return cells_of(load_experiment(2)) + cells_of(load_experiment(1), EXP1_AXES, ("pose_based",))
 
 
-def robustness_study(n_seeds: int = 50, base_seed: int = 5000,
+#: The Monte-Carlo size of each cell, from the standard error its verdicts need (README, "What the time is spent
+#: on"): the cells a verdict of paper/claims.toml reads (Experiment 2, both methods: 0.2 px for vii_b_similar,
+#: 1 px and 1 % intrinsic error for viii_line_matching_robust; binomial tests of two acceptance fractions)
+#: keep :data:`JUDGED_SEEDS`; every other cell (the figure's curves, context values) has the ledger's minimum
+#: for a stochastic statement, :data:`MIN_SEEDS`. A cell's runs are the seeds ``base_seed ..``, so a smaller
+#: cell is the first runs of the larger one.
+JUDGED_SEEDS = 50
+MIN_SEEDS = 32
+JUDGED_CELLS = frozenset({(2, "noise", 0.2), (2, "noise", 1.0), (2, "intrinsic", 0.01)})
+
+
+def cell_seeds(cell: Cell) -> int:
+    """The number of seeds of ``cell`` in the study (:data:`JUDGED_SEEDS` or :data:`MIN_SEEDS`)."""
+    spec, axis, level, _ = cell
+    return JUDGED_SEEDS if (spec.number, axis, level) in JUDGED_CELLS else MIN_SEEDS
+
+
+def robustness_study(n_seeds: int | None = None, base_seed: int = 5000,
                      progress: Callable[[str], None] | None = None,
                      engine: Engine | None = None) -> tuple[pd.DataFrame, dict]:
     """The robustness sweep: Experiment 2's geometry for both methods on every axis of :data:`LEVELS`, and
-    Experiment 1 (pose-based) at 0.1/0.2 px and with C1 misaligned by 1 and 2 deg; ``n_seeds`` runs per cell with
-    the seeds ``base_seed .. base_seed + n_seeds - 1``, one task per run on ``engine`` (default: serial).
-    Returns ``(table, values)``."""
-    df = pd.DataFrame(run_cells(study_cells(), n_seeds, base_seed, engine, progress))
+    Experiment 1 (pose-based) at 0.1/0.2 px and with C1 misaligned by 1 and 2 deg; ``n_seeds`` runs per cell
+    (default: each cell's :func:`cell_seeds`) with the seeds ``base_seed .. base_seed + n - 1``, one task per run
+    on ``engine`` (default: serial). Returns ``(table, values)``."""
+    cells = study_cells()
+    sizes = [cell_seeds(c) if n_seeds is None else int(n_seeds) for c in cells]
+    df = pd.DataFrame(run_cells(cells, sizes, base_seed, engine, progress))
 
     def cell(exp: int, axis: str, level: float, method: str) -> pd.Series:
         return df[(df.experiment == exp) & (df.axis == axis) & (df.level == level) & (df.method == method)].iloc[0]
 
     vals = {}
-    n = n_seeds
     for method in ("pose_based", "position_based"):
         for axis, level, tag in (("noise", 0.2, "noise_0p2px"), ("noise", 1.0, "noise_1px"),
                                  ("intrinsic", 0.01, "intrinsic_1pct"), ("extrinsic", 1.0, "extrinsic_1deg")):
             c = cell(2, axis, level, method)
-            base = f"Experiment 2 geometry, analytic observer, {n} seeds, {axis} = {level} {c.unit}, {method}"
+            base = f"Experiment 2 geometry, analytic observer, {int(c.seeds)} seeds, {axis} = {level} {c.unit}, {method}"
             vals[f"robust_{tag}_{method}_pos_median_mm"] = {"value": round(float(c.pos_median_mm), 3), "note": base}
             vals[f"robust_{tag}_{method}_ori_median_deg"] = {"value": round(float(c.ori_median_deg), 3), "note": base}
             vals[f"robust_{tag}_{method}_accept_frac"] = {"value": round(float(c.accept_frac), 3),
                                                          "note": base + ": fraction converged with <= 2 mm and <= 1 deg"}
     for level, tag in ((0.1, "0p1px"), (0.2, "0p2px")):
         c = cell(1, "noise", level, "pose_based")
-        base = f"Experiment 1, pose-based, analytic observer, {n} seeds, {level} px"
+        base = f"Experiment 1, pose-based, analytic observer, {int(c.seeds)} seeds, {level} px"
         vals[f"robust_exp1_{tag}_accept_frac"] = {"value": round(float(c.accept_frac), 3),
                                                   "note": base + ": fraction converged with <= 2 mm and <= 1 deg"}
         vals[f"robust_exp1_{tag}_pos_p90_mm"] = {"value": round(float(c.pos_p90_mm), 3), "note": base}
@@ -166,14 +190,18 @@ def robustness_study(n_seeds: int = 50, base_seed: int = 5000,
     c = cell(1, "extrinsic", 2.0, "pose_based")
     vals["robust_exp1_c1_misaligned_2deg_ori_median_deg"] = {
         "value": round(float(c.ori_median_deg), 3),
-        "note": f"Experiment 1, pose-based, C1 rotated 2 deg from W_r's axes (1R_r assumed aligned), {n} seeds"}
-    vals["robust_seeds_per_cell"] = {"value": n, "note": "seeds per robustness cell"}
+        "note": f"Experiment 1, pose-based, C1 rotated 2 deg from W_r's axes (1R_r assumed aligned), {int(c.seeds)} seeds"}
+    lo, hi = min(sizes), max(sizes)
+    judged = ", ".join(f"Experiment {e} {a} {lv:g}" for e, a, lv in sorted(JUDGED_CELLS))
+    vals["robust_seeds_per_cell"] = {"value": lo, "note": "seeds per robustness cell" + (
+        f" ({hi} in the cells a verdict reads: {judged})" if hi != lo else "")}
+    vals["robust_seeds_judged_cell"] = {"value": hi, "note": f"seeds per robustness cell that a verdict reads ({judged})"}
     vals["robust_base_seed"] = {"value": int(base_seed), "note": f"the robustness runs use the seeds {base_seed} .. "
-                                f"{base_seed + n - 1} in every cell (RunConfig.seed)"}
+                                f"{base_seed} + n - 1 in every cell of n seeds (RunConfig.seed)"}
     return df, vals
 
 
-__all__ = ["EXTRINSIC_MM_PER_DEG", "LEVELS", "EXP1_AXES", "run_config", "run_one", "run_cell", "cell_stats",
+__all__ = ["EXTRINSIC_MM_PER_DEG", "LEVELS", "EXP1_AXES", "JUDGED_SEEDS", "MIN_SEEDS", "JUDGED_CELLS", "cell_seeds", "run_config", "run_one", "run_cell", "cell_stats",
            "cells_of", "run_cells", "sweep", "study_cells", "robustness_study", "reference_metrics"]
 
 
