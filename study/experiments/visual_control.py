@@ -35,6 +35,7 @@ object's corners triangulated at every step, the same ``k_theta``, ``Kp`` and st
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -145,21 +146,39 @@ def make_observer(scene: WorkCell, cfg: RunConfig):
     raise InputError(f"observer: expected 'analytic' or 'rendered', got {cfg.observer!r}")
 
 
+@functools.lru_cache(maxsize=512)
+def _calibration_views(seed: int, j: int, K: Intrinsics, image_size: tuple[int, int], a: float, b: float,
+                       vs: ViewSampling) -> tuple[np.ndarray, np.ndarray]:
+    """The poses of camera j's start-up calibration views (a pure function of its seed: cached, read-only)."""
+    R, t = sample_rectangle_views(_rng(seed, 100 + j), vs.count, K, image_size, a, b, vs)
+    R.setflags(write=False)
+    t.setflags(write=False)
+    return R, t
+
+
+@functools.lru_cache(maxsize=512)
+def _calibrated(corners: bytes, shape: tuple[int, ...], with_refine: bool) -> tuple[Intrinsics, Intrinsics, int]:
+    """``(closed form, estimate, views used)`` of model 4 from the corners (their bytes: a pure function of them,
+    cached; the studies' cells that differ only in the control loop calibrate the same seeded views)."""
+    c = np.frombuffer(corners, dtype=float).reshape(shape)
+    res = calibrate(c, model=4)
+    K = refine(c, res, model=4).intrinsics if with_refine else res.intrinsics
+    return res.intrinsics, K, len(res.views_used)
+
+
 def self_calibrate(spec: ExperimentSpec, scene: WorkCell, observer, j: int, seed: int) -> tuple[Intrinsics, dict]:
-    """Camera j's intrinsics from a seeded sequence of rectangle views (Sec. III, model 4)."""
+    """Camera j's intrinsics from a seeded sequence of rectangle views (Sec. III, model 4). The observer draws the
+    views' corners (and its noise) every time; the poses and the calibration of the same corners are computed once
+    (:func:`_calibration_views`, :func:`_calibrated`)."""
     cam = scene.cameras[j]
     a, b = spec.calib_half
     vs = ViewSampling(count=spec.calib_views, distance_mm=spec.calib_distance_mm, tilt_deg=spec.calib_tilt_deg,
                       roll_deg=spec.calib_roll_deg)
-    R, t = sample_rectangle_views(_rng(seed, 100 + j), spec.calib_views, cam.intrinsics, scene.image_size, a, b, vs)
-    corners = observer.calibration_corners(j, R, t, a, b)
-    res = calibrate(corners, model=4)
-    K = res.intrinsics
-    info = {"camera": cam.name, "views": spec.calib_views, "views_used": len(res.views_used),
-            "closed_form": K.as_dict(), "truth": cam.intrinsics.as_dict()}
-    if spec.calib_refine:
-        K = refine(corners, res, model=4).intrinsics
-    info["estimated"] = K.as_dict()
+    R, t = _calibration_views(int(seed), j, cam.intrinsics, tuple(scene.image_size), a, b, vs)
+    corners = np.ascontiguousarray(observer.calibration_corners(j, R, t, a, b), dtype=float)
+    K_cf, K, used = _calibrated(corners.tobytes(), corners.shape, bool(spec.calib_refine))
+    info = {"camera": cam.name, "views": spec.calib_views, "views_used": used,
+            "closed_form": K_cf.as_dict(), "truth": cam.intrinsics.as_dict(), "estimated": K.as_dict()}
     return K, info
 
 

@@ -74,10 +74,11 @@ class AnalyticObserver(_Base):
 
     def observe(self, H_e: np.ndarray) -> list[dict]:
         sc = self.scene
+        if getattr(self, "_object_exact", None) is None:  # the object is static: its exact image, projected once
+            self._object_exact = [project_world(sc.object_corners, cam.R, cam.t, cam.intrinsics) for cam in sc.cameras]
         out = []
-        for cam in sc.cameras:
+        for cam, obj in zip(sc.cameras, self._object_exact):
             d: dict = {"object": None, "tool": None, "tool_quad": None, "bar": None}
-            obj = project_world(sc.object_corners, cam.R, cam.t, cam.intrinsics)
             d["object"] = obj + self._noise(obj.shape)
             if sc.tool_kind == "rectangle":
                 q = project_world(sc.tool_corners(H_e), cam.R, cam.t, cam.intrinsics)
