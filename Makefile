@@ -112,15 +112,30 @@ portability: setup
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 VERIFY ?= 1
 SWEEP_WORKERS ?= $(or $(STUDY_WORKERS),1)
-# the longest studies first (longest first: robustness ~45 s, the ledger's control cells and the coverage
-# study ~30 s each, calibration accuracy ~20 s), so that the short ones fill the job slots at the end
-LONG_STUDIES := results/tables/robustness.csv results/tables/claims_control.csv results/tables/coverage.csv \
-	results/tables/calibration_accuracy.csv
+# the longest studies first (CPU s on the idle 2-core machine, issue 20: coverage ~55, robustness ~50, the ledger's
+# control cells ~30, the OpenCV peer ~20, the photographs ~18 and ~14, the rendered Experiment 2 ~10, the render
+# noise sweep ~12, calibration accuracy ~11), so that the short ones fill the job slots at the end
+LONG_STUDIES := results/tables/coverage.csv results/tables/robustness.csv results/tables/claims_control.csv \
+	results/tables/calibration_vs_opencv.csv results/tables/real_calibration.csv \
+	results/tables/real_heldout_calibration.csv results/tables/exp2_trajectory.csv \
+	results/tables/render_noise_sweep.csv results/tables/calibration_accuracy.csv
 STUDIES = $(LONG_STUDIES) $(filter-out $(FIGURES) $(LONG_STUDIES),$(RESULTS)) $(wildcard results/reference/*.json)
 
+# The study scripts start as forks of one process that has imported the libraries (mk/pyserver.py, about 1 s of
+# CPU saved per script; PYSERVER=0: every script its own interpreter, the same bytes). Without the server (a target
+# made alone) $(RUN_PY) is $(PY).
+PYSERVER ?= 1
+RUN_PY = $(PY) -S mk/pyserver.py run
 reproduce: setup
-	@start=$$(date +%s); \
-	STUDY_WORKERS=$(SWEEP_WORKERS) OPENCV_FOR_THREADS_NUM=$${OPENCV_FOR_THREADS_NUM:-1} $(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
+	@start=$$(date +%s); mkdir -p results/cache; srv=; \
+	export STUDY_WORKERS=$(SWEEP_WORKERS) OPENCV_FOR_THREADS_NUM=$${OPENCV_FOR_THREADS_NUM:-1}; \
+	if [ "$(PYSERVER)" = 1 ]; then \
+		srv=$(CURDIR)/results/cache/pyserver.$$$$.sock; $(PY) mk/pyserver.py serve $$srv & spid=$$!; \
+		trap 'kill $$spid 2>/dev/null; wait $$spid 2>/dev/null' EXIT; \
+		for i in $$(seq 50); do [ -S $$srv ] && break; sleep 0.1; done; \
+	fi; \
+	export STUDY_PYSERVER=$$srv; \
+	$(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
 	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s" && \

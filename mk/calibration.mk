@@ -17,7 +17,7 @@ BENCH += results/bench/calibration.csv
 
 $(CAL_TABLES) &: $(call py,scripts/calibration_accuracy.py)
 	@echo "study: calibration accuracy (about 1.5 min)"
-	@nice $(PY) scripts/calibration_accuracy.py
+	@nice $(RUN_PY) scripts/calibration_accuracy.py
 
 $(CAL_FIGS) &: $(call py,scripts/fig_calibration.py) results/tables/calibration_accuracy.csv results/tables/calibration_tilt.csv
 	@echo "figures: calibration"
@@ -25,7 +25,7 @@ $(CAL_FIGS) &: $(call py,scripts/fig_calibration.py) results/tables/calibration_
 
 results/tables/calibration_roll.csv: $(call py,scripts/calibration_roll.py)
 	@echo "study: calibration error against the views' roll spread"
-	@nice $(PY) scripts/calibration_roll.py
+	@nice $(RUN_PY) scripts/calibration_roll.py
 
 results/figures/calibration_roll.png: $(call py,scripts/fig_calibration_roll.py) results/tables/calibration_roll.csv
 	@echo "figures: calibration roll"
@@ -37,7 +37,7 @@ results/bench/calibration.csv: $(call py,scripts/bench_calibration.py)
 
 results/reference/calibration.json: $(call py,scripts/reference_calibration.py)
 	@echo "reference: calibration"
-	@$(PY) scripts/reference_calibration.py
+	@$(RUN_PY) scripts/reference_calibration.py
 
 .PHONY: calibration-reference
 calibration-reference: setup results/reference/calibration.json

@@ -7,7 +7,7 @@ FIGURES += results/figures/coverage.png
 
 results/tables/coverage.csv: $(call py,scripts/coverage.py)
 	@echo "study: calibrated error bars (coverage, about 40 s)"
-	@nice $(PY) scripts/coverage.py
+	@nice $(RUN_PY) scripts/coverage.py
 
 results/figures/coverage.png: $(call py,scripts/fig_coverage.py) results/tables/coverage.csv
 	@echo "figure: coverage"

@@ -10,15 +10,15 @@ FIGURES += results/figures/fig6_scenes.png results/figures/fig7a_trajectory.png 
 
 results/tables/exp1_trajectory.csv results/tables/exp1_summary.json &: $(call py,scripts/experiment.py)
 	@echo "study: experiment 1 (rendered)"
-	@nice $(PY) scripts/experiment.py --number 1
+	@nice $(RUN_PY) scripts/experiment.py --number 1
 
 results/tables/exp2_trajectory.csv results/tables/exp2_summary.json &: $(call py,scripts/experiment.py)
 	@echo "study: experiment 2 (rendered)"
-	@nice $(PY) scripts/experiment.py --number 2
+	@nice $(RUN_PY) scripts/experiment.py --number 2
 
 results/tables/robustness.csv: $(call py,scripts/robustness.py)
 	@echo "study: robustness sweep (analytic observer)"
-	@nice $(PY) scripts/robustness.py
+	@nice $(RUN_PY) scripts/robustness.py
 
 results/figures/fig6_scenes.png: $(call py,scripts/fig6_scenes.py) results/tables/exp1_trajectory.csv
 	@nice $(PY) scripts/fig6_scenes.py
@@ -55,7 +55,7 @@ results/figures/robustness.png: $(call py,scripts/fig_robustness.py) results/tab
 
 results/reference/experiments.json: $(call py,scripts/reference_experiments.py)
 	@echo "reference: experiments"
-	@$(PY) scripts/reference_experiments.py
+	@$(RUN_PY) scripts/reference_experiments.py
 
 BENCH += results/bench/experiments.csv
 results/bench/experiments.csv: $(call py,scripts/bench_experiments.py)

@@ -14,19 +14,19 @@ RESULTS += $(LEDGER_TABLES)
 # prerequisites.
 results/tables/claims_minimal_views.csv results/tables/claims_parallelism.csv results/tables/claims_box_one_view.csv &: $(call py,scripts/claims_calibration.py)
 	@echo "study: claims, calibration (guard-free view counts, Fp, metric-free, one box view)"
-	@nice $(PY) scripts/claims_calibration.py
+	@nice $(RUN_PY) scripts/claims_calibration.py
 
 results/tables/claims_lines_per_group.csv results/tables/claims_moving_camera.csv &: $(call py,scripts/claims_pose.py) | results/tables/claims_minimal_views.csv
 	@echo "study: claims, pose (lines per group, plane/cuboid chain, Case 2, (58)/(59), moving camera, (41))"
-	@nice $(PY) scripts/claims_pose.py
+	@nice $(RUN_PY) scripts/claims_pose.py
 
 results/tables/claims_control.csv results/tables/claims_control_summary.csv &: $(call py,scripts/claims_control.py) | results/tables/claims_lines_per_group.csv
 	@echo "study: claims, control runs (about 40 s)"
-	@nice $(PY) scripts/claims_control.py
+	@nice $(RUN_PY) scripts/claims_control.py
 
 # Sec. VI-A's calibrated values on a distribution and (18) as a screen (issue 15): batched closed-form trials,
 # ~3 s; its own values area `evidence` (one writer).
 results/tables/claims_calibration_trials.csv results/tables/claims_parallelism_screen.csv \
 		results/tables/claims_calibration_summary.csv results/tables/claims_parallelism_screen_summary.csv &: $(call py,scripts/claims_evidence.py)
 	@echo "study: claims, the VI-A calibrated values over seeded trials"
-	@nice $(PY) scripts/claims_evidence.py
+	@nice $(RUN_PY) scripts/claims_evidence.py

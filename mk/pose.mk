@@ -13,7 +13,7 @@ BENCH += results/bench/pose.csv
 
 results/tables/pose_line_direction_noise.csv results/tables/pose_line_direction_plane_angle.csv &: $(call py,scripts/pose_line_direction.py)
 	@echo "study: pose line direction"
-	@nice $(PY) scripts/pose_line_direction.py
+	@nice $(RUN_PY) scripts/pose_line_direction.py
 
 results/figures/pose_line_direction.png: $(call py,scripts/fig_pose_line_direction.py) results/tables/pose_line_direction_noise.csv results/tables/pose_line_direction_plane_angle.csv
 	@echo "figure: pose line direction"
@@ -21,7 +21,7 @@ results/figures/pose_line_direction.png: $(call py,scripts/fig_pose_line_directi
 
 results/tables/pose_relative_rotation.csv: $(call py,scripts/pose_relative_rotation.py)
 	@echo "study: pose relative rotation"
-	@nice $(PY) scripts/pose_relative_rotation.py
+	@nice $(RUN_PY) scripts/pose_relative_rotation.py
 
 results/figures/pose_relative_rotation.png: $(call py,scripts/fig_pose_relative_rotation.py) results/tables/pose_relative_rotation.csv
 	@echo "figure: pose relative rotation"
@@ -29,11 +29,11 @@ results/figures/pose_relative_rotation.png: $(call py,scripts/fig_pose_relative_
 
 results/tables/sensitivity_line_example.csv results/tables/sensitivity_examples_other.csv &: $(call py,scripts/sensitivity_examples.py)
 	@echo "study: sensitivity worked examples"
-	@$(PY) scripts/sensitivity_examples.py
+	@$(RUN_PY) scripts/sensitivity_examples.py
 
 results/tables/sensitivity_linearization_line.csv results/tables/sensitivity_linearization_cross_ratio.csv &: $(call py,scripts/sensitivity_linearization.py)
 	@echo "study: sensitivity linearization check"
-	@nice $(PY) scripts/sensitivity_linearization.py
+	@nice $(RUN_PY) scripts/sensitivity_linearization.py
 
 results/figures/sensitivity_linearization.png: $(call py,scripts/fig_sensitivity_linearization.py) results/tables/sensitivity_linearization_line.csv results/tables/sensitivity_linearization_cross_ratio.csv
 	@echo "figure: sensitivity linearization check"
@@ -41,7 +41,7 @@ results/figures/sensitivity_linearization.png: $(call py,scripts/fig_sensitivity
 
 results/reference/pose.json: $(call py,scripts/reference_pose.py)
 	@echo "reference: pose"
-	@$(PY) scripts/reference_pose.py
+	@$(RUN_PY) scripts/reference_pose.py
 
 results/bench/pose.csv: $(call py,scripts/bench_pose.py)
 	@echo "bench: pose"

@@ -27,15 +27,15 @@ $(HELDOUT_DIR)/right14.jpg: scripts/fetch_heldout_photos.sh
 
 $(HELDOUT_TABLES) &: $(call py,scripts/real_heldout.py) scripts/fetch_heldout_photos.sh | $(HELDOUT_DIR)/right14.jpg
 	@echo "study: held-out photographs (OpenCV's right camera) against OpenCV (about 15 s)"
-	@nice $(PY) scripts/real_heldout.py --images $(HELDOUT_DIR)
+	@nice $(RUN_PY) scripts/real_heldout.py --images $(HELDOUT_DIR)
 
 $(REAL_TABLES) &: $(call py,scripts/real_calibration.py)
 	@echo "study: real photographs against OpenCV (about 12 s)"
-	@nice $(PY) scripts/real_calibration.py
+	@nice $(RUN_PY) scripts/real_calibration.py
 
 results/tables/calibration_vs_opencv.csv: $(call py,scripts/calibration_vs_opencv.py)
 	@echo "study: OpenCV as a peer on synthetic views (about 18 s)"
-	@nice $(PY) scripts/calibration_vs_opencv.py
+	@nice $(RUN_PY) scripts/calibration_vs_opencv.py
 
 results/figures/real_calibration.png: $(call py,scripts/fig_real_calibration.py) results/tables/real_calibration.csv
 	@echo "figure: real photographs against OpenCV"

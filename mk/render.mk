@@ -13,7 +13,7 @@ BENCH += results/bench/render.csv
 
 results/tables/render_corners.csv: $(call py,scripts/render_corners.py)
 	@echo "study: render corner accuracy"
-	@nice $(PY) scripts/render_corners.py
+	@nice $(RUN_PY) scripts/render_corners.py
 
 results/figures/render_corners.png: $(call py,scripts/fig_render_corners.py) results/tables/render_corners.csv
 	@echo "figure: render corner accuracy"
@@ -21,7 +21,7 @@ results/figures/render_corners.png: $(call py,scripts/fig_render_corners.py) res
 
 results/tables/render_calibration.csv results/tables/render_rotation.csv &: $(call py,scripts/render_calibration.py) results/tables/render_corners.csv
 	@echo "study: calibration and 1R2 from rendered views"
-	@nice $(PY) scripts/render_calibration.py
+	@nice $(RUN_PY) scripts/render_calibration.py
 
 results/figures/render_calibration.png: $(call py,scripts/fig_render_calibration.py) results/tables/render_calibration.csv results/tables/render_rotation.csv
 	@echo "figure: calibration and 1R2 from rendered views"
@@ -29,7 +29,7 @@ results/figures/render_calibration.png: $(call py,scripts/fig_render_calibration
 
 results/tables/render_noise_sweep.csv: $(call py,scripts/render_noise_sweep.py)
 	@echo "study: render noise and blur sweep"
-	@nice $(PY) scripts/render_noise_sweep.py
+	@nice $(RUN_PY) scripts/render_noise_sweep.py
 
 results/figures/render_noise_sweep.png: $(call py,scripts/fig_render_noise_sweep.py) results/tables/render_noise_sweep.csv
 	@echo "figure: render noise and blur sweep"
@@ -38,11 +38,11 @@ results/figures/render_noise_sweep.png: $(call py,scripts/fig_render_noise_sweep
 # renders (no cached table to draw from); ~2.6 s
 results/figures/render_examples.png: $(call py,scripts/render_examples.py)
 	@echo "figure: render examples"
-	@nice $(PY) scripts/render_examples.py
+	@nice $(RUN_PY) scripts/render_examples.py
 
 results/reference/render.json: $(call py,scripts/reference_render.py)
 	@echo "reference: render"
-	@nice $(PY) scripts/reference_render.py
+	@nice $(RUN_PY) scripts/reference_render.py
 
 results/bench/render.csv: $(call py,scripts/bench_render.py)
 	@echo "bench: render"

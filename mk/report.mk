@@ -32,7 +32,7 @@ results/values/derived.json: $(call py,scripts/report_derived.py) \
 		results/tables/sensitivity_linearization_cross_ratio.csv results/tables/robustness.csv \
 		results/tables/claims_control.csv $(wildcard results/tables/robustness_10k.csv)
 	@echo "report: derived values"
-	@$(PY) scripts/report_derived.py
+	@$(RUN_PY) scripts/report_derived.py
 RESULTS += results/values/derived.json
 
 REPORT_INPUTS := paper/claims.toml paper/figures.toml paper/report.toml $(call py,scripts/report.py) \
@@ -43,7 +43,7 @@ REPORT_INPUTS := paper/claims.toml paper/figures.toml paper/report.toml $(call p
 .SECONDEXPANSION:
 paper/REPORT.md: $(REPORT_INPUTS) $$(RESULTS) $$(FIGURES)
 	@echo "report: paper/REPORT.md"
-	@$(PY) scripts/report.py
+	@$(RUN_PY) scripts/report.py
 
 report: paper/REPORT.md
 
