@@ -82,11 +82,12 @@ def pose_error(R_1r: np.ndarray, R_1ed: np.ndarray, R_rem: np.ndarray) -> np.nda
     return np.swapaxes(R_1r, -1, -2) @ R_1ed @ np.swapaxes(R_rem, -1, -2)
 
 
-def step_rotation(R_rea: np.ndarray, k_theta: float) -> np.ndarray:
-    """One control step's pose adjustment ``rR_ec = Rot(rf, k_theta rtheta)``, eq. (39), ``0 < k_theta <= 1``."""
+def step_rotation(R_rea: np.ndarray, k_theta: float, f_theta: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """One control step's pose adjustment ``rR_ec = Rot(rf, k_theta rtheta)``, eq. (39), ``0 < k_theta <= 1``;
+    ``f_theta``: ``axis_angle(R_rea)`` when the caller has it already (the loops log ``rtheta``)."""
     if not (0.0 < k_theta <= 1.0):
         raise InputError(f"k_theta: expected 0 < k_theta <= 1, got {k_theta!r}")
-    f, theta = axis_angle(R_rea)
+    f, theta = axis_angle(R_rea) if f_theta is None else f_theta
     return rot(f, k_theta * theta)
 
 

@@ -361,8 +361,9 @@ def run_pose_based(spec: ExperimentSpec, cfg: RunConfig, observer=None) -> RunRe
                 elif a_em is None:
                     raise DegenerateGeometryError(f"step {i}: the bar gives no direction")
                 R_rea = ctl.alignment_pose_error(R_1r, a_em, -R_1o[:, 2])
-            _, theta = axis_angle(R_rea)
-            R_ec = ctl.step_rotation(R_rea, c.k_theta)
+            f_theta = axis_angle(R_rea)
+            theta = f_theta[1]
+            R_ec = ctl.step_rotation(R_rea, c.k_theta, f_theta)
             T_em = H_em[:3, 3]
             T_e1 = ctl.offset_compensation(R_ec, T_em)
             # distance (43)-(44) with the fall-backs, low-pass filtered
