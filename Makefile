@@ -104,7 +104,8 @@ portability: setup
 #    scale"; on the 2-core machine: 137 s with 1, 180 s with 2). With more cores than studies, raise it.
 #    OpenCV's own thread pool is held at one thread per study (OPENCV_FOR_THREADS_NUM=1) for the same reason:
 #    two threads per calibrateCamera call cost 60 % more CPU for the same wall time (the same bytes either way).
-# 2. the figures, in two worker processes that import matplotlib once (make figures);
+# 2. the figures, in the same parallel run as each one's table is ready (forks of the server, which has imported
+#    matplotlib); `make figures` (two worker processes that import matplotlib once) then finds them done;
 # 3. the report, and a last make pass that only confirms that nothing is left;
 # 4. make verify: every regenerated number against the committed one (results/verify.toml), every verdict the same;
 #    its summary line ends the run, and its exit status is the run's.
@@ -135,7 +136,7 @@ reproduce: setup
 		for i in $$(seq 50); do [ -S $$srv ] && break; sleep 0.1; done; \
 	fi; \
 	export STUDY_PYSERVER=$$srv; \
-	$(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies && \
+	$(MAKE) --no-print-directory -j$(JOBS) --output-sync=line studies $(FIGURES) && \
 	$(MAKE) --no-print-directory figures && \
 	$(MAKE) --no-print-directory results report && \
 	echo "reproduce: done in $$(( $$(date +%s) - start )) s" && \

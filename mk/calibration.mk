@@ -21,7 +21,7 @@ $(CAL_TABLES) &: $(call py,scripts/calibration_accuracy.py)
 
 $(CAL_FIGS) &: $(call py,scripts/fig_calibration.py) results/tables/calibration_accuracy.csv results/tables/calibration_tilt.csv
 	@echo "figures: calibration"
-	@$(PY) scripts/fig_calibration.py
+	@$(RUN_PY) scripts/fig_calibration.py
 
 results/tables/calibration_roll.csv: $(call py,scripts/calibration_roll.py)
 	@echo "study: calibration error against the views' roll spread"
@@ -29,7 +29,7 @@ results/tables/calibration_roll.csv: $(call py,scripts/calibration_roll.py)
 
 results/figures/calibration_roll.png: $(call py,scripts/fig_calibration_roll.py) results/tables/calibration_roll.csv
 	@echo "figures: calibration roll"
-	@$(PY) scripts/fig_calibration_roll.py
+	@$(RUN_PY) scripts/fig_calibration_roll.py
 
 results/bench/calibration.csv: $(call py,scripts/bench_calibration.py)
 	@echo "bench: calibration"

@@ -11,4 +11,4 @@ results/tables/coverage.csv: $(call py,scripts/coverage.py)
 
 results/figures/coverage.png: $(call py,scripts/fig_coverage.py) results/tables/coverage.csv
 	@echo "figure: coverage"
-	@$(PY) scripts/fig_coverage.py
+	@$(RUN_PY) scripts/fig_coverage.py

@@ -21,16 +21,16 @@ results/tables/robustness.csv: $(call py,scripts/robustness.py)
 	@nice $(RUN_PY) scripts/robustness.py
 
 results/figures/fig6_scenes.png: $(call py,scripts/fig6_scenes.py) results/tables/exp1_trajectory.csv
-	@nice $(PY) scripts/fig6_scenes.py
+	@nice $(RUN_PY) scripts/fig6_scenes.py
 
 results/figures/fig7a_trajectory.png results/figures/fig7b_euler.png results/figures/fig7c_direction.png results/figures/fig7d_distances.png &: $(call py,scripts/fig7_experiment1.py) results/tables/exp1_trajectory.csv
-	@$(PY) scripts/fig7_experiment1.py
+	@$(RUN_PY) scripts/fig7_experiment1.py
 
 results/figures/fig8a_trajectories.png results/figures/fig8b_tool_directions.png results/figures/fig8c_distances.png &: $(call py,scripts/fig8_experiment2.py) results/tables/exp2_trajectory.csv
-	@$(PY) scripts/fig8_experiment2.py
+	@$(RUN_PY) scripts/fig8_experiment2.py
 
 results/figures/fig9_end_scenes.png: $(call py,scripts/fig9_end_scenes.py) results/tables/exp2_trajectory.csv
-	@nice $(PY) scripts/fig9_end_scenes.py
+	@nice $(RUN_PY) scripts/fig9_end_scenes.py
 
 # The README's 10,000-seed check of the robustness sweep (claim beyond_similar_success: Experiment 2 at 0.2 px,
 # both methods): 20,000 analytic runs, about 5 min of wall time on 2 dask workers (about 510 s of CPU). Not part
@@ -51,7 +51,7 @@ endif
 robustness-10k: $(ROBUSTNESS_10K)
 
 results/figures/robustness.png: $(call py,scripts/fig_robustness.py) results/tables/robustness.csv
-	@$(PY) scripts/fig_robustness.py
+	@$(RUN_PY) scripts/fig_robustness.py
 
 results/reference/experiments.json: $(call py,scripts/reference_experiments.py)
 	@echo "reference: experiments"

@@ -9,18 +9,18 @@ LEDGER_TABLES := results/tables/claims_minimal_views.csv results/tables/claims_p
 	results/tables/claims_calibration_summary.csv results/tables/claims_parallelism_screen_summary.csv
 RESULTS += $(LEDGER_TABLES)
 
-# The three scripts each merge their ids into results/values/claims.json: one at a time (the tables rule of
-# `make figures` runs results in order; a parallel make must not interleave them), hence the chain of order-only
-# prerequisites.
+# The three scripts each merge their ids into results/values/claims.json, under the values file's lock and sorted
+# (study.output.values.write_values): they run in any order or at the same time, with the same bytes (a chain of
+# order-only prerequisites here made make start the long control runs last, issue 20).
 results/tables/claims_minimal_views.csv results/tables/claims_parallelism.csv results/tables/claims_box_one_view.csv &: $(call py,scripts/claims_calibration.py)
 	@echo "study: claims, calibration (guard-free view counts, Fp, metric-free, one box view)"
 	@nice $(RUN_PY) scripts/claims_calibration.py
 
-results/tables/claims_lines_per_group.csv results/tables/claims_moving_camera.csv &: $(call py,scripts/claims_pose.py) | results/tables/claims_minimal_views.csv
+results/tables/claims_lines_per_group.csv results/tables/claims_moving_camera.csv &: $(call py,scripts/claims_pose.py)
 	@echo "study: claims, pose (lines per group, plane/cuboid chain, Case 2, (58)/(59), moving camera, (41))"
 	@nice $(RUN_PY) scripts/claims_pose.py
 
-results/tables/claims_control.csv results/tables/claims_control_summary.csv &: $(call py,scripts/claims_control.py) | results/tables/claims_lines_per_group.csv
+results/tables/claims_control.csv results/tables/claims_control_summary.csv &: $(call py,scripts/claims_control.py)
 	@echo "study: claims, control runs (about 40 s)"
 	@nice $(RUN_PY) scripts/claims_control.py
 

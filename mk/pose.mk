@@ -17,7 +17,7 @@ results/tables/pose_line_direction_noise.csv results/tables/pose_line_direction_
 
 results/figures/pose_line_direction.png: $(call py,scripts/fig_pose_line_direction.py) results/tables/pose_line_direction_noise.csv results/tables/pose_line_direction_plane_angle.csv
 	@echo "figure: pose line direction"
-	@$(PY) scripts/fig_pose_line_direction.py
+	@$(RUN_PY) scripts/fig_pose_line_direction.py
 
 results/tables/pose_relative_rotation.csv: $(call py,scripts/pose_relative_rotation.py)
 	@echo "study: pose relative rotation"
@@ -25,7 +25,7 @@ results/tables/pose_relative_rotation.csv: $(call py,scripts/pose_relative_rotat
 
 results/figures/pose_relative_rotation.png: $(call py,scripts/fig_pose_relative_rotation.py) results/tables/pose_relative_rotation.csv
 	@echo "figure: pose relative rotation"
-	@$(PY) scripts/fig_pose_relative_rotation.py
+	@$(RUN_PY) scripts/fig_pose_relative_rotation.py
 
 results/tables/sensitivity_line_example.csv results/tables/sensitivity_examples_other.csv &: $(call py,scripts/sensitivity_examples.py)
 	@echo "study: sensitivity worked examples"
@@ -37,7 +37,7 @@ results/tables/sensitivity_linearization_line.csv results/tables/sensitivity_lin
 
 results/figures/sensitivity_linearization.png: $(call py,scripts/fig_sensitivity_linearization.py) results/tables/sensitivity_linearization_line.csv results/tables/sensitivity_linearization_cross_ratio.csv
 	@echo "figure: sensitivity linearization check"
-	@$(PY) scripts/fig_sensitivity_linearization.py
+	@$(RUN_PY) scripts/fig_sensitivity_linearization.py
 
 results/reference/pose.json: $(call py,scripts/reference_pose.py)
 	@echo "reference: pose"

@@ -39,7 +39,7 @@ STARTUP_ENV = ("PYTHONHASHSEED", "PYTHONPATH", "PYTHONIOENCODING", "OPENBLAS_COR
 PRELOAD = ("numpy", "scipy.linalg", "scipy.optimize", "scipy.spatial.transform", "scipy.stats", "pandas", "cv2",
            "study.io", "study.output.values", "study.geometry.calibration", "study.geometry.refine",
            "study.geometry.pose", "study.experiments.engine", "study.experiments.visual_control",
-           "study.experiments.calibration", "study.world.specs")
+           "study.experiments.calibration", "study.world.specs", "matplotlib.pyplot", "study.output.figures")
 
 
 def _recv_all(conn: socket.socket) -> bytes:

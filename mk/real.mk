@@ -39,8 +39,8 @@ results/tables/calibration_vs_opencv.csv: $(call py,scripts/calibration_vs_openc
 
 results/figures/real_calibration.png: $(call py,scripts/fig_real_calibration.py) results/tables/real_calibration.csv
 	@echo "figure: real photographs against OpenCV"
-	@$(PY) scripts/fig_real_calibration.py
+	@$(RUN_PY) scripts/fig_real_calibration.py
 
 results/figures/calibration_vs_opencv.png: $(call py,scripts/fig_calibration_vs_opencv.py) results/tables/calibration_vs_opencv.csv
 	@echo "figure: OpenCV as a peer"
-	@$(PY) scripts/fig_calibration_vs_opencv.py
+	@$(RUN_PY) scripts/fig_calibration_vs_opencv.py

@@ -17,7 +17,7 @@ results/tables/render_corners.csv: $(call py,scripts/render_corners.py)
 
 results/figures/render_corners.png: $(call py,scripts/fig_render_corners.py) results/tables/render_corners.csv
 	@echo "figure: render corner accuracy"
-	@$(PY) scripts/fig_render_corners.py
+	@$(RUN_PY) scripts/fig_render_corners.py
 
 results/tables/render_calibration.csv results/tables/render_rotation.csv &: $(call py,scripts/render_calibration.py) results/tables/render_corners.csv
 	@echo "study: calibration and 1R2 from rendered views"
@@ -25,7 +25,7 @@ results/tables/render_calibration.csv results/tables/render_rotation.csv &: $(ca
 
 results/figures/render_calibration.png: $(call py,scripts/fig_render_calibration.py) results/tables/render_calibration.csv results/tables/render_rotation.csv
 	@echo "figure: calibration and 1R2 from rendered views"
-	@$(PY) scripts/fig_render_calibration.py
+	@$(RUN_PY) scripts/fig_render_calibration.py
 
 results/tables/render_noise_sweep.csv: $(call py,scripts/render_noise_sweep.py)
 	@echo "study: render noise and blur sweep"
@@ -33,7 +33,7 @@ results/tables/render_noise_sweep.csv: $(call py,scripts/render_noise_sweep.py)
 
 results/figures/render_noise_sweep.png: $(call py,scripts/fig_render_noise_sweep.py) results/tables/render_noise_sweep.csv
 	@echo "figure: render noise and blur sweep"
-	@$(PY) scripts/fig_render_noise_sweep.py
+	@$(RUN_PY) scripts/fig_render_noise_sweep.py
 
 # renders (no cached table to draw from); ~2.6 s
 results/figures/render_examples.png: $(call py,scripts/render_examples.py)

@@ -6,23 +6,23 @@ FIGURES += $(SCHEMATIC_PNG)
 
 results/figures/fig1_parallels.png: $(call py,scripts/fig1_parallels.py)
 	@echo "figure: fig1_parallels"
-	@$(PY) scripts/fig1_parallels.py
+	@$(RUN_PY) scripts/fig1_parallels.py
 
 results/figures/fig2_world_frame.png: $(call py,scripts/fig2_world_frame.py)
 	@echo "figure: fig2_world_frame"
-	@$(PY) scripts/fig2_world_frame.py
+	@$(RUN_PY) scripts/fig2_world_frame.py
 
 results/figures/fig3_camera_frames.png: $(call py,scripts/fig3_camera_frames.py)
 	@echo "figure: fig3_camera_frames"
-	@$(PY) scripts/fig3_camera_frames.py
+	@$(RUN_PY) scripts/fig3_camera_frames.py
 
 results/figures/fig4_pose_sketch.png: $(call py,scripts/fig4_pose_sketch.py)
 	@echo "figure: fig4_pose_sketch"
-	@$(PY) scripts/fig4_pose_sketch.py
+	@$(RUN_PY) scripts/fig4_pose_sketch.py
 
 results/figures/fig5_configuration.png: $(call py,scripts/fig5_configuration.py)
 	@echo "figure: fig5_configuration"
-	@$(PY) scripts/fig5_configuration.py
+	@$(RUN_PY) scripts/fig5_configuration.py
 
 # Facts read off other studies' tables (largest step, constant steps, relative distance errors, the slope of the
 # line-pose error against noise, the cross-ratio exponents, ...): study/output/derived.py.
