@@ -79,6 +79,8 @@ VERDICTS = (REPRODUCED, VERIFIED, DIFFERS, INCONCLUSIVE, SETTING, BY_CONSTRUCTIO
 #: the verdicts of a judged claim that holds (the flip and power tests move their values)
 PASSING = (REPRODUCED, VERIFIED, SETTING)
 KINDS = ("measured", "verified", "setting", "by construction", "erratum", "not reproducible", "beyond")
+#: kinds whose verdict is fixed by their kind, not computed from a value
+FIXED_KINDS = ("by construction", "not reproducible", "erratum")
 COMPARES = ("within", "at_most", "at_least")
 #: where a tolerance comes from (``tolerance.basis``, required): the paper's printed digits (half a unit of the last
 #: digit), k standard deviations of a measured spread (the reason says which), a binomial standard error or
@@ -185,7 +187,7 @@ class Claim:
     @property
     def fixed(self) -> bool:
         """A verdict that no value changes (by construction, not reproducible)."""
-        return self.kind in ("by construction", "not reproducible", "erratum")
+        return self.kind in FIXED_KINDS
 
     def compare_at(self, i: int) -> str:
         return self.compare[i] if isinstance(self.compare, tuple) else self.compare
@@ -319,7 +321,7 @@ def parse_claim(d: Any, index: int) -> Claim:
     source = _strs(d, "source", name, _SOURCE, "'AREA:VALUE_ID'")
     baseline = _strs(d, "baseline", name, _SOURCE, "'AREA:VALUE_ID'")
     why = _str(d, "why", name, required=False)
-    fixed = kind in ("by construction", "not reproducible", "erratum")
+    fixed = kind in FIXED_KINDS
     if fixed and not why:
         raise InputError(f"{name}: kind {kind!r} needs a 'why'")
     if not source and kind != "not reproducible":

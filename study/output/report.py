@@ -78,6 +78,12 @@ class ReportInputs:
         return Path(self.root) / rel
 
 
+
+def _claim_bullets(js: list, values: dict) -> str:
+    """A bullet per judgement: the claim's id (linked to its row), section, location and one-line reason."""
+    return "\n".join(f"- [`{j.claim.id}`](#{_anchor('claim', j.claim.id)}) ({md_cell(j.claim.section)}, "
+                     f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in js) + "\n"
+
 def fmt_value(x: Any) -> str:
     """Fixed, compact text of a value: 6 significant digits, lists in brackets, bools lower-case."""
     if x is None:
@@ -674,20 +680,17 @@ def build_report(inp: ReportInputs = ReportInputs()) -> str:
     diffs = [j for j in paper_js if j.verdict == DIFFERS]
     parts.append(f"### Every difference ({len(diffs)})\n")
     if diffs:
-        parts.append("\n".join(f"- [`{j.claim.id}`](#{_anchor('claim', j.claim.id)}) ({md_cell(j.claim.section)}, "
-                               f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in diffs) + "\n")
+        parts.append(_claim_bullets(diffs, values))
     else:
         parts.append("_(none)_\n")
     unsure = [j for j in paper_js if j.verdict == INCONCLUSIVE]
     if unsure:
         parts.append(f"### Inconclusive ({len(unsure)}: a one-sided test that neither supports nor rejects)\n")
-        parts.append("\n".join(f"- [`{j.claim.id}`](#{_anchor('claim', j.claim.id)}) ({md_cell(j.claim.section)}, "
-                               f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in unsure) + "\n")
+        parts.append(_claim_bullets(unsure, values))
     errata = [j for j in paper_js if j.verdict == ERRATUM]
     if errata:
         parts.append(f"### Errata and departures ({len(errata)}, not counted as differences)\n")
-        parts.append("\n".join(f"- [`{j.claim.id}`](#{_anchor('claim', j.claim.id)}) ({md_cell(j.claim.section)}, "
-                               f"{md_cell(j.claim.location)}): {one_line_reason(j, values)}." for j in errata) + "\n")
+        parts.append(_claim_bullets(errata, values))
     missing = [j for j in judgements if j.verdict == MISSING]
     if missing:
         parts.append("**Missing values:** " + ", ".join(f"`{j.claim.id}`" for j in missing) + ".\n")
