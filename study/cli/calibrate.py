@@ -76,7 +76,7 @@ def add_arguments(name: str, parser: argparse.ArgumentParser) -> None:
 
 
 def _parse_pp(text: str):
-    from study.cli.checks import finite_numbers
+    from study.cli.args import finite_numbers
     from study.errors import InputError
 
     vals = finite_numbers(text, 2)

@@ -35,7 +35,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from study.cli.checks import color_arg, point_arg, read_known_camera
+from study.cli.args import color_arg, point_arg
 
 
 def _pattern(text: str) -> tuple[int, int]:
@@ -203,6 +203,8 @@ def run(args: argparse.Namespace) -> int:
     folder = OutputFolder(args.out, "calibrate-images") if args.out is not None else None  # checked before the work
     known = None
     if args.known_distortion is not None:
+        from study.cli.checks import read_known_camera
+
         known = Distortion.known(*read_known_camera(args.known_distortion))
     images, names = [], []
     for path in args.images:

@@ -4,7 +4,6 @@ Each check raises :class:`study.errors.InputError` with one line naming the inpu
 """
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -127,35 +126,6 @@ def emit(obj: Any, what: str) -> str:
     except ValueError:
         raise DegenerateGeometryError(f"{what}: the result is not finite (degenerate input)") from None
     return json.dumps(data, indent=JSON_INDENT, allow_nan=False) + "\n"
-
-
-def finite_numbers(text: str, n: int) -> tuple[float, ...] | None:
-    """``n`` finite comma-separated numbers of ``text``, or None (the parse shared by the options below)."""
-    try:
-        vals = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        return None
-    return vals if len(vals) == n and all(math.isfinite(v) for v in vals) else None
-
-
-def color_arg(text: str) -> tuple[float, float, float]:
-    """argparse type of ``--color R,G,B``: three floats in [0, 1]."""
-    import argparse
-
-    c = finite_numbers(text, 3)
-    if c is None or not all(0.0 <= x <= 1.0 for x in c):
-        raise argparse.ArgumentTypeError(f"expected r,g,b floats in [0, 1], got {text!r}")
-    return c  # type: ignore[return-value]
-
-
-def point_arg(text: str) -> tuple[float, float]:
-    """argparse type of ``--principal-point U0,V0``: two finite numbers."""
-    import argparse
-
-    p = finite_numbers(text, 2)
-    if p is None:
-        raise argparse.ArgumentTypeError(f"expected two finite numbers U0,V0, got {text!r}")
-    return p  # type: ignore[return-value]
 
 
 def read_known_camera(path: str, flag: str = "--known-distortion", size: bool = False):

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import argparse
 
-from study.cli.checks import color_arg
+from study.cli.args import color_arg
 from study.errors import InputError
 
 EPILOGS = {
