@@ -592,7 +592,7 @@ def _quad_from_hull(hull: np.ndarray, box: tuple[int, int, int, int]) -> np.ndar
     """Four lines of a convex hull (edges on the picture border dropped) intersected into corners, or None: the
     finest Douglas-Peucker polygon (tolerance 1-6 % of the perimeter) whose four longest edges leave at most 15 % of
     the perimeter to the others."""
-    per = float(np.sum(np.linalg.norm(np.roll(hull, -1, 0) - hull, axis=1)))
+    per = _perimeter(hull)
     for eps in (0.01, 0.015, 0.02, 0.03, 0.045, 0.06):
         poly = cv2.approxPolyDP(hull.astype(np.float32).reshape(-1, 1, 2), eps * per, True).reshape(-1, 2).astype(float)
         sides = _longest_sides(poly, box) if len(poly) >= 4 else None
@@ -658,8 +658,6 @@ def detect_photo_rectangles(image: np.ndarray, *, polarity: str = "bright", colo
     why: list[str] = []
     n_cands = 0
     # the components' hulls first; their outlines only when no hull survives (clutter as bright as the sheet
-    # touching a side makes the hull bulge over it; the outline keeps the side's visible pieces)
-    # the components' hulls first; their outlines only when no hull survives (clutter as bright as the sheet
     # touching a side makes the hull bulge over it; the outline keeps the side's visible pieces); then the same at
     # LOW_CONTRAST (a white sheet on a white wall or a light desk: its edges are a few grey levels per px)
     low = min(min_contrast, LOW_CONTRAST)
@@ -679,10 +677,9 @@ def detect_photo_rectangles(image: np.ndarray, *, polarity: str = "bright", colo
             n_cands += len(cands)
         # largest first; a candidate whose score cannot reach a rival's (RIVAL_SCORE_RATIO of the best so far) is not
         # refined: a score (supported side length) is at most SCORE_BOUND x the coarse quadrilateral's perimeter
-        cands = sorted(quads[outline], key=lambda q: -_perimeter(q))
-        best = max((d.score for d in found), default=0.0)
-        for q in cands:
-            if SCORE_BOUND * _perimeter(q) < RIVAL_SCORE_RATIO * best:
+        best = 0.0  # nothing is found before a pass (the loop stops at the first pass that finds)
+        for per, q in sorted(((_perimeter(q), q) for q in quads[outline]), key=lambda pq: -pq[0]):
+            if SCORE_BOUND * per < RIVAL_SCORE_RATIO * best:
                 continue
             qo = q[order_corners(q)]
             if any(np.max(np.linalg.norm(qo - d.corners, axis=1)) < DUP_SKIP_PX for d in found):
